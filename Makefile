@@ -1,0 +1,36 @@
+# jaxrod — the two commands of the README: `make demo` and `make test`.
+# Both build .venv from pyproject.toml on a fresh machine (and rebuild it when pyproject.toml changes).
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-slow lint bench notebooks clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+.venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m jaxrod.demo --out demo
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check jaxrod tests scripts notebooks
+	$(VENV)/bin/ruff format --check jaxrod tests scripts
+
+test: lint
+	$(VENV)/bin/pytest -q
+
+# Long studies (CI runs them when time allows).
+test-slow: $(STAMP)
+	$(VENV)/bin/pytest -q -m slow
+
+bench: $(STAMP)
+	$(PY) scripts/bench_rod_loads.py
+
+clean:
+	rm -rf $(VENV) demo .pytest_cache

@@ -1,0 +1,36 @@
+"""jaxrod: a differentiable JAX solver for generalized Kirchhoff rods with bend and twist in fluid.
+
+The model is that of Lim, Ferent, Wang & Peskin, SIAM J. Sci. Comput. 31(1):273–302 (2008); equation
+numbers in the docstrings refer to Peskin's notes (`shared/seed/kirchhoff-rod-notes.md`).
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from . import analytic as analytic
+from .energy import curvatures as curvatures
+from .energy import energy as energy
+from .energy import shear_strains as shear_strains
+from .energy import strain_energy as strain_energy
+from .energy import strains as strains
+from .loads import energy_gradient as energy_gradient
+from .loads import internal_loads as internal_loads
+from .loads import link_frames as link_frames
+from .loads import rod_loads as rod_loads
+from .relax import RelaxInfo as RelaxInfo
+from .relax import relax as relax
+from .rod import Moduli as Moduli
+from .rod import Rod as Rod
+from .rod import helix as helix
+from .rod import ring as ring
+from .rod import straight as straight
+from .rotation import expmap as expmap
+from .rotation import rotate_triads as rotate_triads
+from .stability import Stability as Stability
+from .stability import ZeroModes as ZeroModes
+from .stability import michell_threshold as michell_threshold
+from .stability import stability as stability
+
+try:
+    __version__ = version("jaxrod")
+except PackageNotFoundError:  # pragma: no cover
+    __version__ = "0.0.0"

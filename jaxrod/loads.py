@@ -1,0 +1,83 @@
+"""Loads of the rod by automatic differentiation of the energy of eq. (70).
+
+No force formula is written here: the applied loads are the gradient of `jaxrod.energy` (principle of
+virtual work, eqs. 71–85), and the internal force and moment are the derivatives of the elastic law
+`jaxrod.energy.strain_energy` with respect to its strains. The hand-written eqs. (84)–(89) live in the
+test-suite only, as the independent check.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .energy import energy, link_curvatures, strain_energy, strains
+from .rod import Moduli, Rod
+
+
+def energy_gradient(rod: Rod, moduli: Moduli):
+    """`(∂E/∂X, Σᵢ Dⁱ × ∂E/∂Dⁱ)`: the gradient of the energy in (δX, δΩ) coordinates.
+
+    The second entry is the torque conjugate to a rotation of the triads, δDⁱ = δΩ × Dⁱ (eq. 37):
+    δE = Σᵢ ∂E/∂Dⁱ · (δΩ × Dⁱ) = δΩ · Σᵢ Dⁱ × ∂E/∂Dⁱ. Shapes: like `rod.X` and `(M, 3)`.
+    """
+
+    def E(X, D):
+        return energy(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)), moduli)
+
+    gX, gD = jax.grad(E, argnums=(0, 1))(rod.X, rod.D)
+    gO = jnp.sum(jnp.cross(rod.D, gD), axis=-2)
+    return gX, gO
+
+
+def rod_loads(rod: Rod, moduli: Moduli):
+    """Force and couple densities `(f, n)` that must be applied to the rod to hold it in its
+    configuration (eqs. 83–85); the fluid receives −f and −n (eq. 98).
+
+    f = (1/Δs) ∂E/∂X at the centerline points and n = (1/Δs) Σᵢ Dⁱ × ∂E/∂Dⁱ at the triads, so that
+    dE/dt = Σ (f·U + n·Ω) Δs for any motion dX/dt = U, dDⁱ/dt = Ω × Dⁱ (eqs. 71–72, 83).
+
+    **Returns:** `f` shaped like `rod.X` ((M, 3) closed, (M+1, 3) open) and `n` (M, 3).
+    """
+    gX, gO = energy_gradient(rod, moduli)
+    inv = 1.0 / rod.ds[..., None, None]
+    return gX * inv, gO * inv
+
+
+def link_frames(rod: Rod) -> Float[Array, "links 3 3"]:
+    """The vectors D̃ⁱ(s + Δs/2) of eq. (89) on the links, row i = D̃ⁱ⁺¹, by automatic differentiation.
+
+    Eq. (79) says dKᵢ/dt = (Ω(s+Δs) − Ω(s))/Δs · D̃ⁱ, so D̃ⁱ = Δs ∂Kᵢ/∂θ where θ rotates the triad at
+    s + Δs (δD = θ × D). This is computed with `jax.jacfwd` of `jaxrod.energy.link_curvatures`.
+    """
+    D0, D1 = rod.link_triads()
+
+    def K_of_theta(theta, d0, d1):
+        return link_curvatures(d0, d1 + jnp.cross(theta, d1), 1.0)
+
+    jac = jax.vmap(jax.jacfwd(K_of_theta))
+    lead = D0.shape[:-2]
+    D0f, D1f = D0.reshape(-1, 3, 3), D1.reshape(-1, 3, 3)
+    Dt = jac(jnp.zeros((D0f.shape[0], 3), D0.dtype), D0f, D1f)
+    return Dt.reshape(lead + (3, 3))
+
+
+def internal_loads(rod: Rod, moduli: Moduli):
+    """Internal force F(s) at the triads (eq. 86) and moment N(s + Δs/2) on the links (eqs. 87–89).
+
+    Both by automatic differentiation of the elastic law: Fᵢ = (1/Δs) ∂E/∂Γᵢ and Nᵢ = (1/Δs) ∂E/∂Kᵢ,
+    assembled as F = Σᵢ Fᵢ Dⁱ (eq. 86) and N = Σᵢ Nᵢ D̃ⁱ (eq. 87) with the D̃ⁱ of eq. (89)
+    (`link_frames`). F and N are what the part s′ > s applies onto the part s′ < s.
+
+    **Returns:** `F` (M, 3) and `N` (links, 3) in the lab frame: M links for a closed rod, M − 1 for an
+    open rod (link k+½ joins triads k and k+1).
+    """
+    K, Gamma = strains(rod)
+    gK, gG = jax.grad(strain_energy, argnums=(0, 1))(K, Gamma, moduli, rod.ds)
+    inv = 1.0 / rod.ds[..., None, None]
+    Fi, Ni = gG * inv, gK * inv
+    F = jnp.einsum("...ki,...kia->...ka", Fi, rod.D)
+    N = jnp.einsum("...ki,...kia->...ka", Ni, link_frames(rod))
+    return F, N

@@ -1,0 +1,119 @@
+"""Dry equilibrium: Newton's method on the energy of eq. (70) in (δX, δΩ) coordinates."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float, Int
+
+from .energy import energy
+from .rod import Moduli, Rod
+from .tangent import gradient_and_hessian, perturb, split, symmetry_generators
+
+
+class RelaxInfo(eqx.Module):
+    """Outcome of `jaxrod.relax`: `steps` taken, final `residual` (see `relax`), `converged` flag and
+    final `energy`."""
+
+    steps: Int[Array, ""]
+    residual: Float[Array, ""]
+    converged: Bool[Array, ""]
+    energy: Float[Array, ""]
+
+
+def residual(rod: Rod, moduli: Moduli, g: Float[Array, " N"]) -> Float[Array, ""]:
+    """Dimensionless equilibrium residual max(‖∂E/∂X‖∞ / b_max, ‖∂E/∂Ω‖∞ / (b_max Δs)).
+
+    ∂E/∂X = f Δs is a difference of internal forces and ∂E/∂Ω = n Δs is of order Δs·F, so both ratios
+    are strains: the residual is the size of the unbalanced load measured in strain units. Its
+    round-off floor is ~1e-15 whatever the moduli.
+    """
+    gX, gO = split(rod, g)
+    bmax = jnp.max(moduli.b)
+    return jnp.maximum(jnp.max(jnp.abs(gX)) / bmax, jnp.max(jnp.abs(gO)) / (bmax * rod.ds))
+
+
+def relax(
+    rod: Rod,
+    moduli: Moduli,
+    *,
+    tol: float = 1e-10,
+    max_steps: int = 100,
+    throw: bool = True,
+    full_output: bool = False,
+):
+    """The discrete equilibrium of a rod without fluid: f = 0 and n = 0 in eqs. (84)–(85).
+
+    Damped Newton (Levenberg–Marquardt) on E(X + δX, exp(δΩ×)D): each step solves
+    (H + σ ZZᵀ + μ σ I) v = −g with the autodiff gradient g and Hessian H in (δX, δΩ) coordinates
+    (`jaxrod.tangent.gradient_and_hessian`), Z the orthonormalized rigid-body generators (which makes
+    the solve non-singular without changing the step in the other directions), σ the mean Hessian
+    diagonal and μ ≥ 0 adapted: a step is accepted when it lowers the energy (or, at round-off level,
+    the residual), and μ shrinks; otherwise μ grows. Near the solution the iteration is Newton's,
+    quadratically convergent, so it also converges to unstable symmetric equilibria (a twisted ring
+    beyond Michell's threshold) when started on them. Triads stay orthonormal (exact rotations).
+
+    Jittable and vmappable (a `lax.while_loop`).
+
+    **Arguments:**
+
+    - `rod`, `moduli`: the starting configuration and the moduli.
+    - `tol`: stop when the residual max(‖∂E/∂X‖∞ / b_max, ‖∂E/∂Ω‖∞ / (b_max Δs)) (dimensionless, in
+      strain units; see `jaxrod.relax.residual`) is ≤ tol.
+    - `max_steps`: maximum number of Newton iterations (accepted or rejected).
+    - `throw`: raise (via `eqx.error_if`, also inside `jit`) if not converged.
+    - `full_output`: also return a `RelaxInfo`.
+
+    **Returns:** the relaxed `Rod`, or `(Rod, RelaxInfo)` if `full_output`.
+
+    **Raises:** `RuntimeError`/`EquinoxRuntimeError` "relax did not converge ..." when `throw` and the
+    residual is still above `tol` after `max_steps` iterations.
+    """
+    if not tol > 0:
+        raise ValueError(f"relax: tol must be positive; got {tol!r}.")
+    if int(max_steps) != max_steps or max_steps < 1:
+        raise ValueError(f"relax: max_steps must be a positive integer; got {max_steps!r}.")
+    dtype = rod.X.dtype
+    N = rod.X.shape[-2] * 3 + rod.D.shape[-3] * 3
+    eps = jnp.finfo(dtype).eps
+
+    def analyse(r):
+        g, H = gradient_and_hessian(r, moduli)
+        return g, H, energy(r, moduli), residual(r, moduli, g)
+
+    def cond(state):
+        r, g, H, E, res, mu, k = state
+        return (res > tol) & (k < max_steps)
+
+    def body(state):
+        r, g, H, E, res, mu, k = state
+        Z, _ = symmetry_generators(r, spin=False)
+        Q, _ = jnp.linalg.qr(Z.T)
+        sigma = jnp.mean(jnp.abs(jnp.diag(H)))
+        A = H + sigma * (Q @ Q.T) + (mu * sigma) * jnp.eye(N, dtype=dtype)
+        v = -jnp.linalg.solve(A, g)
+        trial = perturb(r, v)
+        g1, H1, E1, res1 = analyse(trial)
+        floor = 1e3 * eps * jnp.abs(E) + jnp.finfo(dtype).tiny
+        ok = jnp.isfinite(E1) & ((E1 < E) | ((E1 <= E + floor) & (res1 < res)))
+        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(ok, x, y), a, b)
+        r, g, H, E, res = pick((trial, g1, H1, E1, res1), (r, g, H, E, res))
+        mu = jnp.where(ok, mu * 0.25, jnp.maximum(mu * 8.0, 1e-6))
+        return r, g, H, E, res, mu, k + 1
+
+    g0, H0, E0, res0 = analyse(rod)
+    mu0 = jnp.asarray(1e-9, dtype)
+    state = (rod, g0, H0, E0, res0, mu0, jnp.asarray(0))
+    r, g, H, E, res, mu, k = jax.lax.while_loop(cond, body, state)
+    converged = res <= tol
+    if throw:
+        r = eqx.error_if(
+            r,
+            ~converged,
+            "relax did not converge within max_steps (residual above tol). Try increasing max_steps, "
+            "starting closer to equilibrium, or call with throw=False, full_output=True to inspect.",
+        )
+    if full_output:
+        return r, RelaxInfo(steps=k, residual=res, converged=converged, energy=E)
+    return r

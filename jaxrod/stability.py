@@ -1,0 +1,209 @@
+"""Linear stability of rod equilibria: the energy Hessian in (δX, δΩ) coordinates, its symmetry zero
+modes, and Michell's instability of a twisted ring."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from . import analytic
+from .relax import relax
+from .rod import Moduli, Rod, ring
+from .tangent import gradient_and_hessian, has_spin_symmetry, split, symmetry_generators
+
+
+class ZeroModes(eqx.Module):
+    """The zero modes set apart by `jaxrod.stability`.
+
+    - `count`: how many (static).
+    - `labels`: which symmetry generated each one (static): rigid translations and rotations, and the
+      spin of the triads about D³ when the energy has that symmetry.
+    - `residuals`: `(count,)` ‖H z‖ / (‖H‖₂ ‖z‖) for each generator z. They were identified as the
+      generators of the energy's symmetries (not by thresholding eigenvalues), and these residuals
+      confirm that each is a null vector of the Hessian; at an equilibrium they are at round-off.
+    - `basis`: `(count, N)` orthonormal basis of the span of the generators.
+    """
+
+    count: int = eqx.field(static=True)
+    labels: tuple[str, ...] = eqx.field(static=True)
+    residuals: Float[Array, " count"]
+    basis: Float[Array, "count N"]
+
+
+class Stability(eqx.Module):
+    """Result of `jaxrod.stability`.
+
+    - `eigenvalues`: `(K,)` ascending eigenvalues of the energy Hessian restricted to the orthogonal
+      complement of the zero modes, K = N − zero_modes.count, N = 3(Mx + M). Units: energy per unit
+      δX² (δX rows) or per radian² (δΩ rows); the Euclidean metric on (δX, δΩ) is used. A negative
+      eigenvalue means the equilibrium is unstable.
+    - `modes`: `(K, N)` the matching orthonormal eigenvectors as flat (δX, δΩ) perturbations; see
+      `Stability.mode`.
+    - `zero_modes`: a `ZeroModes`.
+    """
+
+    eigenvalues: Float[Array, " K"]
+    modes: Float[Array, "K N"]
+    zero_modes: ZeroModes
+    n_points: int = eqx.field(static=True)
+    n_triads: int = eqx.field(static=True)
+
+    def mode(self, k: int):
+        """`(δX (Mx, 3), δΩ (M, 3))` of eigenvector k."""
+        v = self.modes[..., k, :]
+        nx = 3 * self.n_points
+        return v[..., :nx].reshape(v.shape[:-1] + (self.n_points, 3)), v[..., nx:].reshape(
+            v.shape[:-1] + (self.n_triads, 3)
+        )
+
+
+def _reduced_hessian(rod: Rod, moduli: Moduli, spin: bool):
+    _, H = gradient_and_hessian(rod, moduli)
+    Z, labels = symmetry_generators(rod, spin=spin)
+    N, G = H.shape[0], Z.shape[0]
+    # Full QR of the generators: the first G columns span them, the rest is the complement.
+    Qfull, _ = jnp.linalg.qr(Z.T, mode="complete")
+    Qz, Qc = Qfull[:, :G], Qfull[:, G:]
+    Hn = jnp.linalg.norm(H, ord=2)
+    res = jnp.linalg.norm(Z @ H, axis=1) / (Hn * jnp.linalg.norm(Z, axis=1))
+    Hr = Qc.T @ H @ Qc
+    return 0.5 * (Hr + Hr.T), Qc, Qz, res, labels, N
+
+
+def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stability:
+    """Linear stability of an equilibrium `rod` (e.g. from `jaxrod.relax`).
+
+    The Hessian of E(X + δX, exp(δΩ×)D) at 0 (autodiff, dense `(N, N)`) is projected onto the orthogonal
+    complement of the energy's symmetry generators (`jaxrod.tangent.symmetry_generators`: three
+    translations, three rotations and, if `spin`, the spin of the triads about D³), and diagonalized.
+
+    **Arguments:**
+
+    - `rod`: an equilibrium configuration (the zero modes are exact null vectors only there).
+    - `moduli`: the moduli.
+    - `spin`: whether to set apart the spin mode. `None` decides from the moduli (a₁ = a₂, b₁ = b₂ and
+      κ₁ = κ₂ = 0), which needs concrete values; inside `jit`/`vmap` pass it explicitly.
+
+    **Returns:** a `Stability` with ascending `eigenvalues`, `modes` and `zero_modes`.
+    """
+    if spin is None:
+        try:
+            spin = has_spin_symmetry(moduli)
+        except (jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError) as e:
+            raise ValueError(
+                "stability: inside jit/vmap pass spin=True/False explicitly (it decides the static "
+                "number of zero modes)."
+            ) from e
+    Hr, Qc, Qz, res, labels, N = _reduced_hessian(rod, moduli, bool(spin))
+    w, V = jnp.linalg.eigh(Hr)
+    modes = (Qc @ V).T
+    zm = ZeroModes(count=len(labels), labels=labels, residuals=res, basis=Qz.T)
+    return Stability(
+        eigenvalues=w,
+        modes=modes,
+        zero_modes=zm,
+        n_points=rod.X.shape[-2],
+        n_triads=rod.D.shape[-3],
+    )
+
+
+def lowest_eigenvalue(rod: Rod, moduli: Moduli, *, spin: bool) -> Float[Array, ""]:
+    """The smallest eigenvalue of the reduced Hessian (no eigenvectors; cheaper than `stability`)."""
+    Hr = _reduced_hessian(rod, moduli, spin)[0]
+    return jnp.linalg.eigvalsh(Hr)[0]
+
+
+def fourier_mode(rod: Rod, dX: Float[Array, "M 3"]) -> int:
+    """Dominant Fourier mode number m of a ring perturbation δX about the ring's axis e_z: the harmonic
+    with the largest amplitude of the out-of-plane displacement δX·e_z over the ring angle."""
+    z = np.asarray(dX)[:, 2]
+    amp = np.abs(np.fft.rfft(z))
+    return int(np.argmax(amp))
+
+
+class MichellThreshold(eqx.Module):
+    """Result of `michell_threshold`: the excess twist (turns) at which the discrete ring loses
+    stability, the Fourier `mode` that goes unstable, the analytic `michell_twist` for that mode, and
+    the scan that bracketed it (`kappa3`, `excess`, `lowest`)."""
+
+    excess_twist: float
+    mode: int
+    analytic: float
+    excess: np.ndarray
+    lowest: np.ndarray
+
+
+def michell_scan(rod0: Rod, moduli: Moduli, kappa3: Float[Array, " B"], *, spin: bool, tol=1e-11):
+    """Lowest Hessian eigenvalue of the relaxed circular ring for each intrinsic twist in `kappa3`, in
+    one jitted, vmapped call. `rod0` is the starting (flat, twisted) ring; `moduli.kappa[2]` is replaced
+    by each entry of `kappa3`."""
+
+    @jax.jit
+    @jax.vmap
+    def one(k3):
+        m = eqx.tree_at(lambda mm: mm.kappa, moduli, moduli.kappa.at[2].set(k3))
+        r = relax(rod0, m, tol=tol, max_steps=60)
+        return lowest_eigenvalue(r, m, spin=spin)
+
+    return one(kappa3)
+
+
+def michell_threshold(
+    n: int,
+    radius: float,
+    a: float,
+    a3: float,
+    b: float,
+    *,
+    twist: int = 3,
+    batch: int = 8,
+    rounds: int = 3,
+    width: float = 0.15,
+) -> MichellThreshold:
+    """Michell threshold of the discrete unconstrained ring (n triads, a₁ = a₂ = a, b₁ = b₂ = b₃ = b).
+
+    The excess twist Tw − κ₃R is varied through the intrinsic twist κ₃ at the integer `twist` (the
+    energy depends on K₃ − κ₃ only, eq. 70 generalized). For each value the circular equilibrium is found
+    by `relax` from the flat ring and the lowest eigenvalue of the reduced Hessian is computed, a batch
+    of `batch` values per jitted, vmapped call (`michell_scan`). The first batch spans ±`width` (relative)
+    around `analytic.michell_twist(a, a3, 2)`; each further round rescans the bracket of the sign change,
+    and the threshold is the root of the linear interpolant in the final bracket.
+
+    **Returns:** a `MichellThreshold`.
+
+    **Raises:** `RuntimeError` if no sign change is found in the first scan.
+    """
+    moduli = Moduli(a=(a, a, a3), b=b)
+    rod0 = ring(n, radius, twist)
+    spin = has_spin_symmetry(moduli)
+    target = analytic.michell_twist(a, a3, 2)
+    lo, hi = target * (1 - width), target * (1 + width)
+    to_k3 = lambda ex: (twist - ex) / radius
+    for _ in range(rounds):
+        ex = np.linspace(lo, hi, batch)
+        lam = np.asarray(michell_scan(rod0, moduli, jnp.asarray(to_k3(ex)), spin=spin))
+        neg = np.flatnonzero(lam < 0)
+        if neg.size == 0 or neg[0] == 0:
+            raise RuntimeError(
+                f"michell_threshold: no stable→unstable crossing in excess twist [{lo:.4g}, {hi:.4g}] "
+                f"(lowest eigenvalues {lam}); increase width."
+            )
+        i = int(neg[0])
+        lo, hi = ex[i - 1], ex[i]
+        lam_lo, lam_hi = lam[i - 1], lam[i]
+    thr = lo + (hi - lo) * lam_lo / (lam_lo - lam_hi)
+    # Identify the unstable mode just past the threshold.
+    m = eqx.tree_at(lambda mm: mm.kappa, moduli, moduli.kappa.at[2].set(to_k3(hi)))
+    st = stability(relax(rod0, m), m, spin=spin)
+    dX, _ = st.mode(0)
+    mode = fourier_mode(rod0, dX)
+    return MichellThreshold(
+        excess_twist=float(thr),
+        mode=mode,
+        analytic=analytic.michell_twist(a, a3, max(mode, 2)),
+        excess=ex,
+        lowest=lam,
+    )
