@@ -12,6 +12,9 @@ from .rod import Moduli, Rod
 from .tangent import gradient_and_hessian, perturb, split, symmetry_generators
 
 
+MAX_TURN = 0.25  # radians per iteration, per triad
+
+
 class RelaxInfo(eqx.Module):
     """Outcome of `jaxrod.relax`: `steps` taken, final `residual` (see `relax`), `converged` flag and
     final `energy`."""
@@ -47,12 +50,17 @@ def relax(
 
     Damped Newton (Levenberg–Marquardt) on E(X + δX, exp(δΩ×)D): each step solves
     (H + σ ZZᵀ + μ σ I) v = −g with the autodiff gradient g and Hessian H in (δX, δΩ) coordinates
-    (`jaxrod.tangent.gradient_and_hessian`), Z the orthonormalized rigid-body generators (which makes
-    the solve non-singular without changing the step in the other directions), σ the mean Hessian
+    (`jaxrod.tangent.gradient_and_hessian`), Z the orthonormalized rigid-body generators and, when it
+    is a symmetry, the spin of the triads about D³ (this makes the solve non-singular without changing
+    the step in the other directions), σ the mean Hessian
     diagonal and μ ≥ 0 adapted: a step is accepted when it lowers the energy (or, at round-off level,
     the residual), and μ shrinks; otherwise μ grows. Near the solution the iteration is Newton's,
     quadratically convergent, so it also converges to unstable symmetric equilibria (a twisted ring
     beyond Michell's threshold) when started on them. Triads stay orthonormal (exact rotations).
+    Far from equilibrium each step is capped (no triad turns by more than 0.25 rad): eq. (68) gives
+    K = 0 for neighbouring triads turned by π, spurious zero-energy states behind an energy barrier
+    at π/2, and the cap with monotone energy keeps the iteration from jumping over that barrier.
+    Resolve the rod so that |K|Δs ≪ 1.
 
     Jittable and vmappable (a `lax.while_loop`).
 
@@ -74,6 +82,11 @@ def relax(
         raise ValueError(f"relax: tol must be positive; got {tol!r}.")
     if int(max_steps) != max_steps or max_steps < 1:
         raise ValueError(f"relax: max_steps must be a positive integer; got {max_steps!r}.")
+    return _relax(rod, moduli, float(tol), int(max_steps), bool(throw), bool(full_output))
+
+
+@eqx.filter_jit
+def _relax(rod: Rod, moduli: Moduli, tol: float, max_steps: int, throw: bool, full_output: bool):
     dtype = rod.X.dtype
     N = rod.X.shape[-2] * 3 + rod.D.shape[-3] * 3
     eps = jnp.finfo(dtype).eps
@@ -88,11 +101,33 @@ def relax(
 
     def body(state):
         r, g, H, E, res, mu, k = state
-        Z, _ = symmetry_generators(r, spin=False)
-        Q, _ = jnp.linalg.qr(Z.T)
+        Z, _ = symmetry_generators(r, spin=True)
+        Q, _ = jnp.linalg.qr(Z[:6].T)
+        # The spin about D³ is a symmetry only for a₁ = a₂, b₁ = b₂, κ₁ = κ₂ = 0 (a traced test, so
+        # this also works under vmap over the moduli); when it is one it is regularized like the
+        # rigid motions, so that round-off is not amplified along it by 1/μ.
+        sp = Z[6] - Q @ (Q.T @ Z[6])
+        nsp = jnp.linalg.norm(sp)
+        # (For a straight rod the spin is the rigid rotation about the axis: nothing left to add.)
+        indep = nsp > 1e-6 * jnp.linalg.norm(Z[6])
+        sp = sp / jnp.where(indep, nsp, 1.0)
+        a, b, kap = moduli.a, moduli.b, moduli.kappa
+        sym = (a[0] == a[1]) & (b[0] == b[1]) & (kap[0] == 0) & (kap[1] == 0)
+        w = (sym & indep).astype(dtype)
         sigma = jnp.mean(jnp.abs(jnp.diag(H)))
-        A = H + sigma * (Q @ Q.T) + (mu * sigma) * jnp.eye(N, dtype=dtype)
+        A = (
+            H
+            + sigma * (Q @ Q.T + w * jnp.outer(sp, sp))
+            + (mu * sigma) * jnp.eye(N, dtype=dtype)
+        )
         v = -jnp.linalg.solve(A, g)
+        # Step cap: no triad turns by more than MAX_TURN in one iteration. With monotone energy this keeps the iteration from jumping over the
+        # barrier at a relative rotation of π/2 between neighbouring triads into the spurious
+        # zero-energy states of eq. (68) (neighbours turned by π have K = 0). Newton steps near the
+        # solution are far smaller, so the cap does not slow the final quadratic convergence.
+        _, dO = split(r, v)
+        big = jnp.max(jnp.linalg.norm(dO, axis=-1)) / MAX_TURN
+        v = v / jnp.maximum(1.0, big)
         trial = perturb(r, v)
         g1, H1, E1, res1 = analyse(trial)
         floor = 1e3 * eps * jnp.abs(E) + jnp.finfo(dtype).tiny

@@ -26,7 +26,11 @@ from jaxtyping import Array, Float
 
 from .rotation import rotate_triads
 
-_ORTHO_TOL = 1e-8
+_ORTHO_TOL = 1e-8  # float64; lower precisions use 100 machine epsilons
+
+
+def _ortho_tol(dtype) -> float:
+    return max(_ORTHO_TOL, 100 * float(np.finfo(dtype).eps))
 
 
 def _is_concrete(*xs) -> bool:
@@ -52,7 +56,8 @@ class Rod(eqx.Module):
     - `closed`: static; periodic rod or open rod with free ends.
 
     **Raises:** `ValueError` when shapes disagree, `ds ≤ 0`, or a triad is not orthonormal and
-    right-handed to 1e-8 (the message names the node and the defect). The checks run on concrete
+    right-handed to 1e-8 (float64; 100 machine epsilons for lower precisions; the message names the
+    node and the defect). The checks run on concrete
     values; inside `jit`/`vmap` they are skipped. Leading batch axes (a stacked ensemble) are allowed.
     """
 
@@ -90,15 +95,16 @@ class Rod(eqx.Module):
             raise ValueError(f"Rod: ds must be a positive spacing; got {np.asarray(ds)}.")
         if not np.all(np.isfinite(np.asarray(X))):
             raise ValueError("Rod: X contains non-finite values.")
+        tol = _ortho_tol(D.dtype)
         Dn = np.asarray(D, dtype=np.float64).reshape(-1, 3, 3)
         gram = np.einsum("kij,klj->kil", Dn, Dn) - np.eye(3)
         err = np.abs(gram).max(axis=(1, 2))
-        bad = np.flatnonzero(~(err <= _ORTHO_TOL))
+        bad = np.flatnonzero(~(err <= tol))
         if bad.size:
             k = int(bad[0])
             raise ValueError(
                 f"Rod: triad at node {k % M} is not orthonormal: max |DᵢDⱼᵀ − δᵢⱼ| = {err[k]:.3e} "
-                f"(tolerance {_ORTHO_TOL:g})."
+                f"(tolerance {tol:g})."
             )
         det = np.linalg.det(Dn)
         bad = np.flatnonzero(det < 0)
@@ -157,13 +163,18 @@ class Moduli(eqx.Module):
     kappa: Float[Array, "*batch 3"]
 
     def __init__(self, a, b, kappa=(0.0, 0.0, 0.0)):
-        a, b, kappa = _float(a), _float(b), _float(kappa)
-        dtype = jnp.result_type(a, b, kappa)
-        self.a = jnp.broadcast_to(a, a.shape[:-1] + (3,) if a.ndim else (3,)).astype(dtype)
-        self.b = jnp.broadcast_to(b, b.shape[:-1] + (3,) if b.ndim else (3,)).astype(dtype)
-        self.kappa = jnp.broadcast_to(kappa, kappa.shape[:-1] + (3,) if kappa.ndim else (3,)).astype(
-            dtype
-        )
+        # Arrays passed in set the dtype; Python numbers and lists follow them.
+        typed = [v for v in (a, b, kappa) if hasattr(v, "dtype")]
+        dtype = jnp.result_type(*typed) if typed else jnp.result_type(float)
+        if not jnp.issubdtype(dtype, jnp.floating):
+            dtype = jnp.result_type(float)
+        a, b, kappa = (_float(v, dtype) for v in (a, b, kappa))
+        out = []
+        for name, v in (("a", a), ("b", b), ("kappa", kappa)):
+            if v.ndim and v.shape[-1] not in (1, 3):
+                raise ValueError(f"Moduli: {name} must have 3 components; got shape {v.shape}.")
+            out.append(jnp.broadcast_to(v, v.shape[:-1] + (3,) if v.ndim else (3,)).astype(dtype))
+        self.a, self.b, self.kappa = out
 
     def __check_init__(self):
         for name, v in (("a", self.a), ("b", self.b), ("kappa", self.kappa)):

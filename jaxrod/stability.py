@@ -97,7 +97,12 @@ def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stabilit
                 "stability: inside jit/vmap pass spin=True/False explicitly (it decides the static "
                 "number of zero modes)."
             ) from e
-    Hr, Qc, Qz, res, labels, N = _reduced_hessian(rod, moduli, bool(spin))
+    return _stability(rod, moduli, bool(spin))
+
+
+@eqx.filter_jit
+def _stability(rod: Rod, moduli: Moduli, spin: bool) -> Stability:
+    Hr, Qc, Qz, res, labels, N = _reduced_hessian(rod, moduli, spin)
     w, V = jnp.linalg.eigh(Hr)
     modes = (Qc @ V).T
     zm = ZeroModes(count=len(labels), labels=labels, residuals=res, basis=Qz.T)
@@ -136,19 +141,21 @@ class MichellThreshold(eqx.Module):
     lowest: np.ndarray
 
 
-def michell_scan(rod0: Rod, moduli: Moduli, kappa3: Float[Array, " B"], *, spin: bool, tol=1e-11):
-    """Lowest Hessian eigenvalue of the relaxed circular ring for each intrinsic twist in `kappa3`, in
-    one jitted, vmapped call. `rod0` is the starting (flat, twisted) ring; `moduli.kappa[2]` is replaced
-    by each entry of `kappa3`."""
-
-    @jax.jit
-    @jax.vmap
+@eqx.filter_jit
+def _scan(rod0: Rod, moduli: Moduli, kappa3, spin: bool, tol):
     def one(k3):
         m = eqx.tree_at(lambda mm: mm.kappa, moduli, moduli.kappa.at[2].set(k3))
         r = relax(rod0, m, tol=tol, max_steps=60)
         return lowest_eigenvalue(r, m, spin=spin)
 
-    return one(kappa3)
+    return jax.vmap(one)(kappa3)
+
+
+def michell_scan(rod0: Rod, moduli: Moduli, kappa3: Float[Array, " B"], *, spin: bool, tol=1e-11):
+    """Lowest Hessian eigenvalue of the relaxed circular ring for each intrinsic twist in `kappa3`, in
+    one jitted, vmapped call (compiled once per shape). `rod0` is the starting (flat, twisted) ring;
+    `moduli.kappa[2]` is replaced by each entry of `kappa3`. Returns `(B,)`."""
+    return _scan(rod0, moduli, jnp.asarray(kappa3), bool(spin), float(tol))
 
 
 def michell_threshold(

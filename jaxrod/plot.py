@@ -1,0 +1,220 @@
+"""Pictures of rods: the twist angle of the material frame and a 3D tube rendering.
+
+Only NumPy is imported at module level; matplotlib is imported inside the functions, and figures are
+drawn on an Agg canvas (no interactive backend is selected, global pyplot state is not touched), so
+`import jaxrod` and `import jaxrod.plot` stay light and work on headless machines.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["twist_angle", "plot_rod"]
+
+_STRIPE_WIDTH = 0.25  # angular width (rad) of the D¹ stripe on the tube
+_STRIPE_COLOR = "#ffc400"  # not in the 'twilight' colormap, so it stands out everywhere
+_CMAP = "twilight"
+
+
+def _single_rod_arrays(rod):
+    D = np.asarray(rod.D, dtype=np.float64)
+    X = np.asarray(rod.X, dtype=np.float64)
+    if D.ndim != 3:
+        raise ValueError(
+            f"expected a single rod with D of shape (M, 3, 3); got {D.shape} (index a batch first)."
+        )
+    return X, D
+
+
+def _transport(a, b, v):
+    """Apply the minimal rotation taking the unit vectors `a` onto `b` to `v` (all `(K, 3)`).
+
+    Rodrigues' formula with c = a × b and d = a·b: R v = v + c × v + c × (c × v) / (1 + d).
+    """
+    c = np.cross(a, b)
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    cv = np.cross(c, v)
+    return v + cv + np.cross(c, cv) / (1.0 + d)
+
+
+def twist_angle(rod) -> np.ndarray:
+    """The twist angle of the material director D¹ about D³ at every triad, relative to a reference
+    frame parallel-transported along the triads' D³.
+
+    The reference vector starts as u₀ = D¹₀ and is carried from triad k to triad k+1 by discrete
+    parallel transport: the minimal rotation taking D³ₖ onto D³ₖ₊₁ (rotation about D³ₖ × D³ₖ₊₁) is
+    applied to uₖ. The angle φₖ is that of D¹ₖ from uₖ, counted positive for a right-handed turn
+    about D³ₖ: D¹ₖ = cos φₖ uₖ + sin φₖ (D³ₖ × uₖ).
+
+    It is computed from the per-link increments Δφₖ = φₖ₊₁ − φₖ, each the principal angle (in
+    (−π, π]) from the transported director R D¹ₖ to D¹ₖ₊₁, and accumulated: φ₀ = 0, φₖ = Σ Δφ.
+    This equals `np.unwrap` of the wrapped angles, without the drift of transporting one vector
+    through many steps. The twist per link must therefore be below π (resolved discretization).
+
+    For a closed rod the triads are walked once in index order, 0 → M − 1; the link M − 1 → 0 is not
+    included. For a flat ring `jaxrod.ring(n, R, Tw)` the transported reference is the radial
+    direction (a planar circle has no holonomy), so φₖ = 2π Tw k/n exactly and the angle accumulated
+    over the whole loop is 2π Tw. For a non-planar closed rod the loop total differs from an integer
+    multiple of 2π by the holonomy (writhe-related) of the centerline.
+
+    **Arguments:**
+
+    - `rod`: a single `jaxrod.Rod` (closed or open) with `D` of shape `(M, 3, 3)`, `D[k, i]` the
+      director Dⁱ⁺¹ at triad k. JAX or NumPy arrays.
+
+    **Returns:**
+
+    `(M,)` NumPy float64 array of unwrapped twist angles in radians, `φ[0] = 0`.
+
+    **Raises:** `ValueError` for a batched rod, or when two consecutive D³ are antiparallel (the
+    minimal rotation is then undefined).
+    """
+    _, D = _single_rod_arrays(rod)
+    M = D.shape[0]
+    if M == 1:
+        return np.zeros(1)
+    d1, d3 = D[:, 0, :], D[:, 2, :]
+    a, b = d3[:-1], d3[1:]
+    dot = np.sum(a * b, axis=-1)
+    if np.any(dot <= -1.0 + 1e-12):
+        k = int(np.flatnonzero(dot <= -1.0 + 1e-12)[0])
+        raise ValueError(f"twist_angle: D³ at triads {k} and {k + 1} are antiparallel.")
+    w = _transport(a, b, d1[:-1])  # D¹ₖ carried to triad k+1, ⊥ D³ₖ₊₁
+    sin = np.sum(b * np.cross(w, d1[1:]), axis=-1)
+    cos = np.sum(w * d1[1:], axis=-1)
+    return np.concatenate([[0.0], np.cumsum(np.arctan2(sin, cos))])
+
+
+def _tube_grid(rod, radius, n_around):
+    """Vertices `(2M + 1, n_around + 1, 3)` of a tube around the rod and the triad index owning each
+    of the `(2M, n_around)` faces.
+
+    Rows alternate edge ends ("junctions", the centerline points) and triad points: J₀, P₀, J₁, P₁,
+    ..., P_{M−1}, J_M, where triad k's edge runs from Jₖ to Jₖ₊₁ through its point Pₖ. The circle at
+    Pₖ lies in the D¹ₖ–D²ₖ plane; at a junction the circle directions are the normalized mean of
+    the two neighbouring triads' (or the end triad's for an open rod). Both faces of triad k's edge
+    belong to triad k, which is therefore the nearest triad of every point of the face. Column 0 of
+    the faces, centred on the D¹ direction, is the narrow stripe.
+    """
+    X, D = _single_rod_arrays(rod)
+    M = D.shape[0]
+    P = np.asarray(rod.triad_points(), dtype=np.float64)
+    if rod.closed:
+        J = np.concatenate([np.roll(X, 1, axis=0), X[-1:]])  # J_k = X[k−1], J_M = X[M−1] = J_0
+    else:
+        J = X
+    w = _STRIPE_WIDTH
+    alpha = np.concatenate([[-0.5 * w], np.linspace(0.5 * w, 2 * np.pi - 0.5 * w, n_around)])
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    e = ca[None, :, None] * D[:, None, 0, :] + sa[None, :, None] * D[:, None, 1, :]  # (M, A, 3)
+    if rod.closed:
+        left, right = np.roll(e, 1, axis=0), e  # triads k−1 and k meet at J_k
+        ej = left + right
+        ej /= np.linalg.norm(ej, axis=-1, keepdims=True)
+        ej = np.concatenate([ej, ej[:1]])
+    else:
+        mid = e[:-1] + e[1:]
+        mid /= np.linalg.norm(mid, axis=-1, keepdims=True)
+        ej = np.concatenate([e[:1], mid, e[-1:]])
+    rows = np.empty((2 * M + 1, alpha.size, 3))
+    rows[0::2] = J[:, None, :] + radius * ej
+    rows[1::2] = P[:, None, :] + radius * e
+    owner = np.repeat(np.arange(M), 2)
+    return rows, owner
+
+
+def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True):
+    """Draw a rod as a 3D tube coloured by the twist angle of its material frame.
+
+    The tube is made of circles of radius `radius` in the D¹–D² plane of every triad, centred on
+    the triad points `rod.triad_points()`, joined through the centerline points between them (a
+    closed tube for a closed rod; an open rod's tube runs from its first to its last centerline
+    point). Each face is coloured by the twist angle (`twist_angle`) of its nearest triad, modulo 2π
+    on the cyclic 'twilight' colormap (seamless around a closed rod with integer twist). A thin gold
+    stripe along the D¹ direction of every triad makes the twist visible. The axes have equal scale
+    on x, y and z.
+
+    Drawing uses one `plot_surface` of 2M × 24 faces: a few hundred triads render in about a second.
+
+    **Arguments:**
+
+    - `rod`: a single `jaxrod.Rod`, closed or open.
+    - `path`: if given, the figure is saved there as PNG (dpi 120).
+    - `radius`: tube radius; default 0.04 × the rod's extent (the largest side of the bounding box
+      of its centerline points).
+    - `ax`: an existing 3D axes (`projection="3d"`) to draw into; default: a new figure on an Agg
+      canvas.
+    - `title`: axes title.
+    - `colorbar`: add a colorbar labelled "twist angle of D¹ (rad)".
+
+    **Returns:**
+
+    The `matplotlib.figure.Figure`.
+    """
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize, to_rgba
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    X, _ = _single_rod_arrays(rod)
+    extent = float(np.max(np.ptp(X, axis=0)))
+    if radius is None:
+        radius = 0.04 * extent if extent > 0 else 0.5 * float(np.asarray(rod.ds))
+    radius = float(radius)
+    if not radius > 0:
+        raise ValueError(f"plot_rod: radius must be positive; got {radius!r}.")
+
+    rows, owner = _tube_grid(rod, radius, n_around=24)
+    phi = twist_angle(rod)
+    cmap = colormaps[_CMAP]
+    norm = Normalize(0.0, 2 * np.pi)
+    face = cmap(norm(np.mod(phi, 2 * np.pi)))[owner]  # (2M, 4)
+    fc = np.empty(rows.shape[:2] + (4,))
+    fc[:-1, :] = face[:, None, :]
+    fc[-1, :] = face[-1]
+    fc[:, 0] = to_rgba(_STRIPE_COLOR)  # the D¹ stripe: face column 0
+
+    if ax is None:
+        fig = Figure(figsize=(7.5, 6.0))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot(projection="3d")
+    else:
+        fig = ax.figure
+    ax.plot_surface(
+        rows[..., 0],
+        rows[..., 1],
+        rows[..., 2],
+        facecolors=fc,
+        rstride=1,
+        cstride=1,
+        linewidth=0,
+        antialiased=False,
+        shade=True,
+    )
+
+    # Equal scale: box aspect proportional to the axis ranges; flat directions get a minimum range.
+    lo, hi = rows.reshape(-1, 3).min(0), rows.reshape(-1, 3).max(0)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    half = np.maximum(half, 0.2 * half.max())
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
+    ax.set_zlim(centre[2] - half[2], centre[2] + half[2])
+    ax.set_box_aspect(tuple(half))
+    for axis, h in zip((ax.xaxis, ax.yaxis, ax.zaxis), half):
+        axis.set_major_locator(MaxNLocator(nbins=max(2, round(6 * h / half.max()))))
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    if title is not None:
+        ax.set_title(title)
+    if colorbar:
+        sm = ScalarMappable(norm=norm, cmap=cmap)
+        cb = fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.12)
+        cb.set_ticks([0, np.pi / 2, np.pi, 3 * np.pi / 2, 2 * np.pi])
+        cb.set_ticklabels(["0", "π/2", "π", "3π/2", "2π"])
+        cb.set_label("twist angle of D¹ (rad)")
+    if path is not None:
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+    return fig
