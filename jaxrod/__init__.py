@@ -12,6 +12,13 @@ from .energy import energy as energy
 from .energy import shear_strains as shear_strains
 from .energy import strain_energy as strain_energy
 from .energy import strains as strains
+from .linear_stability import MichellThreshold as MichellThreshold
+from .linear_stability import Stability as Stability
+from .linear_stability import ZeroModes as ZeroModes
+from .linear_stability import fourier_mode as fourier_mode
+from .linear_stability import michell_scan as michell_scan
+from .linear_stability import michell_threshold as michell_threshold
+from .linear_stability import stability as stability
 from .loads import energy_gradient as energy_gradient
 from .loads import internal_loads as internal_loads
 from .loads import link_frames as link_frames
@@ -25,10 +32,6 @@ from .rod import ring as ring
 from .rod import straight as straight
 from .rotation import expmap as expmap
 from .rotation import rotate_triads as rotate_triads
-from .stability import Stability as Stability
-from .stability import ZeroModes as ZeroModes
-from .stability import michell_threshold as michell_threshold
-from .stability import stability as stability
 
 try:
     __version__ = version("jaxrod")

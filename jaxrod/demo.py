@@ -6,9 +6,9 @@ Run as `python -m jaxrod.demo --out demo` (`--help` for the options). It prints 
 discrete equilibrium against `jaxrod.analytic.twisted_ring`, the Newton steps and residual of
 `jaxrod.relax`, the Michell threshold of the discrete ring (`jaxrod.michell_threshold`) against
 `jaxrod.analytic.michell_twist`, and writes `OUT/ring.png` (`jaxrod.plot.plot_rod`) and
-`OUT/summary.json` (every printed number). The defaults (n = 100, twist = 2, the moduli of the
-paper's example 4) take about a minute on 2 CPU cores, most of it XLA compilation and the eight
-vmapped relaxations + eigenvalue problems per round of the threshold scan.
+`OUT/summary.json` (every printed number). The defaults (n = 100, twist = 2, the moduli of IBAMR's
+twisted-ring example ex4) take about a minute on 2 CPU cores, most of it XLA compilation and the
+eight vmapped relaxations + eigenvalue problems per round of the threshold scan.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import jaxrod  # noqa: E402
 from jaxrod import analytic  # noqa: E402
 from jaxrod.plot import plot_rod  # noqa: E402
 
-# The moduli of the paper's example 4 (Lim et al. 2008): R, a₁ = a₂, a₃, b₁ = b₂ = b₃.
+# The moduli of IBAMR's twisted-ring example ex4: R, a₁ = a₂, a₃, b₁ = b₂ = b₃.
 EX4 = {"R": 2.5, "a": 0.3, "a3": 0.2, "b": 54.0}
 
 
@@ -108,19 +108,20 @@ def main(argv: list[str] | None = None) -> dict:
 
     # ---- Michell threshold -----------------------------------------------------------------------
     t0 = time.perf_counter()
-    thr = jaxrod.michell_threshold(n_thr, R, a, a3, b, twist=3)
+    thr = jaxrod.michell_threshold(n_thr, R, a, a3, b)
     timings["threshold_s"] = time.perf_counter() - t0
     michell2 = analytic.michell_twist(a, a3, 2)
     threshold = {
         "n": n_thr,
-        "twist": 3,
+        "twist": 0,
+        "note": "excess twist carried by the intrinsic twist kappa3 (triads untwisted)",
         "excess_twist": thr.excess_twist,
         "mode": thr.mode,
         "michell_twist_mode2": michell2,
         "rel_diff": _rel(thr.excess_twist, michell2),
     }
     print(
-        f"Michell threshold of the discrete ring (n = {n_thr}, twist = 3)  "
+        f"Michell threshold of the discrete ring (n = {n_thr}; excess twist through κ₃)  "
         f"[{timings['threshold_s']:.1f} s]"
     )
     print(f"  excess twist at threshold    {thr.excess_twist:.6f} turns")

@@ -85,6 +85,13 @@ def twist_angle(rod) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.arctan2(sin, cos))])
 
 
+def _unit_mean(u, v):
+    """Normalized u + v, falling back to v where u ≈ −v (a half turn between neighbours)."""
+    m = u + v
+    nm = np.linalg.norm(m, axis=-1, keepdims=True)
+    return np.where(nm > 1e-8, m / np.where(nm > 1e-8, nm, 1.0), v)
+
+
 def _tube_grid(rod, radius, n_around):
     """Vertices `(2M + 1, n_around + 1, 3)` of a tube around the rod and the triad index owning each
     of the `(2M, n_around)` faces.
@@ -109,13 +116,10 @@ def _tube_grid(rod, radius, n_around):
     e = ca[None, :, None] * D[:, None, 0, :] + sa[None, :, None] * D[:, None, 1, :]  # (M, A, 3)
     if rod.closed:
         left, right = np.roll(e, 1, axis=0), e  # triads k−1 and k meet at J_k
-        ej = left + right
-        ej /= np.linalg.norm(ej, axis=-1, keepdims=True)
+        ej = _unit_mean(left, right)
         ej = np.concatenate([ej, ej[:1]])
     else:
-        mid = e[:-1] + e[1:]
-        mid /= np.linalg.norm(mid, axis=-1, keepdims=True)
-        ej = np.concatenate([e[:1], mid, e[-1:]])
+        ej = np.concatenate([e[:1], _unit_mean(e[:-1], e[1:]), e[-1:]])
     rows = np.empty((2 * M + 1, alpha.size, 3))
     rows[0::2] = J[:, None, :] + radius * ej
     rows[1::2] = P[:, None, :] + radius * e

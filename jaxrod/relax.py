@@ -11,7 +11,6 @@ from .energy import energy
 from .rod import Moduli, Rod
 from .tangent import gradient_and_hessian, perturb, split, symmetry_generators
 
-
 MAX_TURN = 0.25  # radians per iteration, per triad
 
 
@@ -115,16 +114,13 @@ def _relax(rod: Rod, moduli: Moduli, tol: float, max_steps: int, throw: bool, fu
         sym = (a[0] == a[1]) & (b[0] == b[1]) & (kap[0] == 0) & (kap[1] == 0)
         w = (sym & indep).astype(dtype)
         sigma = jnp.mean(jnp.abs(jnp.diag(H)))
-        A = (
-            H
-            + sigma * (Q @ Q.T + w * jnp.outer(sp, sp))
-            + (mu * sigma) * jnp.eye(N, dtype=dtype)
-        )
+        A = H + sigma * (Q @ Q.T + w * jnp.outer(sp, sp)) + (mu * sigma) * jnp.eye(N, dtype=dtype)
         v = -jnp.linalg.solve(A, g)
-        # Step cap: no triad turns by more than MAX_TURN in one iteration. With monotone energy this keeps the iteration from jumping over the
-        # barrier at a relative rotation of π/2 between neighbouring triads into the spurious
-        # zero-energy states of eq. (68) (neighbours turned by π have K = 0). Newton steps near the
-        # solution are far smaller, so the cap does not slow the final quadratic convergence.
+        # Step cap: no triad turns by more than MAX_TURN in one iteration. With monotone energy this
+        # keeps the iteration from jumping over the barrier at a relative rotation of π/2 between
+        # neighbouring triads into the spurious zero-energy states of eq. (68) (neighbours turned by
+        # π have K = 0). Newton steps near the solution are far smaller, so the cap does not slow the
+        # final quadratic convergence.
         _, dO = split(r, v)
         big = jnp.max(jnp.linalg.norm(dO, axis=-1)) / MAX_TURN
         v = v / jnp.maximum(1.0, big)

@@ -280,7 +280,8 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
 def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
     """An open straight rod along +z with `n` triads, Δs = length/n.
 
-    Points X[j] = (0, 0, jΔs), j = 0..n, so the rod spans z ∈ [0, length]; triads at z = (k + ½)Δs with D³ = e_z and D¹ = (cos ψ_k, sin ψ_k, 0), ψ_k = 2π·twist·(k + ½)/n
+    Points X[j] = (0, 0, jΔs), j = 0..n, so the rod spans z ∈ [0, length]; triads at z = (k + ½)Δs
+    with D³ = e_z and D¹ = (cos ψ_k, sin ψ_k, 0), ψ_k = 2π·twist·(k + ½)/n
     (`twist` turns over the length, any real number for an open rod).
     """
     n = _check_int("straight: n", n, 1)

@@ -66,9 +66,7 @@ def test_part1_closed_forms():
     assert float(ring.F) == pytest.approx(a3 * Tw / R**2, rel=1e-15)
     s = jnp.asarray(0.37)
     psi = Tw * s / R
-    np.testing.assert_allclose(
-        ring.K_triad(s), [-np.sin(psi) / R, -np.cos(psi) / R, Tw / R], atol=ROUNDOFF
-    )
+    np.testing.assert_allclose(ring.K_triad(s), [-np.sin(psi) / R, -np.cos(psi) / R, Tw / R], atol=ROUNDOFF)
     # The force points along the ring's axis e_z.
     np.testing.assert_allclose(ring.F_lab(s), [0, 0, a3 * Tw / R**2], atol=ROUNDOFF)
 

@@ -12,7 +12,7 @@ from jaxtyping import Array, Float
 from . import analytic
 from .relax import relax
 from .rod import Moduli, Rod, ring
-from .tangent import gradient_and_hessian, has_spin_symmetry, split, symmetry_generators
+from .tangent import gradient_and_hessian, has_spin_symmetry, symmetry_generators
 
 
 class ZeroModes(eqx.Module):
@@ -165,7 +165,7 @@ def michell_threshold(
     a3: float,
     b: float,
     *,
-    twist: int = 3,
+    twist: int = 0,
     batch: int = 8,
     rounds: int = 3,
     width: float = 0.15,
@@ -173,15 +173,19 @@ def michell_threshold(
     """Michell threshold of the discrete unconstrained ring (n triads, a₁ = a₂ = a, b₁ = b₂ = b₃ = b).
 
     The excess twist Tw − κ₃R is varied through the intrinsic twist κ₃ at the integer `twist` (the
-    energy depends on K₃ − κ₃ only, eq. 70 generalized). For each value the circular equilibrium is found
+    energy depends on K₃ − κ₃ only, eq. 70 generalized). The default `twist=0` keeps the triads
+    untwisted (K₃ ≈ 0) and puts the whole excess into κ₃, which keeps the per-link twist K₃Δs small:
+    with `twist=3` and n ≤ 40 the O(Δs²) error is large and a spurious grid-scale twisting instability
+    appears. For each value the circular equilibrium is found
     by `relax` from the flat ring and the lowest eigenvalue of the reduced Hessian is computed, a batch
     of `batch` values per jitted, vmapped call (`michell_scan`). The first batch spans ±`width` (relative)
-    around `analytic.michell_twist(a, a3, 2)`; each further round rescans the bracket of the sign change,
+    around `analytic.michell_twist(a, a3, 2)` (moved down or up until it holds the first stable → unstable
+    crossing); each further round rescans the bracket of the sign change,
     and the threshold is the root of the linear interpolant in the final bracket.
 
     **Returns:** a `MichellThreshold`.
 
-    **Raises:** `RuntimeError` if no sign change is found in the first scan.
+    **Raises:** `RuntimeError` if no sign change is found after moving the window 8 times.
     """
     moduli = Moduli(a=(a, a, a3), b=b)
     rod0 = ring(n, radius, twist)
@@ -189,16 +193,27 @@ def michell_threshold(
     target = analytic.michell_twist(a, a3, 2)
     lo, hi = target * (1 - width), target * (1 + width)
     to_k3 = lambda ex: (twist - ex) / radius
-    for _ in range(rounds):
+    scan = lambda ex: np.asarray(michell_scan(rod0, moduli, jnp.asarray(to_k3(ex)), spin=spin))
+    # Bracket the first stable -> unstable crossing, moving the window if it lies outside.
+    for _ in range(8):
         ex = np.linspace(lo, hi, batch)
-        lam = np.asarray(michell_scan(rod0, moduli, jnp.asarray(to_k3(ex)), spin=spin))
-        neg = np.flatnonzero(lam < 0)
-        if neg.size == 0 or neg[0] == 0:
-            raise RuntimeError(
-                f"michell_threshold: no stable→unstable crossing in excess twist [{lo:.4g}, {hi:.4g}] "
-                f"(lowest eigenvalues {lam}); increase width."
-            )
-        i = int(neg[0])
+        lam = scan(ex)
+        if lam[0] < 0:
+            lo, hi = lo - (hi - lo), lo
+        elif np.all(lam >= 0):
+            lo, hi = hi, hi + (hi - lo)
+        else:
+            break
+    else:
+        raise RuntimeError(
+            f"michell_threshold: no stable→unstable crossing found near excess twist {target:.4g} "
+            f"(last window [{lo:.4g}, {hi:.4g}], lowest eigenvalues {lam})."
+        )
+    for r in range(rounds):
+        if r:
+            ex = np.linspace(lo, hi, batch)
+            lam = scan(ex)
+        i = int(np.flatnonzero(lam < 0)[0])
         lo, hi = ex[i - 1], ex[i]
         lam_lo, lam_hi = lam[i - 1], lam[i]
     thr = lo + (hi - lo) * lam_lo / (lam_lo - lam_hi)
