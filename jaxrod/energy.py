@@ -68,10 +68,20 @@ def strain_energy(K, Gamma, moduli: Moduli, ds) -> Float[Array, ""]:
     return (bend + shear) * ds
 
 
+def _require_single(rod: Rod, name: str):
+    if rod.X.ndim != 2:
+        raise ValueError(
+            f"{name}: takes a single rod (X of shape (M, 3)); got X of shape {rod.X.shape}. "
+            "For a batch of rods use jax.vmap."
+        )
+
+
 def energy(rod: Rod, moduli: Moduli) -> Float[Array, ""]:
     """Elastic energy of eq. (70) (with intrinsic curvature κ) of a single rod; a scalar.
 
-    See the module docstring for exactly which terms appear for closed and open rods.
+    See the module docstring for exactly which terms appear for closed and open rods. For a batch of
+    rods (leading axes) use `jax.vmap(energy)`; a batched rod here is a `ValueError`.
     """
+    _require_single(rod, "energy")
     K, Gamma = strains(rod)
     return strain_energy(K, Gamma, moduli, rod.ds)

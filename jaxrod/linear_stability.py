@@ -169,6 +169,7 @@ def michell_threshold(
     batch: int = 8,
     rounds: int = 3,
     width: float = 0.15,
+    center: float | None = None,
 ) -> MichellThreshold:
     """Michell threshold of the discrete unconstrained ring (n triads, a₁ = a₂ = a, b₁ = b₂ = b₃ = b).
 
@@ -179,7 +180,7 @@ def michell_threshold(
     appears. For each value the circular equilibrium is found
     by `relax` from the flat ring and the lowest eigenvalue of the reduced Hessian is computed, a batch
     of `batch` values per jitted, vmapped call (`michell_scan`). The first batch spans ±`width` (relative)
-    around `analytic.michell_twist(a, a3, 2)` (moved down or up until it holds the first stable → unstable
+    around `center` (default `analytic.michell_twist(a, a3, 2)`) (moved down or up until it holds the first stable → unstable
     crossing); each further round rescans the bracket of the sign change,
     and the threshold is the root of the linear interpolant in the final bracket.
 
@@ -190,7 +191,7 @@ def michell_threshold(
     moduli = Moduli(a=(a, a, a3), b=b)
     rod0 = ring(n, radius, twist)
     spin = has_spin_symmetry(moduli)
-    target = analytic.michell_twist(a, a3, 2)
+    target = analytic.michell_twist(a, a3, 2) if center is None else float(center)
     lo, hi = target * (1 - width), target * (1 + width)
     to_k3 = lambda ex: (twist - ex) / radius
     scan = lambda ex: np.asarray(michell_scan(rod0, moduli, jnp.asarray(to_k3(ex)), spin=spin))

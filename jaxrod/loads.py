@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .energy import energy, link_curvatures, strain_energy, strains
+from .energy import _require_single, energy, link_curvatures, strain_energy, strains
 from .rod import Moduli, Rod
 
 
@@ -24,11 +24,18 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     δE = Σᵢ ∂E/∂Dⁱ · (δΩ × Dⁱ) = δΩ · Σᵢ Dⁱ × ∂E/∂Dⁱ. Shapes: like `rod.X` and `(M, 3)`.
     """
 
+    _require_single(rod, "energy_gradient")
+
     def E(X, D):
         return energy(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)), moduli)
 
     gX, gD = jax.grad(E, argnums=(0, 1))(rod.X, rod.D)
-    gO = jnp.sum(jnp.cross(rod.D, gD), axis=-2)
+    # Σᵢ Dⁱ × Gⁱ is the axial vector of Aᵀ − A with A = Σᵢ Dⁱ ⊗ Gⁱ; one batched contraction is
+    # cheaper on CPU than three cross products (scripts/bench_rod_loads.py).
+    A = jnp.einsum("...ib,...ic->...bc", rod.D, gD)
+    gO = jnp.stack(
+        [A[..., 1, 2] - A[..., 2, 1], A[..., 2, 0] - A[..., 0, 2], A[..., 0, 1] - A[..., 1, 0]], -1
+    )
     return gX, gO
 
 
@@ -74,6 +81,7 @@ def internal_loads(rod: Rod, moduli: Moduli):
     **Returns:** `F` (M, 3) and `N` (links, 3) in the lab frame: M links for a closed rod, M − 1 for an
     open rod (link k+½ joins triads k and k+1).
     """
+    _require_single(rod, "internal_loads")
     K, Gamma = strains(rod)
     gK, gG = jax.grad(strain_energy, argnums=(0, 1))(K, Gamma, moduli, rod.ds)
     inv = 1.0 / rod.ds[..., None, None]
