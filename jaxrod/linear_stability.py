@@ -177,11 +177,11 @@ def michell_threshold(
     energy depends on K₃ − κ₃ only, eq. 70 generalized). The default `twist=0` keeps the triads
     untwisted (K₃ ≈ 0) and puts the whole excess into κ₃, which keeps the per-link twist K₃Δs small:
     with `twist=3` and n ≤ 40 the O(Δs²) error is large and a spurious grid-scale twisting instability
-    appears. For each value the circular equilibrium is found
-    by `relax` from the flat ring and the lowest eigenvalue of the reduced Hessian is computed, a batch
-    of `batch` values per jitted, vmapped call (`michell_scan`). The first batch spans ±`width` (relative)
-    around `center` (default `analytic.michell_twist(a, a3, 2)`) (moved down or up until it holds the first stable → unstable
-    crossing); each further round rescans the bracket of the sign change,
+    appears. For each value the circular equilibrium is found by `relax` from the flat ring and the
+    lowest eigenvalue of the reduced Hessian is computed, a batch of `batch` values per jitted,
+    vmapped call (`michell_scan`). The first batch spans ±`width` (relative) around `center` (default
+    `analytic.michell_twist(a, a3, 2)`), moved down or up until it holds the first stable → unstable
+    crossing; each further round rescans the bracket of the sign change,
     and the threshold is the root of the linear interpolant in the final bracket.
 
     **Returns:** a `MichellThreshold`.
