@@ -26,29 +26,75 @@ from jaxtyping import Array, Float
 
 from .rod import Moduli, Rod
 
+# The strains and the law are written on *component rows*: a triad is a list of three directors,
+# each a list of three component arrays (`rows(D)[i][c] = D[..., i, c]`), and a vector is a list of
+# three component arrays. This is the same arithmetic as with (..., 3, 3) arrays, but its reverse-mode
+# derivative is elementwise on (nodes,) arrays, which XLA fuses into a few loops; with einsums on
+# (M, 3, 3) arrays the gradient was 1.5-2.5x slower on CPU (scripts/bench_rod_loads.py).
+
+
+def rows(D):
+    """`(..., 3, 3)` triads → rows `[[D[..., i, c] for c] for i]`."""
+    return [[D[..., i, c] for c in range(3)] for i in range(3)]
+
+
+def vec_rows(v):
+    """`(..., 3)` vectors → rows `[v[..., c] for c]`."""
+    return [v[..., c] for c in range(3)]
+
+
+def _dot(u, v):
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def curvature_rows(d0, d1, ds):
+    """Eq. (68) on rows: Kᵢ = (Dʲ(k+1)·Dᵏ(k) − Dʲ(k)·Dᵏ(k+1)) / (2Δs), (i, j, k) cyclic."""
+    out = []
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        out.append((_dot(d1[j], d0[k]) - _dot(d0[j], d1[k])) / (2.0 * ds))
+    return out
+
+
+def shear_rows(d, e, ds):
+    """Γᵢ = Dⁱ·e/Δs on rows (the shear/stretch strains of eq. 70)."""
+    return [_dot(d[i], e) / ds for i in range(3)]
+
+
+def law(K, Gamma, moduli: Moduli, ds):
+    """The elastic law on rows: ½ Σᵢ aᵢ Σ(Kᵢ − κᵢ)² Δs + ½ Σᵢ bᵢ Σ(Γᵢ − δ₃ᵢ)² Δs (eq. 70, with κ)."""
+    a, b, kap = moduli.a, moduli.b, moduli.kappa
+    bend = sum(a[i] * jnp.sum((K[i] - kap[i]) ** 2) for i in range(3))
+    shear = sum(b[i] * jnp.sum((Gamma[i] - (1.0 if i == 2 else 0.0)) ** 2) for i in range(3))
+    return 0.5 * ds * (bend + shear)
+
+
+def local_energy(d0, d1, d, e, moduli: Moduli, ds):
+    """E as a function of its local inputs (rows): the link triads `d0 = D(k)`, `d1 = D(k+1)`, the
+    triads `d` and their edges `e` (`Rod.link_triads`, `Rod.D`, `Rod.edges`)."""
+    return law(curvature_rows(d0, d1, ds), shear_rows(d, e, ds), moduli, ds)
+
+
+def local_inputs(rod: Rod):
+    """`(D(k), D(k+1), D, e)`: the arrays the energy of `rod` is a function of, before rows."""
+    D0, D1 = rod.link_triads()
+    return D0, D1, rod.D, rod.edges()
+
 
 def link_curvatures(D0, D1, ds) -> Float[Array, "... 3"]:
-    """Kᵢ of eq. (68) for the links from triads `D0 = D(k)` to `D1 = D(k+1)` (both `(..., 3, 3)`).
-
-    With P = D(k) D(k+1)ᵀ (so P[i, j] = Dⁱ(k)·Dʲ(k+1)), K = axial((P − Pᵀ)/2)/Δs:
-    K₁ = (P₃₂ − P₂₃)/(2Δs), K₂ = (P₁₃ − P₃₁)/(2Δs), K₃ = (P₂₁ − P₁₂)/(2Δs).
-    """
-    P = jnp.einsum("...ia,...ja->...ij", D0, D1)
-    ax = jnp.stack(
-        [P[..., 2, 1] - P[..., 1, 2], P[..., 0, 2] - P[..., 2, 0], P[..., 1, 0] - P[..., 0, 1]], -1
-    )
-    return ax / (2.0 * ds)
+    """Kᵢ of eq. (68) for the links from triads `D0 = D(k)` to `D1 = D(k+1)` (both `(..., 3, 3)`)."""
+    return jnp.stack(curvature_rows(rows(D0), rows(D1), ds), -1)
 
 
 def curvatures(rod: Rod) -> Float[Array, "links 3"]:
     """Discrete curvatures Kᵢ(s + Δs/2) of eq. (68) on the links (`Rod.link_triads`): `(links, 3)`."""
     D0, D1 = rod.link_triads()
-    return link_curvatures(D0, D1, rod.ds[..., None, None])
+    return link_curvatures(D0, D1, rod.ds[..., None])
 
 
 def shear_strains(rod: Rod) -> Float[Array, "M 3"]:
     """Γᵢ = Dⁱ(s)·(X⁰(s + Δs/2) − X⁰(s − Δs/2))/Δs at the triads (Γ = (0, 0, 1) is unstrained)."""
-    return jnp.einsum("...kij,...kj->...ki", rod.D, rod.edges()) / rod.ds[..., None, None]
+    return jnp.stack(shear_rows(rows(rod.D), vec_rows(rod.edges()), rod.ds[..., None]), -1)
 
 
 def strains(rod: Rod):
@@ -62,10 +108,7 @@ def strain_energy(K, Gamma, moduli: Moduli, ds) -> Float[Array, ""]:
     `K`: `(links, 3)`, `Gamma`: `(M, 3)`. Its partial derivatives give the internal moment and force
     components, Nᵢ = ∂E/∂Kᵢ / Δs = aᵢ(Kᵢ − κᵢ) and Fᵢ = ∂E/∂Γᵢ / Δs = bᵢ(Γᵢ − δ₃ᵢ) (eqs. 74–75).
     """
-    e3 = jnp.zeros(3, Gamma.dtype).at[2].set(1.0)
-    bend = 0.5 * jnp.sum(moduli.a * (K - moduli.kappa) ** 2)
-    shear = 0.5 * jnp.sum(moduli.b * (Gamma - e3) ** 2)
-    return (bend + shear) * ds
+    return law(vec_rows(K), vec_rows(Gamma), moduli, ds)
 
 
 def _require_single(rod: Rod, name: str):
@@ -83,5 +126,5 @@ def energy(rod: Rod, moduli: Moduli) -> Float[Array, ""]:
     rods (leading axes) use `jax.vmap(energy)`; a batched rod here is a `ValueError`.
     """
     _require_single(rod, "energy")
-    K, Gamma = strains(rod)
-    return strain_energy(K, Gamma, moduli, rod.ds)
+    D0, D1, D, e = local_inputs(rod)
+    return local_energy(rows(D0), rows(D1), rows(D), vec_rows(e), moduli, rod.ds)

@@ -13,7 +13,16 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .energy import _require_single, energy, link_curvatures, strain_energy, strains
+from .energy import (
+    _require_single,
+    link_curvatures,
+    local_energy,
+    local_inputs,
+    rows,
+    strain_energy,
+    strains,
+    vec_rows,
+)
 from .rod import Moduli, Rod
 
 
@@ -22,21 +31,42 @@ def energy_gradient(rod: Rod, moduli: Moduli):
 
     The second entry is the torque conjugate to a rotation of the triads, δDⁱ = δΩ × Dⁱ (eq. 37):
     δE = Σᵢ ∂E/∂Dⁱ · (δΩ × Dⁱ) = δΩ · Σᵢ Dⁱ × ∂E/∂Dⁱ. Shapes: like `rod.X` and `(M, 3)`.
-    """
 
+    Reverse-mode AD in two parts, both automatic: `jax.grad` of `jaxrod.energy.local_energy` with
+    respect to its local inputs (link triads, triads, edges), then `jax.vjp` of the gather
+    `jaxrod.energy.local_inputs` (the rolls or slices of `Rod.link_triads` and `Rod.edges`) carries
+    them back to X and D. This is the chain rule of `jax.grad(energy)`, split so that the first part
+    is elementwise on (nodes,) arrays.
+    """
     _require_single(rod, "energy_gradient")
 
-    def E(X, D):
-        return energy(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)), moduli)
+    def gather(X, D):
+        return local_inputs(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)))
 
-    gX, gD = jax.grad(E, argnums=(0, 1))(rod.X, rod.D)
-    # Σᵢ Dⁱ × Gⁱ is the axial vector of Aᵀ − A with A = Σᵢ Dⁱ ⊗ Gⁱ; one batched contraction is
-    # cheaper on CPU than three cross products (scripts/bench_rod_loads.py).
-    A = jnp.einsum("...ib,...ic->...bc", rod.D, gD)
-    gO = jnp.stack(
-        [A[..., 1, 2] - A[..., 2, 1], A[..., 2, 0] - A[..., 0, 2], A[..., 0, 1] - A[..., 1, 0]], -1
-    )
-    return gX, gO
+    (D0, D1, D, e), pull = jax.vjp(gather, rod.X, rod.D)
+    d = rows(D)
+    stack = lambda g: jnp.stack([jnp.stack(r, -1) for r in g], -2)
+    if rod.closed:
+        # D(k) of link k+½ is the triad k itself: one input, so its two contributions are summed
+        # inside the fused backward pass.
+        def E(d, d1, e):
+            return local_energy(d, d1, d, e, moduli, rod.ds)
+
+        gd, g1, ge = jax.grad(E, argnums=(0, 1, 2))(d, rows(D1), vec_rows(e))
+        g0 = jnp.zeros_like(D0)
+    else:
+        g0, g1, gd, ge = jax.grad(local_energy, argnums=(0, 1, 2, 3))(
+            rows(D0), rows(D1), d, vec_rows(e), moduli, rod.ds
+        )
+        g0 = stack(g0)
+    gX, gD = pull((g0, stack(g1), stack(gd), jnp.stack(ge, -1)))
+    # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
+    gr = rows(gD)
+    gO = [
+        sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
+        for q in range(3)
+    ]
+    return gX, jnp.stack(gO, -1)
 
 
 def rod_loads(rod: Rod, moduli: Moduli):

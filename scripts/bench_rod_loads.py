@@ -12,7 +12,10 @@ rotated triads) at M = 200, 2 000, 20 000 triads, in one run:
 Prints a table with the ratio autodiff / hand and writes `scripts/results/bench_rod_loads.json`
 (with the machine: processor, number of CPUs, jax version, device). Target: ratio ≤ 1.25 at every M.
 
-Usage: `python scripts/bench_rod_loads.py [--sizes 200 2000 20000] [--repeats 11] [--out PATH]`.
+Usage: `python scripts/bench_rod_loads.py [--sizes 200 2000 20000] [--repeats 11] [--processes 5]
+[--out PATH]`. By default the measurement is repeated in 5 fresh processes and the verdict uses the
+median ratio over them: at M = 2000 the ratio varied from 1.06 to 1.41 between processes (thread
+scheduling of XLA's CPU runtime on 2 cores) while the repeats within one process agree closely.
 """
 
 from __future__ import annotations
@@ -161,9 +164,18 @@ def main(argv=None):
     p.add_argument("--sizes", type=int, nargs="+", default=[200, 2000, 20000])
     p.add_argument("--repeats", type=int, default=11)
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_rod_loads.json")
+    p.add_argument(
+        "--processes",
+        type=int,
+        default=5,
+        help="independent runs in fresh processes (default 5); the verdict uses the median ratio "
+        "over them, since the ratio at M = 2000 varies more between processes than within one",
+    )
     args = p.parse_args(argv)
     if args.repeats < 7:
         p.error("--repeats must be ≥ 7")
+    if args.processes > 1:
+        return _many_processes(args)
 
     info = machine_info()
     print(
@@ -206,6 +218,46 @@ def main(argv=None):
         "machine": info,
         "results": rows,
     }
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
+    return 0
+
+
+def _many_processes(args):
+    """Run this script `args.processes` times in fresh processes and aggregate their JSON."""
+    import subprocess
+    import tempfile
+
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.processes):
+            out = Path(tmp) / f"run{i}.json"
+            cmd = [sys.executable, __file__, "--processes", "1", "--repeats", str(args.repeats)]
+            cmd += ["--out", str(out), "--sizes", *map(str, args.sizes)]
+            print(f"--- process {i + 1}/{args.processes}", flush=True)
+            subprocess.run(cmd, check=True)
+            runs.append(json.loads(out.read_text()))
+    print(f"\n# AD/hand over {args.processes} processes (median [min, max]):")
+    summary = []
+    for j, M in enumerate(args.sizes):
+        ratios = [r["results"][j]["ratio_autodiff_over_hand"] for r in runs]
+        med = statistics.median(ratios)
+        summary.append({"M": M, "ratios": ratios, "median_ratio": med})
+        print(f"{M:>6}: {med:.3f} [{min(ratios):.3f}, {max(ratios):.3f}]")
+    missed = [row["M"] for row in summary if row["median_ratio"] > TARGET]
+    verdict = "met at every M" if not missed else f"NOT met at M = {', '.join(map(str, missed))}"
+    print(f"target median autodiff/hand ≤ {TARGET}: {verdict}")
+    result = {
+        "benchmark": runs[0]["benchmark"],
+        "processes": args.processes,
+        "target_ratio": TARGET,
+        "target_met": not missed,
+        "target_missed_at_M": missed,
+        "summary": summary,
+        "machine": runs[0]["machine"],
+        "runs": runs,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
     return 0
