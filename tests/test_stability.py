@@ -98,3 +98,12 @@ def test_michell_threshold_approaches_analytic_as_n_and_b_grow():
     assert 3.5 < ratio < 4.5, ratio
     # The two limits together: n = 48, b = 5400 is within 2% of sqrt(3) a/a3 (measured: 1.7%).
     assert abs(err[48, 5400.0]) < 0.02 * exact
+
+
+@pytest.mark.slow
+def test_michell_threshold_self_convergence_is_second_order():
+    # Long study (CI runs it when time allows): successive differences of the discrete threshold at
+    # n = 50, 100, 200 fall by 4 (measured order 2.02 in scripts/michell_threshold.py); [1.8, 2.2].
+    t = [jaxrod.michell_threshold(n, R, A, A3, B, rounds=3).excess_twist for n in (50, 100, 200)]
+    order = np.log2((t[0] - t[1]) / (t[1] - t[2]))
+    assert 1.8 <= order <= 2.2, (t, order)
