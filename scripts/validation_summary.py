@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 import jaxrod  # noqa: E402
 from jaxrod import analytic  # noqa: E402
-from tests.helpers import hand_rod_loads, random_moduli, random_rod  # noqa: E402
+from tests.helpers import hand_rod_loads, helix_problem, random_moduli, random_rod  # noqa: E402
 
 R, A, A3, B = 2.5, 0.3, 0.2, 54.0
 
@@ -65,14 +65,7 @@ def rings():
 
 
 def helix():
-    r, p, turns = 1.0, 1.5, 1.5
-    c = p / (2 * np.pi)
-    w = np.hypot(r, c)
-    kap, tau = analytic.helix_curvatures(r, p)
-    L = 2 * np.pi * w * turns
-    moduli = jaxrod.Moduli(a=1.0, b=100.0, kappa=(0.0, kap, tau))
-    phi = L / w
-    chord = float(np.hypot(2 * r * np.sin(phi / 2), c * phi))
+    L, moduli, chord = helix_problem()
     ns, errs = [40, 80, 160], []
     for n in ns:
         rod = jaxrod.relax(jaxrod.straight(n, L), moduli, max_steps=200)

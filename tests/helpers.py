@@ -193,3 +193,17 @@ def hand_rod_loads(rod, moduli):
         dN = Np[:, 1:] - Np[:, :-1]
     n = -dN / ds - _cross(e, F) / ds
     return f.T, n.T
+
+
+def helix_problem(radius: float = 1.0, pitch: float = 1.5, turns: float = 1.5):
+    """A straight open rod's relaxation target: `(L, moduli, chord)` for a rod of length L with
+    intrinsic curvatures (0, κ, τ) of the helix (radius, pitch) (`analytic.helix_curvatures`), whose
+    zero-energy shape is `turns` turns of that helix with end-to-end distance `chord`."""
+    c = pitch / (2 * np.pi)
+    w = np.hypot(radius, c)
+    kap, tau = jaxrod.analytic.helix_curvatures(radius, pitch)
+    L = 2 * np.pi * w * turns
+    moduli = jaxrod.Moduli(a=(1.0, 1.0, 1.0), b=100.0, kappa=(0.0, kap, tau))
+    phi = L / w
+    chord = float(np.hypot(2 * radius * np.sin(phi / 2), c * phi))
+    return L, moduli, chord

@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import helix_problem
 from scipy.stats import linregress
 
 import jaxrod
@@ -52,14 +53,7 @@ def test_relaxed_ring_converges_to_part2_at_second_order(twist):
 
 def test_open_rod_relaxes_to_its_helix():
     # A straight open rod with intrinsic curvatures (0, kappa, tau) relaxes to the zero-energy helix.
-    r, p, turns = 1.0, 1.5, 1.5
-    c = p / (2 * np.pi)
-    w = np.hypot(r, c)
-    kap, tau = analytic.helix_curvatures(r, p)
-    L = 2 * np.pi * w * turns
-    moduli = jaxrod.Moduli(a=(1.0, 1.0, 1.0), b=100.0, kappa=(0.0, kap, tau))
-    phi = L / w
-    chord = np.hypot(2 * r * np.sin(phi / 2), c * phi)  # end-to-end distance of the continuum helix
+    L, moduli, chord = helix_problem()  # end-to-end distance of the continuum helix: chord
     ns, errs = [40, 80, 160], []
     for n in ns:
         rod, info = jaxrod.relax(jaxrod.straight(n, L), moduli, full_output=True, max_steps=200)
