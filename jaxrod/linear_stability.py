@@ -121,12 +121,17 @@ def lowest_eigenvalue(rod: Rod, moduli: Moduli, *, spin: bool) -> Float[Array, "
     return jnp.linalg.eigvalsh(Hr)[0]
 
 
-def fourier_mode(rod: Rod, dX: Float[Array, "M 3"]) -> int:
-    """Dominant Fourier mode number m of a ring perturbation δX about the ring's axis e_z: the harmonic
-    with the largest amplitude of the out-of-plane displacement δX·e_z over the ring angle."""
+def fourier_mode(rod: Rod, dX: Float[Array, "M 3"], max_mode: int | None = None) -> int:
+    """Dominant Fourier mode number m of a ring perturbation: the harmonic e^{imθ} with the largest
+    amplitude |Σₖ δXₖ·e_z e^{−imθₖ}| of the out-of-plane displacement, θₖ the angle of the point
+    `rod.X[k]` about the z axis (so the points need not be equally spaced). Modes m = 0 … `max_mode`
+    (default M/2) are compared."""
+    X = np.asarray(rod.X)
+    theta = np.arctan2(X[:, 1], X[:, 0])
     z = np.asarray(dX)[:, 2]
-    amp = np.abs(np.fft.rfft(z))
-    return int(np.argmax(amp))
+    ms = np.arange((X.shape[0] // 2 if max_mode is None else max_mode) + 1)
+    amp = np.abs(np.exp(-1j * np.outer(ms, theta)) @ z)
+    return int(ms[np.argmax(amp)])
 
 
 class MichellThreshold(eqx.Module):
