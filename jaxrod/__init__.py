@@ -7,11 +7,24 @@ numbers in the docstrings refer to Peskin's notes (`shared/seed/kirchhoff-rod-no
 from importlib.metadata import PackageNotFoundError, version
 
 from . import analytic as analytic
+from .delta import Delta as Delta
 from .energy import curvatures as curvatures
 from .energy import energy as energy
 from .energy import shear_strains as shear_strains
 from .energy import strain_energy as strain_energy
 from .energy import strains as strains
+from .fluid import stokes_solve as stokes_solve
+from .grid import Grid as Grid
+from .grid import curl as curl
+from .grid import divergence as divergence
+from .grid import gradient as gradient
+from .grid import laplacian as laplacian
+from .ib import Support as Support
+from .ib import angular_velocity as angular_velocity
+from .ib import interpolate as interpolate
+from .ib import spread as spread
+from .ib import spread_couple as spread_couple
+from .ib import support as support
 from .linear_stability import MichellThreshold as MichellThreshold
 from .linear_stability import Stability as Stability
 from .linear_stability import ZeroModes as ZeroModes

@@ -1,0 +1,39 @@
+"""Steady Stokes flow on the periodic grid with the notes' central-difference operators, by FFT."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ..grid import Grid
+
+
+def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 n n n"]:
+    """Solve μ Δ_h u − ∇_h p + f = 0, ∇_h·u = 0 on the periodic grid (eqs. 99–100 without inertia).
+
+    In Fourier space, with ∇_h ↔ i d and Δ_h ↔ λ = −(4/h²) Σ sin²(k h/2) (`Grid.symbols`), the pressure
+    removes the component of f̂ along d, û = −(f̂ − d (d·f̂)/|d|²)/(μ λ): one `rfftn`, a pointwise
+    multiply and one `irfftn` per component.
+
+    - **k = 0.** The mean force ⟨f⟩ (a net force on the periodic box) is balanced by a uniform pressure
+      gradient ∇p = ⟨f⟩, as in Hasimoto's periodic Stokes problem; it is not representable as a
+      periodic p, so û(0) = 0: u has zero mean.
+    - **Modes where d = 0, k ≠ 0** (every k_j ∈ {0, π/h}: the sawtooth modes, where the central
+      difference vanishes). There ∇_h p and ∇_h·u are both identically zero, so the discrete equations
+      do not determine p̂ and impose no constraint on û; the solver sets p̂ = 0 and returns the
+      viscous response û = −f̂/(μ λ), which satisfies both discrete equations exactly. A mode with only
+      some k_j = π/h is projected as usual (d has other non-zero components).
+
+    **Arguments:** `grid`, `f` the force density `(3, n, n, n)`, `mu` the viscosity (an array or float;
+    differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
+    """
+    n = grid.n
+    d, lap = grid.symbols()
+    fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
+    dd = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
+    df = d[0] * fh[0] + d[1] * fh[1] + d[2] * fh[2]
+    ratio = jnp.where(dd > 0, df / jnp.where(dd > 0, dd, 1.0), 0.0)
+    g = jnp.stack([fh[i] - d[i] * ratio for i in range(3)])
+    safe = jnp.where(lap < 0, lap, -1.0)
+    uh = jnp.where(lap < 0, -g / (mu * safe), 0.0)
+    return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(f.dtype)

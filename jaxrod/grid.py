@@ -1,0 +1,113 @@
+"""The periodic fluid grid and the notes' central-difference operators (eqs. 95, 99–101).
+
+Grid points are x = (i, j, k)·h, i, j, k = 0 … n−1, on the periodic cube [0, L)³, h = L/n. Vector fields
+are shaped `(3, n, n, n)`, scalar fields `(n, n, n)`.
+
+The operators are the notes' central differences, written as shifts in real space (exact, and cheaper
+than transforms):
+
+- ∇_h p = ((p(x + h e_j) − p(x − h e_j)) / 2h)_j, Fourier symbol i sin(k_j h)/h;
+- ∇_h · u and ∇_h × u with the same central differences;
+- Δ_h, the standard 7-point Laplacian, symbol −(4/h²) Σ_j sin²(k_j h/2).
+
+Summation by parts holds exactly: Σ_x (∇_h × u)·v h³ = Σ_x u·(∇_h × v) h³ (eq. 97), and
+Σ_x (∇_h p)·u h³ = −Σ_x p ∇_h·u h³. `Grid.symbols()` gives the Fourier symbols on the `rfftn` layout for
+the FFT solvers; `spectral=True` replaces them by exact wavenumbers (an option, not the default).
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+
+class Grid(eqx.Module):
+    """Periodic cube [0, L)³ with `n` points per side (n even, ≥ 4), h = L/n.
+
+    **Arguments:** `n` (static), `length` L > 0 (static: it fixes h, and the IB delta needs c/h to be
+    an integer, a shape-setting choice), `spectral` (static; exact-wavenumber symbols in `symbols()`
+    instead of the central-difference ones). `dtype` sets the floating type of coordinates and symbols
+    (default: JAX's default float).
+
+    **Raises:** `ValueError` for odd or too small n, or non-positive length.
+    """
+
+    n: int = eqx.field(static=True)
+    length: float = eqx.field(static=True)
+    spectral: bool = eqx.field(static=True, default=False)
+    dtype: object = eqx.field(static=True, default=None)
+
+    def __init__(self, n: int, length: float, spectral: bool = False, dtype=None):
+        if isinstance(n, bool) or int(n) != n or n < 4 or n % 2:
+            raise ValueError(f"Grid: n must be an even integer ≥ 4; got {n!r}.")
+        self.n = int(n)
+        L = float(length)
+        if not (L > 0 and math.isfinite(L)):
+            raise ValueError(f"Grid: length must be positive and finite; got {length!r}.")
+        self.length = L
+        self.dtype = jnp.dtype(dtype or jnp.result_type(float))
+        self.spectral = bool(spectral)
+
+    @property
+    def h(self):
+        """Mesh width L/n."""
+        return self.length / self.n
+
+    def coordinates(self):
+        """`(3, n, n, n)` coordinates of the grid points."""
+        x = jnp.arange(self.n, dtype=self.dtype) * self.h
+        return jnp.stack(jnp.meshgrid(x, x, x, indexing="ij"))
+
+    def wavenumbers(self):
+        """Angular wavenumbers 2πm/L on the `rfftn` layout: shapes (n,1,1), (1,n,1), (1,1,n/2+1)."""
+        m = jnp.fft.fftfreq(self.n, d=1.0 / self.n).astype(self.dtype)
+        mz = jnp.arange(self.n // 2 + 1, dtype=self.dtype)
+        k = 2 * jnp.pi / self.length
+        return (k * m[:, None, None], k * m[None, :, None], k * mz[None, None, :])
+
+    def symbols(self):
+        """`(d, lap)`: the gradient symbol ∇_h ↔ i d (d_j = sin(k_j h)/h, a tuple of three broadcastable
+        arrays) and the Laplacian symbol Δ_h ↔ lap = −(4/h²) Σ sin²(k_j h/2). With `spectral=True`:
+        d_j = k_j (zero at the Nyquist index, where a real field's derivative has no real symbol) and
+        lap = −|k|²."""
+        ks = self.wavenumbers()
+        h = self.h
+        if self.spectral:
+            nyq = [jnp.abs(jnp.abs(k) * self.length / (2 * jnp.pi) - self.n / 2) < 0.5 for k in ks]
+            d = tuple(jnp.where(q, 0.0, k) for k, q in zip(ks, nyq))
+            lap = -(ks[0] ** 2 + ks[1] ** 2 + ks[2] ** 2)
+        else:
+            d = tuple(jnp.sin(k * h) / h for k in ks)
+            lap = -(4 / h**2) * sum(jnp.sin(0.5 * k * h) ** 2 for k in ks)
+        return d, lap
+
+
+def _dc(f, axis, h):
+    """Central difference (f(x + h) − f(x − h)) / 2h along a periodic axis."""
+    return (jnp.roll(f, -1, axis) - jnp.roll(f, 1, axis)) / (2 * h)
+
+
+def gradient(grid: Grid, p: Float[Array, "n n n"]) -> Float[Array, "3 n n n"]:
+    """∇_h p, central differences: `(3, n, n, n)`."""
+    return jnp.stack([_dc(p, a, grid.h) for a in range(-3, 0)])
+
+
+def divergence(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "n n n"]:
+    """∇_h · u, central differences: `(n, n, n)`."""
+    return sum(_dc(u[i], -3 + i, grid.h) for i in range(3))
+
+
+def curl(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
+    """∇_h × u, central differences (the operator of eqs. 95 and 98): `(3, n, n, n)`."""
+    h = grid.h
+    d = lambda f, a: _dc(f, -3 + a, h)
+    return jnp.stack([d(u[2], 1) - d(u[1], 2), d(u[0], 2) - d(u[2], 0), d(u[1], 0) - d(u[0], 1)])
+
+
+def laplacian(grid: Grid, u):
+    """Δ_h, the 7-point Laplacian, on scalar `(n, n, n)` or vector `(3, n, n, n)` fields."""
+    h2 = grid.h**2
+    return sum(jnp.roll(u, 1, a) + jnp.roll(u, -1, a) - 2 * u for a in range(-3, 0)) / h2
