@@ -1,0 +1,76 @@
+"""Incompressible Navier–Stokes on the periodic grid (eqs. 99–101), second order in time.
+
+    ρ (du/dt + S_h(u) u) + ∇_h p = μ Δ_h u + f,   ∇_h·u = 0,
+    (S_h(u) u)_i = ½ (u·∇_h u_i + ∇_h·(u u_i))       (skew-symmetric advection, eq. 101)
+
+**Scheme** (`navier_stokes_step`): Crank–Nicolson for viscosity and a midpoint (two-stage) treatment of
+advection and forcing, the projection onto discretely divergence-free fields done exactly in Fourier
+space (the same ∇_h symbol d as `stokes_solve`). With ν = μ/ρ, λ the Δ_h symbol, P the projection
+and N(u) = −S_h(u)u + f/ρ:
+
+    u* = [(1 + νλΔt/4) uⁿ + (Δt/2) P N(uⁿ)] / (1 − νλΔt/4)            (half step)
+    uⁿ⁺¹ = [(1 + νλΔt/2) uⁿ + Δt P N(u*)] / (1 − νλΔt/2)               (full step)
+
+This is the fluid half of the second-order IB scheme of Peskin (Acta Numerica 11, 2002, §10) and Lim et
+al. (2008): second order in Δt, unconditionally stable for the viscous part, divergence-free to
+round-off after every step (every term is projected). The skew-symmetric form makes the semi-discrete
+advection conserve kinetic energy exactly (Σ u·S_h(u)u h³ = 0 for ∇_h·u = 0).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ..grid import Grid, _dc
+
+
+def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
+    """S_h(u) u of eq. (101) with central differences: `(3, n, n, n)`."""
+    h = grid.h
+    d = lambda f, a: _dc(f, -3 + a, h)
+    out = []
+    for i in range(3):
+        conv = sum(u[j] * d(u[i], j) for j in range(3))
+        div = sum(d(u[j] * u[i], j) for j in range(3))
+        out.append(0.5 * (conv + div))
+    return jnp.stack(out)
+
+
+def _project_hat(grid: Grid, gh):
+    d, _ = grid.symbols()
+    dd = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
+    dg = d[0] * gh[0] + d[1] * gh[1] + d[2] * gh[2]
+    ratio = jnp.where(dd > 0, dg / jnp.where(dd > 0, dd, 1.0), 0.0)
+    return jnp.stack([gh[i] - d[i] * ratio for i in range(3)])
+
+
+def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = True):
+    """One step of the scheme in the module docstring: `uⁿ` `(3, n, n, n)` → `uⁿ⁺¹`.
+
+    **Arguments:** `grid`; `u` (divergence-free); `rho`, `mu`, `dt` (arrays or floats, differentiable);
+    `f` the force density at the midpoint tⁿ + Δt/2 (`(3, n, n, n)` or `None`); `advect` (static):
+    `False` drops S_h(u)u (unsteady Stokes). The mean of u changes by Δt⟨f⟩/ρ (periodic box).
+    """
+    n = grid.n
+    _, lap = grid.symbols()
+    nu = mu / rho
+    fft = lambda a: jnp.fft.rfftn(a, axes=(1, 2, 3))
+    ifft = lambda a: jnp.fft.irfftn(a, s=(n, n, n), axes=(1, 2, 3)).astype(u.dtype)
+
+    def rhs_hat(v):
+        r = jnp.zeros_like(v) if f is None else f / rho
+        if advect:
+            r = r - advection(grid, v)
+        return _project_hat(grid, fft(r))
+
+    uh = fft(u)
+    half = (uh * (1 + nu * lap * dt / 4) + (dt / 2) * rhs_hat(u)) / (1 - nu * lap * dt / 4)
+    ustar = ifft(_project_hat(grid, half))
+    full = (uh * (1 + nu * lap * dt / 2) + dt * rhs_hat(ustar)) / (1 - nu * lap * dt / 2)
+    return ifft(_project_hat(grid, full))
+
+
+def kinetic_energy(grid: Grid, u, rho=1.0):
+    """½ ρ Σ_x |u|² h³."""
+    return 0.5 * rho * jnp.sum(u * u) * grid.h**3
