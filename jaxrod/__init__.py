@@ -15,6 +15,7 @@ from .energy import strain_energy as strain_energy
 from .energy import strains as strains
 from .fluid import advection as advection
 from .fluid import kinetic_energy as kinetic_energy
+from .fluid import navier_stokes_solve as navier_stokes_solve
 from .fluid import navier_stokes_step as navier_stokes_step
 from .fluid import stokes_solve as stokes_solve
 from .grid import Grid as Grid

@@ -50,9 +50,12 @@ class Delta(eqx.Module):
         a = jnp.abs(r)
         if self.kind == "cosine":
             return jnp.where(a < 2, 0.25 * (1 + jnp.cos(0.5 * jnp.pi * r)), 0.0)
-        inner = (3 - 2 * a + jnp.sqrt(jnp.clip(1 + 4 * a - 4 * a * a, 0.0))) / 8
-        outer = (5 - 2 * a - jnp.sqrt(jnp.clip(-7 + 12 * a - 4 * a * a, 0.0))) / 8
-        return jnp.where(a < 1, inner, jnp.where(a < 2, outer, 0.0))
+        # Both square-root arguments are ≥ 1 on their own intervals; outside them they are replaced
+        # by 1 so that neither the value nor the derivative of the unused branch is ever NaN.
+        in1, in2 = a < 1, (a >= 1) & (a < 2)
+        inner = (3 - 2 * a + jnp.sqrt(jnp.where(in1, 1 + 4 * a - 4 * a * a, 1.0))) / 8
+        outer = (5 - 2 * a - jnp.sqrt(jnp.where(in2, -7 + 12 * a - 4 * a * a, 1.0))) / 8
+        return jnp.where(in1, inner, jnp.where(in2, outer, 0.0))
 
     def cells(self, grid) -> int:
         """c/h, which must be a positive integer (checked to 1e-9 relative)."""

@@ -21,6 +21,7 @@ import math
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 
@@ -62,27 +63,40 @@ class Grid(eqx.Module):
         return jnp.stack(jnp.meshgrid(x, x, x, indexing="ij"))
 
     def wavenumbers(self):
-        """Angular wavenumbers 2πm/L on the `rfftn` layout: shapes (n,1,1), (1,n,1), (1,1,n/2+1)."""
-        m = jnp.fft.fftfreq(self.n, d=1.0 / self.n).astype(self.dtype)
-        mz = jnp.arange(self.n // 2 + 1, dtype=self.dtype)
-        k = 2 * jnp.pi / self.length
+        """Angular wavenumbers 2πm/L on the `rfftn` layout: NumPy arrays shaped (n,1,1), (1,n,1),
+        (1,1,n/2+1) (constants: n and L are static, so jit embeds them)."""
+        m = np.fft.fftfreq(self.n, d=1.0 / self.n)
+        mz = np.arange(self.n // 2 + 1, dtype=np.float64)
+        k = 2 * np.pi / self.length
         return (k * m[:, None, None], k * m[None, :, None], k * mz[None, None, :])
 
     def symbols(self):
         """`(d, lap)`: the gradient symbol ∇_h ↔ i d (d_j = sin(k_j h)/h, a tuple of three broadcastable
         arrays) and the Laplacian symbol Δ_h ↔ lap = −(4/h²) Σ sin²(k_j h/2). With `spectral=True`:
         d_j = k_j (zero at the Nyquist index, where a real field's derivative has no real symbol) and
-        lap = −|k|²."""
+        lap = −|k|². NumPy constants of the grid's dtype, computed in float64."""
         ks = self.wavenumbers()
-        h = self.h
+        h = self.length / self.n
         if self.spectral:
-            nyq = [jnp.abs(jnp.abs(k) * self.length / (2 * jnp.pi) - self.n / 2) < 0.5 for k in ks]
-            d = tuple(jnp.where(q, 0.0, k) for k, q in zip(ks, nyq))
+            nyq = [np.abs(np.abs(k) * self.length / (2 * np.pi) - self.n / 2) < 0.5 for k in ks]
+            d = tuple(np.where(q, 0.0, k) for k, q in zip(ks, nyq))
             lap = -(ks[0] ** 2 + ks[1] ** 2 + ks[2] ** 2)
         else:
-            d = tuple(jnp.sin(k * h) / h for k in ks)
-            lap = -(4 / h**2) * sum(jnp.sin(0.5 * k * h) ** 2 for k in ks)
-        return d, lap
+            d = tuple(np.sin(k * h) / h for k in ks)
+            lap = -(4 / h**2) * sum(np.sin(0.5 * k * h) ** 2 for k in ks)
+        dt = np.dtype(self.dtype)
+        return tuple(x.astype(dt) for x in d), lap.astype(dt)
+
+    def projection_factors(self):
+        """`(d, 1/|d|², −1/lap)` with 0 where |d| = 0 or lap = 0 (k = 0): the constants of the Fourier
+        projection and the Stokes solve. NumPy arrays of the grid's dtype."""
+        d, lap = self.symbols()
+        dd = sum(x.astype(np.float64) ** 2 for x in d)
+        inv_dd = np.where(dd > 0, 1.0 / np.where(dd > 0, dd, 1.0), 0.0)
+        lap64 = lap.astype(np.float64)
+        inv_lap = np.where(lap64 < 0, -1.0 / np.where(lap64 < 0, lap64, -1.0), 0.0)
+        dt = np.dtype(self.dtype)
+        return d, inv_dd.astype(dt), inv_lap.astype(dt)
 
 
 def _dc(f, axis, h):

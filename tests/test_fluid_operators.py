@@ -142,3 +142,30 @@ def test_stokes_solution_is_divergence_free_and_solves_the_discrete_equations():
     g = jax.grad(lambda m: jnp.sum(jaxrod.stokes_solve(grid, f, m) * f))(mu)
     e = jnp.sum(u * f)
     assert abs(float(g + e / mu)) < RTOL * abs(float(e / mu))
+
+
+def test_ib_operators_are_differentiable_in_points_and_values():
+    # d/dX of Σ_p w_p·U_p(X) against central differences (h_fd = 1e-6: truncation O(h_fd²·|φ'''|),
+    # round-off O(eps/h_fd) ~ 1e-10 relative), and linearity in the spread values.
+    n, L = 12, 3.0
+    grid = jaxrod.Grid(n, L)
+    delta = jaxrod.Delta(2 * L / n)
+    k = jax.random.split(jax.random.PRNGKey(7), 4)
+    u = rand_field(k[0], n)
+    pts = jax.random.uniform(k[1], (4, 3)) * L
+    w = jax.random.normal(k[2], (4, 3))
+    J = lambda X: jnp.sum(w * jaxrod.interpolate(grid, delta, u, X))
+    g = jax.grad(J)(pts)
+    dX = jax.random.normal(k[3], pts.shape)
+    eps = 1e-6
+    fd = (J(pts + eps * dX) - J(pts - eps * dX)) / (2 * eps)
+    assert abs(float(jnp.sum(g * dX) - fd)) < 1e-7 * float(jnp.sum(jnp.abs(g * dX)))
+    # The spread field is linear in the values: its VJP is interpolation (adjointness).
+    vjp = jax.vjp(lambda v: jaxrod.spread(grid, delta, pts, v), w)[1](u)[0]
+    np.testing.assert_allclose(vjp, jaxrod.interpolate(grid, delta, u, pts) / grid.h**3, rtol=1e-12)
+    # vmap over the viscosity of the Stokes solve equals the loop.
+    f = rand_field(k[0], n)
+    mus = jnp.array([0.1, 1.0, 3.0])
+    batched = jax.vmap(lambda m: jaxrod.stokes_solve(grid, f, m))(mus)
+    for i, m in enumerate(mus):
+        np.testing.assert_allclose(batched[i], jaxrod.stokes_solve(grid, f, m), rtol=1e-13, atol=1e-16)

@@ -77,3 +77,22 @@ def test_stable_for_ibamr_ex4_fluid(advect):
     assert np.all(np.isfinite(E))
     assert np.all(np.diff(E) <= 1e-12 * E[0])
     assert float(jnp.max(jnp.abs(jaxrod.divergence(grid, u)))) < 1e-12
+
+
+def test_standalone_solver_matches_steps_and_vmaps_over_viscosity():
+    grid = jaxrod.Grid(8, 2 * np.pi)
+    u0 = taylor_green(grid)
+    forcing = lambda t: 0.1 * jnp.sin(t) * taylor_green(grid)
+    u, E = jaxrod.navier_stokes_solve(grid, u0, 1.0, 0.05, 0.05, 10, forcing=forcing)
+    v = u0
+    for k in range(10):
+        v = jaxrod.navier_stokes_step(grid, v, 1.0, 0.05, 0.05, forcing((k + 0.5) * 0.05))
+    np.testing.assert_allclose(u, v, atol=1e-14)  # same arithmetic in a scan
+    assert E.shape == (10,)
+    mus = jnp.array([0.01, 0.05, 0.2])
+    batched = jax.vmap(lambda m: jaxrod.navier_stokes_solve(grid, u0, 1.0, m, 0.05, 5)[0])(mus)
+    for i, m in enumerate(mus):
+        single = jaxrod.navier_stokes_solve(grid, u0, 1.0, m, 0.05, 5)[0]
+        np.testing.assert_allclose(batched[i], single, atol=1e-13)
+    with pytest.raises(ValueError, match="steps must be a positive integer"):
+        jaxrod.navier_stokes_solve(grid, u0, 1.0, 0.05, 0.05, 0)

@@ -2,5 +2,6 @@
 
 from .navier_stokes import advection as advection
 from .navier_stokes import kinetic_energy as kinetic_energy
+from .navier_stokes import navier_stokes_solve as navier_stokes_solve
 from .navier_stokes import navier_stokes_step as navier_stokes_step
 from .stokes import stokes_solve as stokes_solve

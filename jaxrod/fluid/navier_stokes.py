@@ -19,6 +19,7 @@ advection conserve kinetic energy exactly (Σ u·S_h(u)u h³ = 0 for ∇_h·u = 
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -38,10 +39,8 @@ def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]
 
 
 def _project_hat(grid: Grid, gh):
-    d, _ = grid.symbols()
-    dd = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
-    dg = d[0] * gh[0] + d[1] * gh[1] + d[2] * gh[2]
-    ratio = jnp.where(dd > 0, dg / jnp.where(dd > 0, dd, 1.0), 0.0)
+    d, inv_dd, _ = grid.projection_factors()
+    ratio = (d[0] * gh[0] + d[1] * gh[1] + d[2] * gh[2]) * inv_dd
     return jnp.stack([gh[i] - d[i] * ratio for i in range(3)])
 
 
@@ -74,3 +73,25 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
 def kinetic_energy(grid: Grid, u, rho=1.0):
     """½ ρ Σ_x |u|² h³."""
     return 0.5 * rho * jnp.sum(u * u) * grid.h**3
+
+
+def navier_stokes_solve(grid: Grid, u0, rho, mu, dt, steps: int, *, forcing=None, advect: bool = True):
+    """The standalone fluid solver: `steps` steps of `navier_stokes_step` in one `lax.scan`.
+
+    **Arguments:** `u0` `(3, n, n, n)` divergence-free; `rho`, `mu`, `dt` (differentiable, vmappable);
+    `steps` (static); `forcing`: `None` or a function t ↦ f `(3, n, n, n)`, evaluated at the midpoint
+    of each step; `advect` (static).
+
+    **Returns:** `(u, energy)`: the final velocity and the kinetic energy ½ρΣ|u|²h³ after each step
+    `(steps,)`.
+    """
+    if int(steps) != steps or steps < 1:
+        raise ValueError(f"navier_stokes_solve: steps must be a positive integer; got {steps!r}.")
+
+    def body(carry, k):
+        u = carry
+        f = None if forcing is None else forcing((k + 0.5) * dt)
+        u = navier_stokes_step(grid, u, rho, mu, dt, f, advect=advect)
+        return u, kinetic_energy(grid, u, rho)
+
+    return jax.lax.scan(body, u0, jnp.arange(int(steps)))

@@ -28,12 +28,8 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
     """
     n = grid.n
-    d, lap = grid.symbols()
+    d, inv_dd, inv_lap = grid.projection_factors()  # constants: n, L static
     fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
-    dd = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
-    df = d[0] * fh[0] + d[1] * fh[1] + d[2] * fh[2]
-    ratio = jnp.where(dd > 0, df / jnp.where(dd > 0, dd, 1.0), 0.0)
-    g = jnp.stack([fh[i] - d[i] * ratio for i in range(3)])
-    safe = jnp.where(lap < 0, lap, -1.0)
-    uh = jnp.where(lap < 0, -g / (mu * safe), 0.0)
+    ratio = (d[0] * fh[0] + d[1] * fh[1] + d[2] * fh[2]) * inv_dd
+    uh = jnp.stack([fh[i] - d[i] * ratio for i in range(3)]) * (inv_lap / mu)  # −1/(μλ), 0 at k = 0
     return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(f.dtype)
