@@ -3,7 +3,9 @@
 For n = 32, 64, 128 and float32/float64: a Stokes solve (`jaxrod.stokes_solve`), a Navier–Stokes step
 (`jaxrod.navier_stokes_step`), and spread + interpolate of 200 and 2 000 points (Peskin 4-point, c = h),
 each next to the bare cost of 3 forward + 3 inverse `rfftn` on the same arrays. Medians of repeats of
-jitted calls after compilation; writes `scripts/results/bench_fluid.json`.
+jitted calls after compilation, the FFT, Stokes and NS timings interleaved repeat by repeat; writes
+`scripts/results/bench_fluid.json`. (The NS step is timed on a random, not divergence-free, field: the
+cost does not depend on it.)
 
 Targets (issue 3): Stokes solve ≤ 1.2× its FFTs; spread + interpolate of 200 points ≤ 10% of a Stokes
 solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 7]`.
@@ -29,7 +31,7 @@ import jaxrod  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def timeit(fn, args, repeats, min_s=0.05):
+def _calibrate(fn, args, min_s):
     jax.block_until_ready(fn(*args))
     n = 1
     while True:
@@ -38,16 +40,24 @@ def timeit(fn, args, repeats, min_s=0.05):
             out = fn(*args)
         jax.block_until_ready(out)
         if time.perf_counter() - t0 >= min_s:
-            break
+            return n
         n *= 2
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            out = fn(*args)
-        jax.block_until_ready(out)
-        samples.append((time.perf_counter() - t0) / n)
-    return statistics.median(samples)
+
+
+def timeit_many(fns, args, repeats, min_s=0.05):
+    """Medians of `repeats` timings of each function, the functions interleaved repeat by repeat so
+    that drifts of a noisy machine hit them alike (the ratios are what the targets are about)."""
+    inner = [_calibrate(fn, args, min_s) for fn in fns]
+    samples = [[] for _ in fns]
+    for r in range(repeats):
+        order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
+        for i in order:
+            t0 = time.perf_counter()
+            for _ in range(inner[i]):
+                out = fns[i](*args)
+            jax.block_until_ready(out)
+            samples[i].append((time.perf_counter() - t0) / inner[i])
+    return [statistics.median(s) for s in samples]
 
 
 def bench(n, dtype, repeats):
@@ -55,14 +65,12 @@ def bench(n, dtype, repeats):
     delta = jaxrod.Delta(grid.h)
     key = jax.random.PRNGKey(n)
     f = jax.random.normal(key, (3, n, n, n), dtype)
-    u = jaxrod.stokes_solve(grid, f, 1.0)
+    u = jaxrod.stokes_solve(grid, f, 1.0)  # a divergence-free field for interpolation
     ffts = jax.jit(lambda a: jnp.fft.irfftn(jnp.fft.rfftn(a, axes=(1, 2, 3)), s=(n, n, n), axes=(1, 2, 3)))
     stokes = jax.jit(lambda a: jaxrod.stokes_solve(grid, a, 0.01))
     ns = jax.jit(lambda a: jaxrod.navier_stokes_step(grid, a, 1.0, 0.01, 0.01))
     row = {"n": n, "dtype": jnp.dtype(dtype).name}
-    row["ffts_s"] = timeit(ffts, (f,), repeats)
-    row["stokes_s"] = timeit(stokes, (f,), repeats)
-    row["ns_step_s"] = timeit(ns, (u,), repeats)
+    row["ffts_s"], row["stokes_s"], row["ns_step_s"] = timeit_many([ffts, stokes, ns], (f,), repeats)
     for P in (200, 2000):
         pts = jax.random.uniform(jax.random.PRNGKey(P), (P, 3), dtype) * grid.length
         F = jax.random.normal(jax.random.PRNGKey(P + 1), (P, 3), dtype)
@@ -71,7 +79,7 @@ def bench(n, dtype, repeats):
             s = jaxrod.support(grid, delta, pts)
             return jaxrod.spread(grid, delta, pts, F, supp=s), jaxrod.interpolate(grid, delta, a, pts, supp=s)
 
-        row[f"spread_interp_{P}_s"] = timeit(jax.jit(si), (u,), repeats)
+        row[f"spread_interp_{P}_s"] = timeit_many([jax.jit(si)], (u,), repeats)[0]
     row["stokes_over_ffts"] = row["stokes_s"] / row["ffts_s"]
     row["ns_over_ffts"] = row["ns_step_s"] / row["ffts_s"]
     row["spread_interp_200_over_stokes"] = row["spread_interp_200_s"] / row["stokes_s"]
