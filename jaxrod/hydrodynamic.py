@@ -45,24 +45,27 @@ def rotlet_mobility(a, L, mu=1.0):
     return (1 - (4 * math.pi / 3) * (a / L) ** 3) / (8 * math.pi * mu * a**3)
 
 
+def _measured_radius(grid, delta, point, mu, direction, apply, measure, mobility) -> float:
+    """Spread a unit load along `direction` with `apply`, solve Stokes, read the response back with
+    `measure`, and return the radius a whose periodic `mobility(a, L, mu)` matches it."""
+    X = jnp.asarray(point, dtype=grid.dtype).reshape(1, 3)
+    load = jnp.zeros((1, 3), grid.dtype).at[0, direction].set(1.0)
+    s = support(grid, delta, X)
+    u = stokes_solve(grid, apply(grid, delta, X, load, supp=s), mu)
+    m = float(measure(grid, delta, u, X, supp=s)[0, direction])
+    return _bisect(lambda a: mobility(a, grid.length, mu) - m, 1e-6 * grid.length, 0.3 * grid.length)
+
+
 def translational_radius(grid: Grid, delta: Delta, point, mu=1.0, direction=0) -> float:
     """a_t: the radius whose Hasimoto mobility equals the measured U·F/|F|² of one spread force."""
-    X = jnp.asarray(point, dtype=grid.dtype).reshape(1, 3)
-    F = jnp.zeros((1, 3), grid.dtype).at[0, direction].set(1.0)
-    s = support(grid, delta, X)
-    u = stokes_solve(grid, spread(grid, delta, X, F, supp=s), mu)
-    m = float(interpolate(grid, delta, u, X, supp=s)[0, direction])
-    return _bisect(lambda a: hasimoto_mobility(a, grid.length, mu) - m, 1e-6 * grid.length, 0.3 * grid.length)
+    return _measured_radius(grid, delta, point, mu, direction, spread, interpolate, hasimoto_mobility)
 
 
 def rotational_radius(grid: Grid, delta: Delta, point, mu=1.0, direction=0) -> float:
     """a_r: the radius whose periodic rotlet mobility equals the measured Ω·T/|T|² of one couple."""
-    X = jnp.asarray(point, dtype=grid.dtype).reshape(1, 3)
-    T = jnp.zeros((1, 3), grid.dtype).at[0, direction].set(1.0)
-    s = support(grid, delta, X)
-    u = stokes_solve(grid, spread_couple(grid, delta, X, T, supp=s), mu)
-    m = float(angular_velocity(grid, delta, u, X, supp=s)[0, direction])
-    return _bisect(lambda a: rotlet_mobility(a, grid.length, mu) - m, 1e-6 * grid.length, 0.3 * grid.length)
+    return _measured_radius(
+        grid, delta, point, mu, direction, spread_couple, angular_velocity, rotlet_mobility
+    )
 
 
 __all__ = ["hasimoto_mobility", "rotlet_mobility", "translational_radius", "rotational_radius"]
