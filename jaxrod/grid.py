@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -97,6 +98,19 @@ class Grid(eqx.Module):
         inv_lap = np.where(lap64 < 0, -1.0 / np.where(lap64 < 0, lap64, -1.0), 0.0)
         dt = np.dtype(self.dtype)
         return d, inv_dd.astype(dt), inv_lap.astype(dt)
+
+
+def project_hat(grid: Grid, gh):
+    """The Fourier projection onto discretely divergence-free fields, ĝ − d (d·ĝ)/|d|² (0 where
+    |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`. d and 1/|d|² are real, so it is applied
+    to the real and imaginary parts separately: on CPU that fuses into fewer, cheaper loops than the
+    complex arithmetic."""
+    d, inv_dd, _ = grid.projection_factors()
+    parts = []
+    for x in (gh.real, gh.imag):
+        ratio = (d[0] * x[0] + d[1] * x[1] + d[2] * x[2]) * inv_dd
+        parts.append(jnp.stack([x[i] - d[i] * ratio for i in range(3)]))
+    return jax.lax.complex(*parts)
 
 
 def _dc(f, axis, h):

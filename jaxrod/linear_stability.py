@@ -63,14 +63,14 @@ class Stability(eqx.Module):
 def _reduced_hessian(rod: Rod, moduli: Moduli, spin: bool):
     _, H = gradient_and_hessian(rod, moduli)
     Z, labels = symmetry_generators(rod, spin=spin)
-    N, G = H.shape[0], Z.shape[0]
+    G = Z.shape[0]
     # Full QR of the generators: the first G columns span them, the rest is the complement.
     Qfull, _ = jnp.linalg.qr(Z.T, mode="complete")
     Qz, Qc = Qfull[:, :G], Qfull[:, G:]
     Hn = jnp.linalg.norm(H, ord=2)
     res = jnp.linalg.norm(Z @ H, axis=1) / (Hn * jnp.linalg.norm(Z, axis=1))
     Hr = Qc.T @ H @ Qc
-    return 0.5 * (Hr + Hr.T), Qc, Qz, res, labels, N
+    return 0.5 * (Hr + Hr.T), Qc, Qz, res, labels
 
 
 def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stability:
@@ -102,7 +102,7 @@ def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stabilit
 
 @eqx.filter_jit
 def _stability(rod: Rod, moduli: Moduli, spin: bool) -> Stability:
-    Hr, Qc, Qz, res, labels, N = _reduced_hessian(rod, moduli, spin)
+    Hr, Qc, Qz, res, labels = _reduced_hessian(rod, moduli, spin)
     w, V = jnp.linalg.eigh(Hr)
     modes = (Qc @ V).T
     zm = ZeroModes(count=len(labels), labels=labels, residuals=res, basis=Qz.T)

@@ -9,7 +9,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .energy import energy
 from .rod import Moduli, Rod
-from .tangent import gradient_and_hessian, perturb, split, symmetry_generators
+from .tangent import gradient_and_hessian, perturb, spin_symmetry, split, symmetry_generators
 
 MAX_TURN = 0.25  # radians per iteration, per triad
 
@@ -110,9 +110,7 @@ def _relax(rod: Rod, moduli: Moduli, tol: float, max_steps: int, throw: bool, fu
         # (For a straight rod the spin is the rigid rotation about the axis: nothing left to add.)
         indep = nsp > 1e-6 * jnp.linalg.norm(Z[6])
         sp = sp / jnp.where(indep, nsp, 1.0)
-        a, b, kap = moduli.a, moduli.b, moduli.kappa
-        sym = (a[0] == a[1]) & (b[0] == b[1]) & (kap[0] == 0) & (kap[1] == 0)
-        w = (sym & indep).astype(dtype)
+        w = (spin_symmetry(moduli) & indep).astype(dtype)
         sigma = jnp.mean(jnp.abs(jnp.diag(H)))
         A = H + sigma * (Q @ Q.T + w * jnp.outer(sp, sp)) + (mu * sigma) * jnp.eye(N, dtype=dtype)
         v = -jnp.linalg.solve(A, g)

@@ -84,13 +84,17 @@ def symmetry_generators(rod: Rod, *, spin: bool) -> tuple[Float[Array, "G N"], t
     return jnp.stack(rows), tuple(labels)
 
 
-def has_spin_symmetry(moduli: Moduli, rtol: float = 1e-12) -> bool:
-    """Whether the energy is invariant under spinning the triads about D³: a₁ = a₂, b₁ = b₂ and
-    κ₁ = κ₂ = 0 (concrete moduli only)."""
-    import numpy as np
+def spin_symmetry(moduli: Moduli, rtol: float = 0.0):
+    """Traced test (a boolean array, usable under `jit`/`vmap`) of the spin symmetry: a₁ = a₂,
+    b₁ = b₂ (to relative `rtol`) and κ₁ = κ₂ = 0."""
+    a, b, k = moduli.a, moduli.b, moduli.kappa
+    close = lambda x, y: jnp.abs(x - y) <= rtol * jnp.maximum(jnp.abs(x), jnp.abs(y))
+    return close(a[..., 0], a[..., 1]) & close(b[..., 0], b[..., 1]) & (k[..., 0] == 0) & (k[..., 1] == 0)
 
-    a, b, k = (np.asarray(x) for x in (moduli.a, moduli.b, moduli.kappa))
-    if a.ndim > 1:
+
+def has_spin_symmetry(moduli: Moduli, rtol: float = 1e-12) -> bool:
+    """Whether the energy is invariant under spinning the triads about D³: `spin_symmetry` as a
+    Python bool (concrete, unbatched moduli only)."""
+    if moduli.a.ndim > 1:
         raise ValueError("has_spin_symmetry: pass unbatched Moduli.")
-    close = lambda x, y: abs(x - y) <= rtol * max(abs(x), abs(y))
-    return bool(close(a[0], a[1]) and close(b[0], b[1]) and k[0] == 0 and k[1] == 0)
+    return bool(spin_symmetry(moduli, rtol))

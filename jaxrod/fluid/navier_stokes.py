@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..grid import Grid, _dc
+from ..grid import Grid, _dc, project_hat
 
 
 def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
@@ -36,12 +36,6 @@ def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]
         div = sum(d(u[j] * u[i], j) for j in range(3))
         out.append(0.5 * (conv + div))
     return jnp.stack(out)
-
-
-def _project_hat(grid: Grid, gh):
-    d, inv_dd, _ = grid.projection_factors()
-    ratio = (d[0] * gh[0] + d[1] * gh[1] + d[2] * gh[2]) * inv_dd
-    return jnp.stack([gh[i] - d[i] * ratio for i in range(3)])
 
 
 def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = True):
@@ -61,13 +55,13 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
         r = jnp.zeros_like(v) if f is None else f / rho
         if advect:
             r = r - advection(grid, v)
-        return _project_hat(grid, fft(r))
+        return project_hat(grid, fft(r))
 
     uh = fft(u)
     half = (uh * (1 + nu * lap * dt / 4) + (dt / 2) * rhs_hat(u)) / (1 - nu * lap * dt / 4)
-    ustar = ifft(_project_hat(grid, half))
+    ustar = ifft(project_hat(grid, half))
     full = (uh * (1 + nu * lap * dt / 2) + dt * rhs_hat(ustar)) / (1 - nu * lap * dt / 2)
-    return ifft(_project_hat(grid, full))
+    return ifft(project_hat(grid, full))
 
 
 def kinetic_energy(grid: Grid, u, rho=1.0):

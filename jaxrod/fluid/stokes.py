@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..grid import Grid
+from ..grid import Grid, project_hat
 
 
 def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 n n n"]:
@@ -29,14 +28,7 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
     """
     n = grid.n
-    d, inv_dd, inv_lap = grid.projection_factors()  # constants: n, L static
+    _, _, inv_lap = grid.projection_factors()  # constants: n, L static
     fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
-    # The projection acts on the real and imaginary parts alike (d, 1/|d|², 1/λ are real); written
-    # on the two real arrays it fuses into fewer, cheaper loops than complex arithmetic on CPU.
-    s = inv_lap / mu  # −1/(μλ), 0 at k = 0
-    parts = []
-    for x in (fh.real, fh.imag):
-        ratio = (d[0] * x[0] + d[1] * x[1] + d[2] * x[2]) * inv_dd
-        parts.append(jnp.stack([(x[i] - d[i] * ratio) * s for i in range(3)]))
-    uh = jax.lax.complex(*parts)
+    uh = project_hat(grid, fh) * (inv_lap / mu)  # −1/(μλ), 0 at k = 0
     return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(f.dtype)
