@@ -100,16 +100,18 @@ class Grid(eqx.Module):
         return d, inv_dd.astype(dt), inv_lap.astype(dt)
 
 
-def project_hat(grid: Grid, gh):
+def project_hat(grid: Grid, gh, scale=None):
     """The Fourier projection onto discretely divergence-free fields, ĝ − d (d·ĝ)/|d|² (0 where
-    |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`. d and 1/|d|² are real, so it is applied
-    to the real and imaginary parts separately: on CPU that fuses into fewer, cheaper loops than the
-    complex arithmetic."""
+    |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`, times an optional real `scale`
+    (broadcastable to `(n, n, n/2+1)`). d, 1/|d|² and the scale are real, so they are applied to the real
+    and imaginary parts separately: on CPU that fuses into one loop with a third of the arithmetic of
+    the complex products."""
     d, inv_dd, _ = grid.projection_factors()
     parts = []
     for x in (gh.real, gh.imag):
         ratio = (d[0] * x[0] + d[1] * x[1] + d[2] * x[2]) * inv_dd
-        parts.append(jnp.stack([x[i] - d[i] * ratio for i in range(3)]))
+        comp = [x[i] - d[i] * ratio for i in range(3)]
+        parts.append(jnp.stack(comp if scale is None else [c * scale for c in comp]))
     return jax.lax.complex(*parts)
 
 

@@ -2,21 +2,28 @@
 
 For n = 32, 64, 128 and float32/float64: a Stokes solve (`jaxrod.stokes_solve`), a Navier–Stokes step
 (`jaxrod.navier_stokes_step`), and spread + interpolate of 200 and 2 000 points (Peskin 4-point, c = h),
-each next to the bare cost of 3 forward + 3 inverse `rfftn` on the same arrays. Medians of repeats of
-jitted calls after compilation, the FFT, Stokes and NS timings interleaved repeat by repeat; writes
-`scripts/results/bench_fluid.json`. (The NS step is timed on a random, not divergence-free, field: the
-cost does not depend on it.)
+each next to the bare cost of 3 forward + 3 inverse `rfftn` on the same arrays. Jitted calls are timed
+after compilation, the FFT, Stokes, NS and spread + interpolate timings interleaved repeat by repeat;
+each ratio is the median over repeats of the ratio *within* a repeat (paired, so that the machine's
+drifts cancel), and the whole measurement runs in several fresh processes (`--processes`, default 3):
+the verdict uses the median over processes. Writes `scripts/results/bench_fluid.json`.
+(The NS step is timed on a random, not divergence-free, field: the cost does not depend on it.)
 
 Targets (issue 3): Stokes solve ≤ 1.2× its FFTs; spread + interpolate of 200 points ≤ 10% of a Stokes
-solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 7]`.
+solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 15]
+[--processes 3]`.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -44,20 +51,26 @@ def _calibrate(fn, args, min_s):
         n *= 2
 
 
-def timeit_many(fns, args, repeats, min_s=0.05):
-    """Medians of `repeats` timings of each function, the functions interleaved repeat by repeat so
-    that drifts of a noisy machine hit them alike (the ratios are what the targets are about)."""
-    inner = [_calibrate(fn, args, min_s) for fn in fns]
+def timeit_many(fns, args, repeats, min_s=0.02):
+    """Timings of each function, interleaved repeat by repeat (alternating order) so that drifts of a
+    noisy machine hit them alike. Returns `(medians, samples)`: the median seconds per call of each
+    function and the per-repeat samples (for paired ratios)."""
+    inner = [_calibrate(fn, a, min_s) for fn, a in zip(fns, args)]
     samples = [[] for _ in fns]
     for r in range(repeats):
         order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
         for i in order:
             t0 = time.perf_counter()
             for _ in range(inner[i]):
-                out = fns[i](*args)
+                out = fns[i](*args[i])
             jax.block_until_ready(out)
             samples[i].append((time.perf_counter() - t0) / inner[i])
-    return [statistics.median(s) for s in samples]
+    return [statistics.median(s) for s in samples], samples
+
+
+def paired(num, den):
+    """Median over repeats of the ratio of two interleaved sample lists."""
+    return statistics.median(a / b for a, b in zip(num, den))
 
 
 def bench(n, dtype, repeats):
@@ -69,47 +82,90 @@ def bench(n, dtype, repeats):
     ffts = jax.jit(lambda a: jnp.fft.irfftn(jnp.fft.rfftn(a, axes=(1, 2, 3)), s=(n, n, n), axes=(1, 2, 3)))
     stokes = jax.jit(lambda a: jaxrod.stokes_solve(grid, a, 0.01))
     ns = jax.jit(lambda a: jaxrod.navier_stokes_step(grid, a, 1.0, 0.01, 0.01))
-    row = {"n": n, "dtype": jnp.dtype(dtype).name}
-    row["ffts_s"], row["stokes_s"], row["ns_step_s"] = timeit_many([ffts, stokes, ns], (f,), repeats)
+    fns, args, names = [ffts, stokes, ns], [(f,), (f,), (f,)], ["ffts", "stokes", "ns_step"]
     for P in (200, 2000):
         pts = jax.random.uniform(jax.random.PRNGKey(P), (P, 3), dtype) * grid.length
         F = jax.random.normal(jax.random.PRNGKey(P + 1), (P, 3), dtype)
 
-        def si(a, pts=pts, F=F):
+        def si(a, pts, F):
             s = jaxrod.support(grid, delta, pts)
             return jaxrod.spread(grid, delta, pts, F, supp=s), jaxrod.interpolate(grid, delta, a, pts, supp=s)
 
-        row[f"spread_interp_{P}_s"] = timeit_many([jax.jit(si)], (u,), repeats)[0]
-    row["stokes_over_ffts"] = row["stokes_s"] / row["ffts_s"]
-    row["ns_over_ffts"] = row["ns_step_s"] / row["ffts_s"]
-    row["spread_interp_200_over_stokes"] = row["spread_interp_200_s"] / row["stokes_s"]
+        fns.append(jax.jit(si))
+        args.append((u, pts, F))
+        names.append(f"spread_interp_{P}")
+    med, samples = timeit_many(fns, args, repeats)
+    row = {"n": n, "dtype": jnp.dtype(dtype).name}
+    for name, m in zip(names, med):
+        row[name + "_s"] = m
+    S = dict(zip(names, samples))
+    row["stokes_over_ffts"] = paired(S["stokes"], S["ffts"])
+    row["ns_over_ffts"] = paired(S["ns_step"], S["ffts"])
+    row["spread_interp_200_over_stokes"] = paired(S["spread_interp_200"], S["stokes"])
     return row
+
+
+def worker(sizes, repeats, out):
+    rows = []
+    for n in sizes:
+        for dtype in (jnp.float32, jnp.float64):
+            rows.append(bench(n, dtype, repeats))
+    Path(out).write_text(json.dumps(rows))
+
+
+RATIOS = ("stokes_over_ffts", "ns_over_ffts", "spread_interp_200_over_stokes")
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
-    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--repeats", type=int, default=15)
+    p.add_argument("--processes", type=int, default=3)
+    p.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_fluid.json")
     args = p.parse_args()
+    if args.worker is not None:
+        return worker(args.sizes, args.repeats, args.worker)
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.processes):
+            path = Path(tmp) / f"run{i}.json"
+            cmd = [sys.executable, __file__, "--worker", str(path), "--repeats", str(args.repeats)]
+            subprocess.run(cmd + ["--sizes", *map(str, args.sizes)], check=True)
+            runs.append(json.loads(path.read_text()))
+            print(f"process {i + 1}/{args.processes} done", flush=True)
     rows = []
     print(
         f"{'n':>4} {'dtype':>8} {'3+3 FFT':>10} {'Stokes':>10} {'ratio':>6} {'NS step':>10} "
-        f"{'s+i 200':>10} {'s+i 2000':>10} {'s+i200/Stokes':>13}"
+        f"{'s+i 200':>10} {'s+i 2000':>10} {'s+i200/Stokes':>13}   (medians over processes)"
     )
-    for n in args.sizes:
-        for dtype in (jnp.float32, jnp.float64):
-            r = bench(n, dtype, args.repeats)
-            rows.append(r)
-            ms = lambda x: f"{x * 1e3:8.2f}ms"
-            print(
-                f"{n:>4} {r['dtype']:>8} {ms(r['ffts_s']):>10} {ms(r['stokes_s']):>10} "
-                f"{r['stokes_over_ffts']:>6.2f} {ms(r['ns_step_s']):>10} {ms(r['spread_interp_200_s']):>10} "
-                f"{ms(r['spread_interp_2000_s']):>10} {r['spread_interp_200_over_stokes']:>13.3f}",
-                flush=True,
-            )
+    for k, first in enumerate(runs[0]):
+        row = {"n": first["n"], "dtype": first["dtype"]}
+        for key in first:
+            if key.endswith("_s") or key in RATIOS:
+                vals = [run[k][key] for run in runs]
+                row[key] = statistics.median(vals)
+                if key in RATIOS:
+                    row[key + "_per_process"] = vals
+        rows.append(row)
+        ms = lambda x: f"{x * 1e3:8.2f}ms"
+        print(
+            f"{row['n']:>4} {row['dtype']:>8} {ms(row['ffts_s']):>10} {ms(row['stokes_s']):>10} "
+            f"{row['stokes_over_ffts']:>6.2f} {ms(row['ns_step_s']):>10} "
+            f"{ms(row['spread_interp_200_s']):>10} {ms(row['spread_interp_2000_s']):>10} "
+            f"{row['spread_interp_200_over_stokes']:>13.3f}",
+            flush=True,
+        )
     out = {
-        "machine": {"platform": platform.platform(), "jax": jax.__version__, "device": str(jax.devices()[0])},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "cpus": os.cpu_count(),
+            "jax": jax.__version__,
+            "device": str(jax.devices()[0]),
+        },
+        "method": f"{args.processes} processes x {args.repeats} interleaved repeats; paired ratios",
+        "targets": {"stokes_over_ffts": 1.2, "spread_interp_200_over_stokes_at_n64": 0.10},
         "results": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
