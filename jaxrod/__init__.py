@@ -23,12 +23,19 @@ from .grid import curl as curl
 from .grid import divergence as divergence
 from .grid import gradient as gradient
 from .grid import laplacian as laplacian
+from .ib import CoupleSupport as CoupleSupport
 from .ib import Support as Support
 from .ib import angular_velocity as angular_velocity
+from .ib import couple_interpolate as couple_interpolate
+from .ib import couple_spread as couple_spread
+from .ib import couple_support as couple_support
 from .ib import interpolate as interpolate
 from .ib import spread as spread
 from .ib import spread_couple as spread_couple
 from .ib import support as support
+from .integrate import NonFiniteError as NonFiniteError
+from .integrate import simulate as simulate
+from .io import load as load
 from .linear_stability import MichellThreshold as MichellThreshold
 from .linear_stability import Stability as Stability
 from .linear_stability import ZeroModes as ZeroModes
@@ -49,6 +56,14 @@ from .rod import ring as ring
 from .rod import straight as straight
 from .rotation import expmap as expmap
 from .rotation import rotate_triads as rotate_triads
+from .scene import AbstractFluid as AbstractFluid
+from .scene import Dry as Dry
+from .scene import NavierStokes as NavierStokes
+from .scene import Scene as Scene
+from .scene import Stokes as Stokes
+from .step import State as State
+from .step import step as step
+from .trajectory import Trajectory as Trajectory
 
 try:
     __version__ = version("jaxrod")

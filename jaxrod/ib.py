@@ -78,3 +78,69 @@ def angular_velocity(grid: Grid, delta: Delta, u, points, *, supp: Support | Non
 def spread_couple(grid: Grid, delta: Delta, points, couples, *, supp: Support | None = None):
     """½ ∇_h × Σ_p N_p δ_c(x − X_p) (the couple term of eq. 98): `(3, n, n, n)`."""
     return 0.5 * curl(grid, spread(grid, delta, points, couples, supp=supp))
+
+
+class CoupleSupport(eqx.Module):
+    """The grid points near each of P triad points for the couple terms, with the weights of the
+    *gradient* of the delta: `index` (P, S′) flat indices and `grad` (P, 3, S′) = h³ ∇_h δ_c(x − X_p),
+    S′ = (4c/h + 2)³ (the central difference widens the support by one point on each side).
+
+    Summation by parts (eq. 97 and the remark after eq. 98 of the notes) turns the couple terms into
+    gathers and scatters with these weights, with no curl on the grid:
+
+        Ω_p = Σ_x ½(∇_h × u) δ_c(x − X_p) h³ = ½ Σ_x u(x) × G_p(x),
+        ½ ∇_h × (N_p δ_c(x − X_p)) = ½ G_p(x) × N_p / h³,       G_p = h³ ∇_h δ_c(· − X_p),
+
+    identities of the discrete operators, so `couple_interpolate` equals `angular_velocity` and
+    `couple_spread` equals `spread_couple` to round-off.
+    """
+
+    index: Int[Array, "P S"]
+    grad: Float[Array, "P 3 S"]
+
+
+def couple_support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> CoupleSupport:
+    """Indices and gradient weights h³ ∇_h δ_c(x − X_p) for every point (see `CoupleSupport`)."""
+    r = delta.cells(grid)
+    s = 4 * r + 2
+    n, h = grid.n, grid.h
+    xi = points / h
+    base = jnp.floor(xi - 2 * r).astype(jnp.int32)  # one point before the delta's support
+    j = jnp.arange(s)
+    idx = base[:, :, None] + j  # (P, 3, s)
+    w = delta.phi((idx - xi[:, :, None]) / r) / r  # zero at both ends of the widened stencil
+    pad = jnp.pad(w, ((0, 0), (0, 0), (1, 1)))
+    dw = (pad[..., 2:] - pad[..., :-2]) / (2 * h)  # central difference of the 1D weights
+    idx = jnp.mod(idx, n)
+    lin = (idx[:, 0, :, None, None] * n + idx[:, 1, None, :, None]) * n + idx[:, 2, None, None, :]
+    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
+    dx, dy, dz = dw[:, 0], dw[:, 1], dw[:, 2]
+    outer = lambda a, b, c: a[:, :, None, None] * b[:, None, :, None] * c[:, None, None, :]
+    G = jnp.stack([outer(dx, wy, wz), outer(wx, dy, wz), outer(wx, wy, dz)], axis=1)
+    P = points.shape[0]
+    return CoupleSupport(index=lin.reshape(P, -1), grad=G.reshape(P, 3, -1).astype(points.dtype))
+
+
+def couple_interpolate(grid: Grid, u, supp: CoupleSupport) -> Float[Array, "P 3"]:
+    """Ω_p = ½ Σ_x u(x) × G_p(x): the angular velocity of eq. (95) without a curl on the grid."""
+    vals = u.reshape(3, -1)[:, supp.index]  # (3, P, S)
+    g = supp.grad  # (P, 3, S)
+    c = lambda i, j: jnp.sum(vals[i] * g[:, j], axis=-1)
+    return 0.5 * jnp.stack([c(1, 2) - c(2, 1), c(2, 0) - c(0, 2), c(0, 1) - c(1, 0)], axis=-1)
+
+
+def couple_values(supp: CoupleSupport, couples: Float[Array, "P 3"], h) -> Float[Array, "3 P S"]:
+    """The values ½ G_p(x) × N_p / h³ that `couple_spread` adds at `supp.index`."""
+    g = supp.grad
+    N = couples[:, :, None]
+    cross = [g[:, 1] * N[:, 2] - g[:, 2] * N[:, 1], g[:, 2] * N[:, 0] - g[:, 0] * N[:, 2]]
+    cross.append(g[:, 0] * N[:, 1] - g[:, 1] * N[:, 0])
+    return 0.5 * jnp.stack(cross) / h**3
+
+
+def couple_spread(grid: Grid, couples, supp: CoupleSupport):
+    """½ ∇_h × Σ_p N_p δ_c(x − X_p) (eq. 98) as one scatter of `couple_values`: `(3, n, n, n)`."""
+    n = grid.n
+    v = couple_values(supp, couples, grid.h)
+    f = jnp.zeros((3, n**3), v.dtype).at[:, supp.index.ravel()].add(v.reshape(3, -1))
+    return f.reshape(3, n, n, n)

@@ -1,0 +1,60 @@
+"""Adaptive time integration of `Stokes` and `Dry` scenes with diffrax (`simulate(method="adaptive")`).
+
+Over each interval [tⁿ, tⁿ + Δt] the rod is written as X(t) and Dⁱ(t) = exp(θ(t)×) Dⁱ(tⁿ), θ(tⁿ) = 0, so
+the unknowns (X, θ) live in a vector space and the triads stay exactly orthonormal. With the spatial
+angular velocity Ω of eq. (94), Ḋⁱ = Ω × Dⁱ, the rotation vector obeys
+
+    θ̇ = dexp⁻¹_θ(Ω) = Ω − ½ θ × Ω + c(|θ|) θ × (θ × Ω),   c(x) = (1 − (x/2) cot(x/2)) / x²
+
+(Iserles, Munthe-Kaas, Nørsett & Zanna, Acta Numerica 9:215, 2000, §2.4; c(x) → 1/12 as x → 0). diffrax
+integrates (Ẋ, θ̇) = (U, dexp⁻¹_θ Ω) with the Bogacki–Shampine 3(2) pair (`diffrax.Bosh3`) and a PID
+step-size controller; θ is reset at the end of every interval.
+"""
+
+from __future__ import annotations
+
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+
+from .rotation import rotate_triads
+from .step import State, rates
+
+
+def dexpinv(theta, w):
+    """dexp⁻¹_θ(w) for rotation vectors θ, w `(..., 3)` (see the module docstring)."""
+    x2 = jnp.sum(theta * theta, axis=-1, keepdims=True)
+    small = x2 < 1e-6
+    xs = jnp.sqrt(jnp.where(small, 1.0, x2))
+    c_big = (1.0 - 0.5 * xs / jnp.tan(0.5 * xs)) / jnp.where(small, 1.0, x2)
+    c = jnp.where(small, 1.0 / 12.0 + x2 / 720.0, c_big)
+    tw = jnp.cross(theta, w)
+    return w - 0.5 * tw + c * jnp.cross(theta, tw)
+
+
+def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096) -> State:
+    """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring."""
+    rod0 = state.rod
+
+    def rod_at(y):
+        X, th = y
+        return eqx.tree_at(lambda r: (r.X, r.D), rod0, (X, rotate_triads(rod0.D, th)))
+
+    def vf(t, y, args):
+        U, W = rates(scene, rod_at(y))
+        return U, dexpinv(y[1], W)
+
+    y0 = (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vf),
+        diffrax.Bosh3(),
+        t0=0.0,
+        t1=dt,
+        dt0=dt,
+        y0=y0,
+        stepsize_controller=diffrax.PIDController(rtol=tol, atol=tol),
+        max_steps=max_steps,
+        saveat=diffrax.SaveAt(t1=True),
+    )
+    y1 = (sol.ys[0][-1], sol.ys[1][-1])
+    return State(rod_at(y1), None)

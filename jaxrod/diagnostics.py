@@ -1,0 +1,140 @@
+"""Diagnostics of trajectories: writhe, twist, linking number and mode amplitudes against time, growth
+rates, and the figures of `jaxrod plot`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .rod import Rod
+from .trajectory import Trajectory
+
+
+def _rods(tr: Trajectory):
+    return Rod(
+        jnp.asarray(tr.X),
+        jnp.asarray(tr.D),
+        jnp.broadcast_to(jnp.asarray(tr.ds), tr.t.shape),
+        closed=tr.closed,
+    )
+
+
+def writhe_series(tr: Trajectory) -> np.ndarray:
+    """Writhe of the centerline polygon at every frame `(T,)` (closed rods)."""
+    from .topology import writhe
+
+    return np.asarray(jax.jit(jax.vmap(writhe))(jnp.asarray(tr.X)))
+
+
+def twist_series(tr: Trajectory) -> np.ndarray:
+    """Total twist Tw (turns) at every frame `(T,)` (closed rods)."""
+    from .topology import twist
+
+    return np.asarray(jax.jit(jax.vmap(twist))(_rods(tr)))
+
+
+def linking_series(tr: Trajectory, eps=None) -> np.ndarray:
+    """Linking number of the centerline with the ribbon X + εD¹ at every frame `(T,)` (closed rods)."""
+    from .topology import rod_linking_number
+
+    return np.asarray(jax.jit(jax.vmap(lambda r: rod_linking_number(r, eps)))(_rods(tr)))
+
+
+def mode_series(tr: Trajectory, modes=(2, 3)) -> np.ndarray:
+    """Amplitudes of the centerline's Fourier modes `(T, len(modes))` (`jaxrod.topology.mode_amplitudes`)."""
+    from .topology import mode_amplitudes
+
+    m = jnp.asarray(modes)
+    return np.asarray(jax.jit(jax.vmap(lambda X: mode_amplitudes(X, m)))(jnp.asarray(tr.X)))
+
+
+def growth_rate(t, amplitude, *, upto=None, skip=0.2) -> float:
+    """Exponential growth rate σ of `amplitude(t)`: least-squares slope of log A against t over the frames
+    before A first exceeds `upto` (default: all), skipping the first fraction `skip` of them (the
+    transient while the perturbation settles into the eigenmode). Negative for a decaying mode."""
+    t, A = np.asarray(t, float), np.asarray(amplitude, float)
+    end = len(A)
+    if upto is not None:
+        over = np.flatnonzero(A > upto)
+        end = int(over[0]) if over.size else len(A)
+    start = int(skip * end)
+    if end - start < 3:
+        raise ValueError("growth_rate: fewer than 3 frames in the fitting window.")
+    return float(np.polyfit(t[start:end], np.log(A[start:end]), 1)[0])
+
+
+def plot_file(path, out=None, *, frames: int = 6, gif: bool = False) -> list[Path]:
+    """The figures of `jaxrod plot`: `<stem>_snapshots.png` (3D rods coloured by twist angle),
+    `<stem>_series.png` (energy, writhe and mode amplitudes against time) and, with `gif`, an animation.
+    Returns the paths written."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from .io import load
+    from .plot import plot_rod
+
+    path = Path(path)
+    out = Path(out) if out else path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    tr = load(path)
+    T = len(tr)
+    written = []
+    picks = np.unique(np.linspace(0, T - 1, min(frames, T)).round().astype(int))
+    cols = min(3, len(picks))
+    rows = int(np.ceil(len(picks) / cols))
+    fig = Figure(figsize=(4.2 * cols, 3.8 * rows))
+    FigureCanvasAgg(fig)
+    for j, i in enumerate(picks):
+        ax = fig.add_subplot(rows, cols, j + 1, projection="3d")
+        plot_rod(tr.rod(int(i)), ax=ax, title=f"t = {float(tr.t[i]):.3g}", colorbar=False)
+    p = out / f"{path.stem}_snapshots.png"
+    fig.savefig(p, dpi=100)
+    written.append(p)
+
+    fig = Figure(figsize=(12, 3.6))
+    FigureCanvasAgg(fig)
+    t = np.asarray(tr.t)
+    ax = fig.add_subplot(1, 3, 1)
+    ax.plot(t, tr.energy, label="elastic")
+    if np.any(np.asarray(tr.kinetic_energy) != 0):
+        ax.plot(t, tr.total_energy, label="elastic + kinetic")
+    ax.set_xlabel("t")
+    ax.set_ylabel("energy")
+    ax.legend()
+    if tr.closed:
+        ax = fig.add_subplot(1, 3, 2)
+        ax.plot(t, writhe_series(tr))
+        ax.set_xlabel("t")
+        ax.set_ylabel("writhe")
+        ax = fig.add_subplot(1, 3, 3)
+        A = mode_series(tr, (2, 3))
+        for k, m in enumerate((2, 3)):
+            ax.semilogy(t, A[:, k], label=f"mode {m}")
+        ax.set_xlabel("t")
+        ax.set_ylabel("amplitude")
+        ax.legend()
+    fig.tight_layout()
+    p = out / f"{path.stem}_series.png"
+    fig.savefig(p, dpi=100)
+    written.append(p)
+
+    if gif:
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        fig = Figure(figsize=(5, 4.5))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot(projection="3d")
+        idx = np.unique(np.linspace(0, T - 1, min(T, 60)).round().astype(int))
+
+        def draw(i):
+            ax.clear()
+            plot_rod(tr.rod(int(i)), ax=ax, title=f"t = {float(tr.t[i]):.3g}", colorbar=False)
+
+        anim = FuncAnimation(fig, draw, frames=idx)
+        p = out / f"{path.stem}.gif"
+        anim.save(p, writer=PillowWriter(fps=8))
+        written.append(p)
+    return written

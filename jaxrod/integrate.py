@@ -1,0 +1,237 @@
+"""`simulate`: time integration of a `Scene` in chunks of `lax.scan`, with host I/O between chunks.
+
+The jitted chunk advances `frames_per_chunk × save_every` steps of `jaxrod.step.step` (or of an adaptive
+diffrax solve, `method="adaptive"`) and returns the saved frames; nothing inside it calls the host.
+Between chunks the host appends the frames to the HDF5 file (`jaxrod.io`), flushes, and advances a
+tqdm progress bar. The chunk is compiled once per scene structure: parameters are array leaves.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .rod import Rod
+from .scene import Dry, NavierStokes, Scene, Stokes
+from .step import QUANTITIES, State, elastic_energy, fluid_energy, initial_state, nonfinite_code, step
+from .trajectory import Trajectory, concatenate
+
+
+class NonFiniteError(FloatingPointError):
+    """Raised by `simulate` when the state turns non-finite; the frames before it are kept (in the
+    returned exception's `trajectory` and in the HDF5 file)."""
+
+    def __init__(self, message, trajectory=None):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+def _frame(scene: Scene, state: State, k, dt, t0):
+    return {
+        "t": t0 + k * dt,
+        "step": k,
+        "X": state.rod.X,
+        "D": state.rod.D,
+        "energy": elastic_energy(scene, state),
+        "kinetic_energy": fluid_energy(scene, state),
+    }
+
+
+@eqx.filter_jit
+def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_every: int, method: str, tol):
+    """`frames` frames of `save_every` steps from step `k0`; steps beyond `n_total` are skipped (the
+    last chunk). Returns (state, k, first bad step or −1, its quantity code, frames)."""
+
+    def one(carry, _):
+        state, k, bad, code = carry
+        active = k < n_total
+        if method == "adaptive":
+            new = jax.lax.cond(active, lambda s: _adaptive_step(scene, s, dt, tol), lambda s: s, state)
+        else:
+            new = jax.lax.cond(active, lambda s: step(scene, s, dt), lambda s: s, state)
+        k1 = k + active.astype(k.dtype)
+        c = nonfinite_code(new)
+        first = (bad < 0) & (c > 0)
+        return (new, k1, jnp.where(first, k1, bad), jnp.where(first, c, code)), None
+
+    def frame(carry, _):
+        carry, _ = jax.lax.scan(one, carry, None, length=save_every)
+        state, k = carry[0], carry[1]
+        return carry, _frame(scene, state, k, dt, t0)
+
+    init = (state, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
+    (state, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
+    return state, k, bad, code, out
+
+
+def _adaptive_step(scene: Scene, state: State, dt, tol):
+    from .adaptive import adaptive_interval
+
+    return adaptive_interval(scene, state, dt, tol)
+
+
+def _check(scene, t1, dt, save_every, method):
+    if not isinstance(scene, Scene):
+        raise ValueError(f"simulate: scene must be a jaxrod.Scene; got {type(scene).__name__}.")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"simulate: dt must be positive and finite; got dt = {dt!r}.")
+    if not (np.isfinite(t1) and t1 >= 0):
+        raise ValueError(f"simulate: t1 must be non-negative and finite; got t1 = {t1!r}.")
+    steps = t1 / dt
+    n = round(steps)
+    if abs(steps - n) > 1e-6 * max(1.0, steps):
+        raise ValueError(f"simulate: t1/dt must be an integer number of steps; got t1/dt = {steps!r}.")
+    if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
+        raise ValueError(f"simulate: save_every must be a positive integer (steps); got {save_every!r}.")
+    if method not in ("midpoint", "adaptive"):
+        raise ValueError(f"simulate: method must be 'midpoint' or 'adaptive'; got {method!r}.")
+    if method == "adaptive" and not isinstance(scene.fluid, (Stokes, Dry)):
+        raise ValueError("simulate: method='adaptive' is for Stokes and Dry scenes (NS has a fluid state).")
+    return int(n)
+
+
+def simulate(
+    scene: Scene,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    out=None,
+    resume=None,
+    progress: bool = True,
+    frames_per_chunk: int | None = None,
+    save_fluid: bool = False,
+    method: str = "midpoint",
+    tol: float = 1e-8,
+    attrs: dict | None = None,
+) -> Trajectory:
+    """Integrate `scene` from t = 0 to `t1` with step `dt`, saving every `save_every` steps.
+
+    **Arguments:**
+
+    - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (the number of steps).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1).
+    - `out`: HDF5 path; frames are appended and flushed chunk by chunk (`jaxrod.io`), with an XDMF
+      sidecar at the end.
+    - `resume`: path of a file written by an earlier (possibly killed) run of the same scene: continue
+      from its last complete frame, appending to it. t1 is the final time of the whole run.
+    - `progress`: tqdm progress bar (steps).
+    - `frames_per_chunk`: frames per jitted `lax.scan` chunk (default: about 2000 steps per chunk).
+    - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
+    - `method`: `"midpoint"` (the fixed-step schemes of `jaxrod.step`) or `"adaptive"` (Stokes and Dry:
+      diffrax, Bogacki–Shampine 3(2) with a PID step-size controller on every interval dt, relative and
+      absolute tolerance `tol`; see `jaxrod.adaptive`).
+    - `attrs`: extra HDF5 attributes (the CLI stores its command line here).
+
+    **Returns:** a `jaxrod.Trajectory` (with `out` or `resume`, every frame of the file).
+
+    **Raises:** `ValueError` for bad arguments; `NonFiniteError` naming the step, the time and the
+    first non-finite quantity when the state turns non-finite (the frames before it are written).
+    """
+    from . import io
+
+    steps = _check(scene, t1, dt, save_every, method)
+    save_every = int(save_every)
+    dtype = scene.rod.X.dtype
+    state = initial_state(scene)
+    k_done, parts = 0, []
+    path = Path(resume if resume is not None else out) if (resume or out) else None
+    writer = None
+    if resume is not None:
+        T, X, D, k_done, _, u = io.read_restart(resume)
+        io.truncate(resume, T)
+        rod = Rod(jnp.asarray(X, dtype), jnp.asarray(D, dtype), scene.rod.ds, closed=scene.rod.closed)
+        state = State(rod, None if u is None else jnp.asarray(u, dtype))
+        writer = io.Writer(resume, scene, resume=True)
+    elif path is not None:
+        writer = io.Writer(
+            path,
+            scene,
+            {**_run_attrs(t1, dt, save_every, method), **(attrs or {})},
+            fluid_snapshots=save_fluid,
+        )
+        first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
+        writer.append({k: np.asarray(v)[None] for k, v in first.items()})
+        if writer.ns:
+            writer.write_state(state.u, 1)
+        if save_fluid and state.u is not None:
+            writer.snapshot(0.0, state.u)
+    else:
+        first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
+        parts.append({k: np.asarray(v)[None] for k, v in first.items()})
+
+    remaining = steps - k_done
+    n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
+    if frames_per_chunk is None:
+        frames_per_chunk = max(1, min(n_frames, 2000 // save_every or 1))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, initial=k_done, unit="step", desc=f"jaxrod {scene.kind}")
+    idt = jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
+    k = jnp.asarray(k_done, idt)
+    args = (jnp.asarray(steps, idt), jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype))
+    try:
+        done = 0
+        while done < n_frames:
+            state, k, bad, code, frames = _chunk(
+                scene, state, k, *args, frames_per_chunk, save_every, method, tol
+            )
+            frames = jax.device_get(frames)
+            nf = min(frames_per_chunk, n_frames - done)
+            frames = {key: np.asarray(v)[:nf] for key, v in frames.items()}
+            bad = int(bad)
+            if bad >= 0:
+                good = {key: v[frames["step"] < bad] for key, v in frames.items()}
+                _emit(writer, parts, good)
+                where = f"; the frames before it are in {path}" if path else ""
+                tr = io.load(path) if path else concatenate(parts, scene.rod.ds, scene.rod.closed)
+                raise NonFiniteError(
+                    f"simulate: the state turned non-finite at step {bad} (t = {bad * dt:.6g}): first "
+                    f"non-finite quantity {QUANTITIES[int(code)]}{where}. Try a smaller dt.",
+                    tr,
+                )
+            _emit(writer, parts, frames)
+            done += nf
+            if writer is not None:
+                if writer.ns:
+                    writer.write_state(state.u, writer.frames)
+                if save_fluid and state.u is not None:
+                    writer.snapshot(float(frames["t"][-1]), state.u)
+            if bar is not None:
+                bar.update(int(frames["step"][-1]) - bar.n)
+    finally:
+        if bar is not None:
+            bar.close()
+        if writer is not None:
+            writer.close()
+    if path is not None:
+        io.write_xdmf(path)
+        return io.load(path)
+    return concatenate(parts, scene.rod.ds, scene.rod.closed, u=state.u)
+
+
+def _emit(writer, parts, frames):
+    if writer is not None:
+        writer.append(frames)
+    else:
+        parts.append(frames)
+
+
+def _run_attrs(t1, dt, save_every, method):
+    return {"run.t1": float(t1), "run.dt": float(dt), "run.save_every": int(save_every), "run.method": method}
+
+
+def final_state(trajectory: Trajectory) -> State:
+    """The `State` of a trajectory's last frame (rod, and u for NS)."""
+    return State(trajectory.rod(-1), None if trajectory.u is None else jnp.asarray(trajectory.u))
+
+
+def is_navier_stokes(scene: Scene) -> bool:
+    return isinstance(scene.fluid, NavierStokes)

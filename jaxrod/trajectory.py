@@ -1,0 +1,58 @@
+"""`Trajectory`: the saved frames of a simulation."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .rod import Rod
+
+
+class Trajectory(eqx.Module):
+    """Saved frames of `jaxrod.simulate` (or `jaxrod.load`).
+
+    **Fields:** `t` `(T,)`; `X` `(T, Mx, 3)` centerline points; `D` `(T, M, 3, 3)` triads; `energy` `(T,)`
+    the elastic energy of eq. (70); `kinetic_energy` `(T,)` the fluid's ½ρΣ|u|²h³ (zeros for `Stokes`
+    and `Dry`); `step` `(T,)` the step index of each frame; `u` the final fluid velocity `(3, n, n, n)`
+    (`NavierStokes`; `None` otherwise); `ds` and `closed` of the rod.
+    """
+
+    t: Float[Array, " T"]
+    X: Float[Array, "T Mx 3"]
+    D: Float[Array, "T M 3 3"]
+    energy: Float[Array, " T"]
+    kinetic_energy: Float[Array, " T"]
+    step: Array
+    ds: Float[Array, ""]
+    u: Float[Array, "3 n n n"] | None = None
+    closed: bool = eqx.field(static=True, default=True)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def rod(self, i: int = -1) -> Rod:
+        """The `jaxrod.Rod` of frame `i` (default: the last)."""
+        return Rod(jnp.asarray(self.X[i]), jnp.asarray(self.D[i]), self.ds, closed=self.closed)
+
+    @property
+    def total_energy(self) -> Float[Array, " T"]:
+        """Elastic plus fluid kinetic energy."""
+        return self.energy + self.kinetic_energy
+
+
+def concatenate(parts: list[dict], ds, closed: bool, u=None) -> Trajectory:
+    """A `Trajectory` from host chunks (dicts of NumPy arrays with the field names)."""
+    cat = lambda k: np.concatenate([p[k] for p in parts]) if parts else np.zeros((0,))
+    return Trajectory(
+        t=cat("t"),
+        X=cat("X"),
+        D=cat("D"),
+        energy=cat("energy"),
+        kinetic_energy=cat("kinetic_energy"),
+        step=cat("step"),
+        ds=ds,
+        u=u,
+        closed=closed,
+    )
