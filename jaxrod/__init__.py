@@ -7,6 +7,11 @@ numbers in the docstrings refer to Peskin's notes (`shared/seed/kirchhoff-rod-no
 from importlib.metadata import PackageNotFoundError, version
 
 from . import analytic as analytic
+from . import diagnostics as diagnostics
+from . import io as io
+from . import presets as presets
+from . import scene as scene
+from . import topology as topology
 from .delta import Delta as Delta
 from .energy import curvatures as curvatures
 from .energy import energy as energy

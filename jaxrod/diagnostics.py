@@ -23,10 +23,12 @@ def _rods(tr: Trajectory):
 
 
 def writhe_series(tr: Trajectory) -> np.ndarray:
-    """Writhe of the centerline polygon at every frame `(T,)` (closed rods)."""
+    """Writhe of the polygon through the triad points at every frame `(T,)` (closed rods): the polygon
+    of `jaxrod.topology.twist` and `ribbon`, so that Tw + Wr = Lk holds exactly (the writhe of `tr.X`
+    differs by O(Δs²))."""
     from .topology import writhe
 
-    return np.asarray(jax.jit(jax.vmap(writhe))(jnp.asarray(tr.X)))
+    return np.asarray(jax.jit(jax.vmap(lambda r: writhe(r.triad_points())))(_rods(tr)))
 
 
 def twist_series(tr: Trajectory) -> np.ndarray:

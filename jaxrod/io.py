@@ -206,12 +206,37 @@ def read_restart(path):
         return T, f["rod/X"][i], f["rod/D"][i], int(f["step"][i]), float(f["t"][i]), u
 
 
+FRAME_DATASETS = ("t", "step", "rod/X", "rod/D", "energy", "fluid/kinetic_energy")
+
+
 def truncate(path, frames: int):
-    """Drop frames after the first `frames` (before resuming a killed run)."""
-    with h5py.File(path, "r+", libver="latest") as f:
-        for k in ["t", "step", "rod/X", "rod/D", "energy", "fluid/kinetic_energy"]:
-            if k in f and f[k].shape[0] > frames:
-                f[k].resize(frames, axis=0)
+    """Rewrite the file with its first `frames` frames (before resuming a killed run).
+
+    A process killed while writing in SWMR mode leaves the file marked as open for writing, so it can be
+    read but not reopened for writing; the file is therefore copied (every attribute and dataset, the
+    frame datasets cut to `frames`) to a temporary file that then replaces it atomically."""
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".resume-tmp")
+    with h5py.File(path, "r", libver="latest", swmr=True) as src, h5py.File(tmp, "w", libver="latest") as dst:
+        for k, v in src.attrs.items():
+            dst.attrs[k] = v
+
+        def copy(name, obj):
+            if not isinstance(obj, h5py.Dataset):
+                return
+            data = obj[:frames] if name in FRAME_DATASETS else obj[...]
+            resizable = obj.maxshape[0] is None
+            dst.create_dataset(
+                name,
+                data=data,
+                maxshape=(None,) + obj.shape[1:] if resizable else None,
+                chunks=obj.chunks if resizable else None,
+            )
+
+        src.visititems(copy)
+    os.replace(tmp, path)
 
 
 def load(path) -> Trajectory:

@@ -108,9 +108,11 @@ def linking_number(X: Float[Array, "P 3"], Y: Float[Array, "Q 3"]) -> Float[Arra
     of the spherical quadrilateral swept by the direction between the two edges (Banchoff 1976; Klenin
     & Langowski, Biopolymers 54:307–317 (2000), eq. 14; evaluated with the triangle formula of Van
     Oosterom & Strackee 1983, see the module docstring). For disjoint polygons the result is an integer
-    up to round-off (≈ 1e-13 in float64 for a few hundred edges). With this sign convention the Hopf
-    link of the circles (cos t, sin t, 0) and (1 + cos t, 0, sin t) has Lk = +1, and a right-handed
-    twisted ribbon has Lk = +Tw. Lk(Y, X) = Lk(X, Y); reversing one polygon changes the sign.
+    up to round-off (≈ 1e-13 in float64 for a few hundred edges). With this (standard) sign convention Lk is
+    the signed number of times Y crosses a surface bounded by X, oriented by the right-hand rule: the
+    Hopf link of the circles (cos t, sin t, 0) and (1 + cos t, 0, sin t) has Lk = −1 (Y crosses the disc
+    of X downwards), and the ribbon of a ring with k right-handed turns of twist has Lk = +k.
+    Lk(Y, X) = Lk(X, Y); reversing one polygon changes the sign.
 
     **Arguments:**
 

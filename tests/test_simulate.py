@@ -1,0 +1,289 @@
+"""The coupled rod–fluid dynamics (eqs. 93–98 with 84–89): scenes, the step, simulate."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.stats import linregress
+
+import jaxrod
+from jaxrod.grid import laplacian
+from jaxrod.scene import centered
+from jaxrod.step import State, _forcing, rates, step
+
+L, R, M, N = (
+    10.0,
+    2.5,
+    48,
+    16,
+)  # ex4's box, radius and fluid, at the small size of the issue (n = 16, 48 nodes)
+EX4 = jaxrod.Moduli([0.3, 0.3, 0.2], 54.0)
+
+
+def ring(twist=3, amp=0.1, mode=2, nodes=M):
+    return centered(jaxrod.ring(nodes, R, twist, perturbation=(mode, amp)), L)
+
+
+def fluid(kind, n=N):
+    g = jaxrod.Grid(n, L)
+    if kind == "stokes":
+        return jaxrod.Stokes(g, 0.01)
+    if kind == "ns":
+        return jaxrod.NavierStokes(g, 1.0, 0.01)
+    return jaxrod.Dry(1.0, 1.0)
+
+
+def test_couple_support_equals_curl_then_interpolate():
+    """The gradient-of-delta couple terms equal eqs. (95) and (98) as written (curl on the grid) to
+    round-off: they are the same sums rearranged by summation by parts (eq. 97)."""
+    for cells in (1, 2):
+        g = jaxrod.Grid(16, 5.0)
+        d = jaxrod.Delta(cells * g.h)
+        k = jax.random.split(jax.random.PRNGKey(cells), 3)
+        u = jax.random.normal(k[0], (3, 16, 16, 16))
+        p = jax.random.uniform(k[1], (7, 3)) * 5.0
+        Nc = jax.random.normal(k[2], (7, 3))
+        s = jaxrod.couple_support(g, d, p)
+        a, b = jaxrod.couple_interpolate(g, u, s), jaxrod.angular_velocity(g, d, u, p)
+        assert jnp.max(jnp.abs(a - b)) <= 1e-13 * jnp.max(jnp.abs(b))  # ~64 terms of O(1): round-off
+        a, b = jaxrod.couple_spread(g, Nc, s), jaxrod.spread_couple(g, d, p, Nc)
+        assert jnp.max(jnp.abs(a - b)) <= 1e-13 * jnp.max(jnp.abs(b))
+
+
+@pytest.mark.parametrize("couples", [True, False])
+def test_stokes_power_balance(couples):
+    """Semi-discrete energy law of a Stokes scene: dE/dt = Σ ∂E/∂X·U + Σ τ·Ω (the rate of the energy
+    along the motion) equals −Σ_x u·f h³ = −μ Σ_x u·(−Δ_h u) h³, the viscous dissipation of the discrete
+    Stokes flow (eqs. 96, 99). Without couple exchange the local rotational drag adds −Σ|τ|²/ζ_r."""
+    scene = jaxrod.Scene(ring(), EX4, fluid("stokes"), couples=couples)
+    rod = scene.rod
+    gX, tau = jaxrod.energy_gradient(rod, EX4)
+    U, W = rates(scene, rod)
+    f, *_ = _forcing(scene, rod)
+    g = scene.fluid.grid
+    u = jaxrod.stokes_solve(g, f, scene.fluid.mu)
+    power = jnp.sum(gX * U) + jnp.sum(tau * W)
+    dissipation = 0.01 * jnp.sum(u * -laplacian(g, u)) * g.h**3
+    if not couples:
+        dissipation = dissipation + jnp.sum(tau * tau) / jaxrod.scene.rotational_drag(scene.fluid)
+    assert power < 0
+    assert abs(power + dissipation) <= 1e-11 * abs(power)  # identities of the discrete operators
+
+
+@pytest.mark.parametrize("kind", ["stokes", "ns", "dry"])
+def test_second_order_in_time(kind):
+    """Self-convergence of the centerline and the triads at a fixed time over four step sizes: the
+    fitted order of ‖X_Δt − X_Δt/2‖ lies in [1.8, 2.2] (formally second-order schemes, `jaxrod.step`)."""
+    dts, T = {
+        "stokes": ([0.002, 0.001, 0.0005, 0.00025], 0.2),
+        "ns": ([0.02, 0.01, 0.005, 0.0025], 0.4),
+        "dry": ([0.0004, 0.0002, 0.0001, 0.00005], 0.04),
+    }[kind]
+    scene = jaxrod.Scene(ring(), EX4, fluid(kind))
+    out = [jaxrod.simulate(scene, T, dt, save_every=round(T / dt), progress=False) for dt in dts]
+    for field in ("X", "D"):
+        err = [np.max(np.abs(getattr(a, field)[-1] - getattr(b, field)[-1])) for a, b in zip(out, out[1:])]
+        order = linregress(np.log(dts[:-1]), np.log(err)).slope
+        assert 1.8 <= order <= 2.2, (field, order, err)
+    # The ring moved well beyond the differences measured (the test is not of a frozen state).
+    assert np.max(np.abs(out[-1].X[-1] - out[-1].X[0])) > 1e3 * err[-1]
+
+
+@pytest.mark.parametrize("kind", ["stokes", "ns"])
+def test_energy_non_increasing(kind):
+    """Stokes: the elastic energy decreases at every step; NS: elastic + kinetic energy does. The
+    semi-discrete law is exact (test above); the explicit step adds O(Δt³) per step, far below the
+    dissipation Δt·D at these Δt (a rise above round-off, 1e-13·E, fails the test)."""
+    dt = 0.002 if kind == "stokes" else 0.01
+    scene = jaxrod.Scene(ring(twist=3, amp=0.2), EX4, fluid(kind))
+    tr = jaxrod.simulate(scene, 300 * dt, dt, save_every=1, progress=False)
+    E = np.asarray(tr.total_energy)
+    assert np.all(np.diff(E) <= 1e-13 * E[0]), np.max(np.diff(E))
+    assert E[-1] < E[0] - 1e-4 * E[0]  # and it does dissipate
+
+
+def test_rest_state_stays_at_rest():
+    """A ring at its discrete dry equilibrium (`jaxrod.relax`) stays at rest in Stokes and NS fluid: the
+    velocities are at round-off scale, 1e-9 of those of the unrelaxed ring."""
+    rod0 = centered(jaxrod.ring(M, R, 2), L)
+    rod = jaxrod.relax(rod0, EX4, tol=1e-13)
+    scene = jaxrod.Scene(rod, EX4, fluid("stokes"))
+    U, W = rates(scene, rod)
+    U0, W0 = rates(scene, rod0)
+    scale = max(float(jnp.max(jnp.abs(U0))), float(jnp.max(jnp.abs(W0))))
+    assert scale > 1e-4
+    assert float(jnp.max(jnp.abs(U))) <= 1e-9 * scale and float(jnp.max(jnp.abs(W))) <= 1e-9 * scale
+    ns = jaxrod.Scene(rod, EX4, fluid("ns"))
+    state = State(rod, ns.u)
+    for _ in range(20):
+        state = jax.jit(step)(ns, state, 0.01)
+    assert float(jnp.max(jnp.abs(state.u))) <= 1e-9 * scale
+    assert float(jnp.max(jnp.abs(state.rod.X - rod.X))) <= 1e-9 * scale * 0.2
+
+
+def _mode2(X):
+    return jaxrod.topology.mode_amplitudes(X, jnp.array([2]))[0]
+
+
+def test_michell_threshold_in_stokes():
+    """Michell's instability in a Stokes scene with ex4's moduli (L = 10, μ = 0.01, R = 2.5, n = 16, 48
+    nodes, twist 3): with the excess twist 3 − κ₃R set 10% below `michell_twist` the mode-2 amplitude
+    decays, 10% above it grows. Both members run in one vmapped scan."""
+    thr = float(jaxrod.analytic.michell_twist(0.3, 0.2, 2))
+    k3 = jnp.array([(3 - 0.9 * thr) / R, (3 - 1.1 * thr) / R])
+    rod = centered(jaxrod.ring(M, R, 3, perturbation=(2, 0.01)), L)
+    fl = fluid("stokes")
+    dt, frames, every = 0.004, 8, 500
+
+    def run(kappa3):
+        sc = jaxrod.Scene(rod, jaxrod.Moduli(EX4.a, EX4.b, jnp.array([0.0, 0.0, 1.0]) * kappa3), fl)
+
+        def frame(s, _):
+            s = jax.lax.fori_loop(0, every, lambda i, s: step(sc, s, dt), s)
+            return s, _mode2(s.rod.X)
+
+        return jax.lax.scan(frame, State(rod), None, length=frames)[1]
+
+    A = np.asarray(jax.jit(jax.vmap(run))(k3))  # (2, frames)
+    t = dt * every * np.arange(1, frames + 1)
+    below = jaxrod.diagnostics.growth_rate(t, A[0], skip=0.25)
+    above = jaxrod.diagnostics.growth_rate(t, A[1], skip=0.25)
+    print(f"mode-2 growth rates: 0.9 threshold {below:.4f}, 1.1 threshold {above:.4f}")
+    assert below < 0 < above
+    assert A[0, -1] < 0.5 * A[0, 1] and A[1, -1] > 1.2 * A[1, 1]
+
+
+def test_triads_stay_orthonormal_over_1e5_steps():
+    """Triads are advanced by exact rotations: after 10⁵ steps (Dry scene) max |DDᵀ − I| stays at
+    accumulated round-off. Each Rodrigues product is orthonormal to a few ε = 2.2e-16, and the errors
+    can add up linearly: 10⁵ · 4ε ≈ 1e-10 is the bound (measured 6e-12)."""
+    scene = jaxrod.Scene(ring(twist=2, amp=0.2), EX4, fluid("dry"))
+    tr = jaxrod.simulate(scene, 100000 * 1e-4, 1e-4, save_every=25000, progress=False)
+    D = np.asarray(tr.D[-1])
+    err = np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3)))
+    assert err <= 1e-10, err
+    assert len(tr) == 5
+
+
+def test_bad_input_names_the_parameter():
+    g = jaxrod.Grid(N, L)
+    scene = jaxrod.Scene(ring(), EX4, jaxrod.Stokes(g, 0.01))
+    for dt in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="dt"):
+            jaxrod.simulate(scene, 1.0, dt, progress=False)
+    with pytest.raises(ValueError, match="inside the box"):
+        jaxrod.Scene(jaxrod.ring(M, R, 3), EX4, jaxrod.Stokes(g, 0.01))  # centred at the origin
+    with pytest.raises(ValueError, match="width/h"):
+        jaxrod.Stokes(g, 0.01, jaxrod.Delta(1.5 * g.h))
+    with pytest.raises(ValueError, match="mu"):
+        jaxrod.Stokes(g, -0.01)
+    bad = ring()
+    with pytest.raises(ValueError, match="X"):
+        jaxrod.Scene(jaxrod.Rod(bad.X.at[3, 1].set(jnp.nan), bad.D, bad.ds), EX4, jaxrod.Stokes(g, 0.01))
+    with pytest.raises(ValueError, match="u"):
+        jaxrod.Scene(bad, EX4, jaxrod.NavierStokes(g, 1.0, 0.01), u=jnp.full((3, N, N, N), jnp.inf))
+    with pytest.raises(ValueError, match="save_every"):
+        jaxrod.simulate(scene, 1.0, 0.01, save_every=0, progress=False)
+    with pytest.raises(ValueError, match="t1/dt"):
+        jaxrod.simulate(scene, 1.0, 0.3, progress=False)
+
+
+def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path):
+    """A Dry run with Δt far beyond its stability limit blows up: the error names the step, the time and
+    the first non-finite quantity, and the file holds every frame before it."""
+    scene = jaxrod.Scene(ring(), EX4, fluid("dry"))
+    path = tmp_path / "blowup.h5"
+    with pytest.raises(jaxrod.NonFiniteError, match=r"step \d+ \(t = .*rod\.X") as info:
+        jaxrod.simulate(scene, 2.0, 0.05, save_every=1, out=path, progress=False)
+    tr = jaxrod.load(path)
+    bad = int(str(info.value).split("step ")[1].split(" ")[0])
+    assert len(tr) == bad and np.all(np.isfinite(tr.X)) and np.all(np.isfinite(tr.energy))
+    assert list(tr.step) == list(range(bad))
+
+
+def test_hdf5_roundtrip_and_xdmf(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    scene = jaxrod.Scene(ring(), EX4, fluid("ns"))
+    mem = jaxrod.simulate(scene, 0.2, 0.01, save_every=5, progress=False)
+    path = tmp_path / "ns.h5"
+    disk = jaxrod.simulate(scene, 0.2, 0.01, save_every=5, out=path, save_fluid=True, progress=False)
+    for f in ("t", "X", "D", "energy", "kinetic_energy", "step"):
+        np.testing.assert_array_equal(getattr(mem, f), getattr(disk, f))
+    np.testing.assert_array_equal(mem.u, disk.u)
+    attrs = jaxrod.io.attributes(path)
+    assert attrs["scene.kind"] == "navier-stokes" and attrs["fluid.n"] == N and attrs["run.dt"] == 0.01
+    assert attrs["jax.version"] == jax.__version__ and attrs["dtype"] == "float64"
+    np.testing.assert_array_equal(jaxrod.io.velocity(path, -1), mem.u)
+    root = ET.parse(path.with_suffix(".xdmf")).getroot()
+    grids = root.findall(".//Grid[@GridType='Uniform']")
+    assert len(grids) == len(mem) + jaxrod.io.datasets(path)["fluid/u"][0][0]
+
+
+KILL_SCRIPT = """
+import sys, jax
+jax.config.update("jax_enable_x64", True)
+sys.path.insert(0, {tests!r})
+from test_simulate import resume_scene
+import jaxrod
+jaxrod.simulate(resume_scene(), 4.0, 0.01, save_every=4, frames_per_chunk=1, out={path!r}, progress=False)
+"""
+
+
+def resume_scene():
+    return jaxrod.Scene(ring(), EX4, fluid("ns"))
+
+
+def test_sigkill_then_resume_matches_uninterrupted(tmp_path):
+    """A run killed with SIGKILL leaves a file that opens with every flushed frame, and resuming it
+    reaches the uninterrupted run's final state to 1e-12 (the same deterministic steps)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    import h5py
+
+    path = tmp_path / "killed.h5"
+    code = KILL_SCRIPT.format(tests=str(Path(__file__).parent), path=str(path))
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            time.sleep(0.05)
+            try:
+                with h5py.File(path, "r", libver="latest", swmr=True) as f:
+                    if f["t"].shape[0] >= 20:
+                        break
+            except (OSError, KeyError):
+                pass
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        proc.kill()
+    partial = jaxrod.load(path)
+    assert 20 <= len(partial) < 101, len(partial)  # killed mid-run
+    assert np.all(np.isfinite(partial.X))
+    resumed = jaxrod.simulate(
+        resume_scene(), 4.0, 0.01, save_every=4, frames_per_chunk=1, resume=path, progress=False
+    )
+    full = jaxrod.simulate(resume_scene(), 4.0, 0.01, save_every=4, progress=False)
+    assert len(resumed) == len(full) == 101
+    np.testing.assert_allclose(resumed.X, full.X, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(resumed.u, full.u, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(resumed.step, full.step)
+
+
+@pytest.mark.parametrize("kind", ["stokes", "dry"])
+def test_adaptive_matches_fixed_step(kind):
+    """diffrax with a PID controller (Bosh3) reaches the fixed-step solution: the difference is the
+    tolerance-level error of the adaptive solve plus the O(Δt²) error of the fine midpoint run, both
+    ≤ 1e-6 here (measured differences are ~1e-8)."""
+    T, dt = {"stokes": (0.1, 0.0005), "dry": (0.02, 0.0001)}[kind]
+    scene = jaxrod.Scene(ring(), EX4, fluid(kind))
+    fixed = jaxrod.simulate(scene, T, dt, save_every=round(T / dt), progress=False)
+    adapt = jaxrod.simulate(scene, T, T / 4, save_every=4, method="adaptive", tol=1e-9, progress=False)
+    assert np.max(np.abs(adapt.X[-1] - fixed.X[-1])) <= 1e-6
+    D = np.asarray(adapt.D[-1])
+    assert np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3))) <= 1e-13  # exact rotations
