@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow lint bench notebooks clean
+.PHONY: demo ring-demo test test-slow lint bench notebooks clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -18,12 +18,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m jaxrod.demo --out demo
 
+# The rod-mechanics demo of the first release (relaxation and Michell threshold of the dry ring).
+ring-demo: $(STAMP)
+	$(PY) -m jaxrod.ring_demo --out demo
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check jaxrod tests scripts notebooks
 	$(VENV)/bin/ruff format --check jaxrod tests scripts
 
 test: lint
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -n 2
 
 # Long studies (CI runs them when time allows).
 test-slow: $(STAMP)

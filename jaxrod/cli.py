@@ -67,7 +67,7 @@ def run(args) -> int:
 
     cfg = load_config(args.source, args.set)
     scene = build(cfg)
-    attrs = {"command": " ".join(["jaxrod", *sys.argv[1:]]), "config": json.dumps(cfg)}
+    attrs = {"command": " ".join(["jaxrod", *args.argv]), "config": json.dumps(cfg)}
     t0 = time.perf_counter()
     tr = simulate(
         scene,
@@ -128,7 +128,9 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    args.argv = argv
     return args.func(args)
 
 

@@ -1,4 +1,4 @@
-"""`jaxrod.plot` (twist angle, tube pictures) and the `jaxrod.demo` entry point."""
+"""`jaxrod.plot` (twist angle, tube pictures) and the `jaxrod.ring_demo` entry point."""
 
 import json
 import math
@@ -58,7 +58,7 @@ def test_plot_rod_writes_png(tmp_path, rod):
 
 
 def test_demo_small(tmp_path, capsys):
-    from jaxrod.demo import main
+    from jaxrod.ring_demo import main
 
     n, Tw = 24, 2
     summary = main(["--n", str(n), "--twist", str(Tw), "--out", str(tmp_path)])

@@ -287,3 +287,21 @@ def test_adaptive_matches_fixed_step(kind):
     assert np.max(np.abs(adapt.X[-1] - fixed.X[-1])) <= 1e-6
     D = np.asarray(adapt.D[-1])
     assert np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3))) <= 1e-13  # exact rotations
+
+
+def test_linking_number_conserved_while_the_twisted_ring_buckles():
+    """The twist-5 ring (above Michell's threshold) buckles out of plane (Dry scene, writhe reaches
+    −0.68): the linking number of the centerline with the ribbon X + εD¹ (exact Gauss formula for two
+    closed polygons) stays 5 at every saved frame (to 1e-9: an integer computed in float64), and
+    Tw + Wr, computed separately (twist against parallel transport, writhe by the pair formula of the
+    triad-point polygon), matches it to 1e-9, inside the issue's 1e-2: the discrete Călugăreanu–White
+    identity is exact for a polygonal ribbon."""
+    rod = jaxrod.ring(32, R, 5, perturbation=(2, 0.2))
+    scene = jaxrod.Scene(rod, EX4, jaxrod.Dry(0.1, 0.1))
+    tr = jaxrod.simulate(scene, 20.0, 1e-4, save_every=10000, progress=False)
+    Lk = jaxrod.diagnostics.linking_series(tr)
+    Tw = jaxrod.diagnostics.twist_series(tr)
+    Wr = jaxrod.diagnostics.writhe_series(tr)
+    assert np.min(Wr) < -0.5  # it did buckle
+    np.testing.assert_allclose(Lk, 5.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(Tw + Wr, Lk, rtol=0, atol=1e-9)

@@ -1,0 +1,141 @@
+"""Step cost of each scene variant, in one run: what each static switch saves.
+
+Variants (ex4's twisted ring, 200 nodes, L = 10, μ = 0.01, ρ = 1, c = h): Navier–Stokes with and without
+advection (unsteady Stokes) and with and without couple exchange; quasi-static Stokes with and without
+couples; Dry. Each is a jitted `lax.scan` of `--steps` steps of `jaxrod.step.step`, timed after
+compilation; the variants are interleaved repeat by repeat and the median per step is reported, with
+the ratio to the full NS step of the same repeat (paired medians). Also times the bare fluid solve each
+variant needs (one NS step; two Stokes solves) for reference. Writes `scripts/results/bench_scenes.json`.
+
+Usage: `python scripts/bench_scenes.py [--n 32 64] [--steps 20] [--repeats 7]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+
+import jaxrod  # noqa: E402
+from jaxrod.scene import centered  # noqa: E402
+from jaxrod.step import State, step  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def variants(n, nodes):
+    g = jaxrod.Grid(n, 10.0)
+    rod = centered(jaxrod.ring(nodes, 2.5, 5, perturbation=(2, 0.01)), 10.0)
+    mod = jaxrod.Moduli([0.3, 0.3, 0.2], 54.0)
+    ns = lambda advect: jaxrod.NavierStokes(g, 1.0, 0.01, advect=advect)
+    return (
+        g,
+        rod,
+        {
+            "navier-stokes": jaxrod.Scene(rod, mod, ns(True)),
+            "navier-stokes, no couples": jaxrod.Scene(rod, mod, ns(True), couples=False),
+            "unsteady stokes (no advection)": jaxrod.Scene(rod, mod, ns(False)),
+            "unsteady stokes, no couples": jaxrod.Scene(rod, mod, ns(False), couples=False),
+            "stokes": jaxrod.Scene(rod, mod, jaxrod.Stokes(g, 0.01)),
+            "stokes, no couples": jaxrod.Scene(rod, mod, jaxrod.Stokes(g, 0.01), couples=False),
+            "dry": jaxrod.Scene(rod, mod, jaxrod.Dry(1.0, 1.0)),
+        },
+    )
+
+
+def runner(scene, steps, dt):
+    @eqx_jit
+    def run(scene, state):
+        return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), state)
+
+    return lambda: run(scene, State(scene.rod, scene.u))
+
+
+def eqx_jit(f):
+    import equinox as eqx
+
+    return eqx.filter_jit(f)
+
+
+def bench(n, nodes, steps, repeats):
+    g, rod, scenes = variants(n, nodes)
+    fns = {k: runner(sc, steps, 0.002) for k, sc in scenes.items()}
+    u = jax.random.normal(jax.random.PRNGKey(0), (3, n, n, n))
+    ns_fluid = jax.jit(
+        lambda u: jax.lax.fori_loop(
+            0, steps, lambda i, v: jaxrod.navier_stokes_step(g, v, 1.0, 0.01, 0.002), u
+        )
+    )
+    stokes2 = jax.jit(
+        lambda f: jax.lax.fori_loop(0, 2 * steps, lambda i, v: jaxrod.stokes_solve(g, v, 0.01), f)
+    )
+    fns["bare: NS fluid step"] = lambda: ns_fluid(u)
+    fns["bare: 2 Stokes solves"] = lambda: stokes2(u)
+    compile_s = {}
+    for k, f in fns.items():
+        t0 = time.perf_counter()
+        jax.block_until_ready(f())
+        compile_s[k] = time.perf_counter() - t0
+    samples = {k: [] for k in fns}
+    keys = list(fns)
+    for r in range(repeats):
+        for k in keys if r % 2 == 0 else reversed(keys):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fns[k]())
+            samples[k].append((time.perf_counter() - t0) / steps)
+    ref = samples["navier-stokes"]
+    rows = []
+    for k in keys:
+        rows.append(
+            {
+                "variant": k,
+                "step_s": statistics.median(samples[k]),
+                "ratio_to_ns": statistics.median(a / b for a, b in zip(samples[k], ref)),
+                "first_call_s": compile_s[k],
+            }
+        )
+    return rows
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, nargs="+", default=[32, 64])
+    p.add_argument("--nodes", type=int, default=200)
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_scenes.json")
+    args = p.parse_args()
+    results = {}
+    for n in args.n:
+        rows = bench(n, args.nodes, args.steps, args.repeats)
+        results[str(n)] = rows
+        print(f"n = {n}, {args.nodes} nodes (per step, median of {args.repeats}; ratio to the full NS step)")
+        for r in rows:
+            print(f"  {r['variant']:32s} {r['step_s'] * 1e3:9.3f} ms  {r['ratio_to_ns']:6.3f}")
+    out = {
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "jax": jax.__version__,
+            "device": str(jax.devices()[0]),
+        },
+        "dtype": str(jnp.result_type(float)),
+        "results": results,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
