@@ -315,34 +315,26 @@ def write_xdmf(path, xdmf_path=None) -> Path:
     # Segment k joins the two centerline points around triad k.
     seg = [((k - 1) % Mx, k) for k in range(M)] if closed else [(k, k + 1) for k in range(M)]
     conn = " ".join(f"{a} {b}" for a, b in seg)
-    slab = lambda ds, i, shape: (
-        f'<DataItem ItemType="HyperSlab" Dimensions="{" ".join(map(str, shape))}" Type="HyperSlab">'
-        f'<DataItem Dimensions="3 {len(shape) + 1}" Format="XML">{i} {" 0" * len(shape)} '
-        f"1 {' 1' * len(shape)} 1 {' '.join(map(str, shape))}</DataItem>"
-        f'<DataItem Dimensions="{T} {" ".join(map(str, shape))}" NumberType="Float" Precision="{prec}" '
-        f'Format="HDF">{h5}:{ds}</DataItem></DataItem>'
-    )
     frames = []
     for i in range(T):
+        geometry = _hyperslab(h5, "/rod/X", (T, Mx, 3), (i, 0, 0), (1, Mx, 3), prec)
+        director = lambda d: _hyperslab(h5, "/rod/D", (T, M, 3, 3), (i, 0, d, 0), (1, M, 1, 3), prec)
         dirs = "".join(
             f'<Attribute Name="D{d + 1}" AttributeType="Vector" Center="Cell">'
             f'<DataItem ItemType="Function" Function="$0" Dimensions="{M} 3">'
-            f"{_director_slab(h5, i, d, T, M, prec)}</DataItem></Attribute>"
+            f"{director(d)}</DataItem></Attribute>"
             for d in range(3)
         )
         frames.append(
             f'<Grid Name="rod{i}" GridType="Uniform"><Time Value="{t[i]:.9g}"/>'
             f'<Topology TopologyType="Polyline" NodesPerElement="2" NumberOfElements="{M}">'
             f'<DataItem Dimensions="{M} 2" NumberType="Int" Format="XML">{conn}</DataItem></Topology>'
-            f'<Geometry GeometryType="XYZ">{slab("/rod/X", i, (Mx, 3))}</Geometry>{dirs}</Grid>'
+            f'<Geometry GeometryType="XYZ">{geometry}</Geometry>{dirs}</Grid>'
         )
     fluid = []
     for i in range(Tu):
         comps = "".join(
-            f'<DataItem ItemType="HyperSlab" Dimensions="{n} {n} {n}" Type="HyperSlab">'
-            f'<DataItem Dimensions="3 5" Format="XML">{i} {c} 0 0 0 1 1 1 1 1 1 1 {n} {n} {n}</DataItem>'
-            f'<DataItem Dimensions="{Tu} 3 {n} {n} {n}" NumberType="Float" Precision="{prec}" '
-            f'Format="HDF">{h5}:/fluid/u</DataItem></DataItem>'
+            _hyperslab(h5, "/fluid/u", (Tu, 3, n, n, n), (i, c, 0, 0, 0), (1, 1, n, n, n), prec)
             for c in range(3)
         )
         h = L / n
@@ -365,10 +357,17 @@ def write_xdmf(path, xdmf_path=None) -> Path:
     return xdmf_path
 
 
-def _director_slab(h5, i, d, T, M, prec):
+def _hyperslab(h5, name, full, start, count, prec) -> str:
+    """An XDMF HyperSlab DataItem: the block `start` + `count` (stride 1) of dataset `name` shaped `full`;
+    its own dimensions are `count` without the leading singleton (frame and component) axes."""
+    dims = list(count)
+    while len(dims) > 1 and dims[0] == 1:
+        dims.pop(0)
+    d = " ".join(map(str, dims))
+    sel = " ".join(map(str, start)) + " " + " ".join("1" for _ in full) + " " + " ".join(map(str, count))
     return (
-        f'<DataItem ItemType="HyperSlab" Dimensions="{M} 3" Type="HyperSlab">'
-        f'<DataItem Dimensions="3 4" Format="XML">{i} 0 {d} 0 1 1 1 1 1 {M} 1 3</DataItem>'
-        f'<DataItem Dimensions="{T} {M} 3 3" NumberType="Float" Precision="{prec}" '
-        f'Format="HDF">{h5}:/rod/D</DataItem></DataItem>'
+        f'<DataItem ItemType="HyperSlab" Dimensions="{d}" Type="HyperSlab">'
+        f'<DataItem Dimensions="3 {len(full)}" Format="XML">{sel}</DataItem>'
+        f'<DataItem Dimensions="{" ".join(map(str, full))}" NumberType="Float" Precision="{prec}" '
+        f'Format="HDF">{h5}:{name}</DataItem></DataItem>'
     )

@@ -74,25 +74,26 @@ PRESETS = {
         "t1": 20.0,
         "save_every": 400,
     },
-    # An open straight rod with intrinsic curvature κ1 and twist κ3 relaxing to its helix by local drag.
+    # An open straight rod with intrinsic curvature κ1 and twist κ3 relaxing to its helix by local drag
+    # (curvature radius κ1/(κ1² + κ3²) = 0.8; explicit Δt limited by b/(ζ Δs²)).
     "helix": {
         **EX4,
         "model": "dry",
         "drag": 1.0,
         "rotational_drag": 1.0,
         "shape": "straight",
-        "nodes": 64,
+        "nodes": 40,
         "rod_length": 8.0,
         "twist": 0,
         "amplitude": 0.0,
         "a": 1.0,
         "a3": 1.0,
-        "b": 100.0,
+        "b": 20.0,
         "kappa1": 1.0,
         "kappa3": 0.5,
-        "dt": 0.0005,
-        "t1": 20.0,
-        "save_every": 1000,
+        "dt": 0.0002,
+        "t1": 60.0,
+        "save_every": 10000,
     },
 }
 
