@@ -169,3 +169,20 @@ def test_ib_operators_are_differentiable_in_points_and_values():
     batched = jax.vmap(lambda m: jaxrod.stokes_solve(grid, f, m))(mus)
     for i, m in enumerate(mus):
         np.testing.assert_allclose(batched[i], jaxrod.stokes_solve(grid, f, m), rtol=1e-13, atol=1e-16)
+
+
+@pytest.mark.parametrize("spectral", [False, True])
+def test_stokes_single_mode_has_the_symbol_of_its_operators(spectral):
+    """f = sin(k x) e_y (divergence-free, one Fourier mode): u = f/(μ λ(k)) with λ = (4/h²) sin²(kh/2) for
+    the notes' 7-point Laplacian (default) and λ = k² for `spectral=True` (the continuum Stokes answer),
+    to round-off."""
+    import math
+
+    n, L, mu, m = 16, 2.0, 0.3, 3
+    g = jaxrod.Grid(n, L, spectral=spectral)
+    x = g.coordinates()
+    k = 2 * math.pi * m / L
+    f = jnp.stack([jnp.zeros_like(x[0]), jnp.sin(k * x[0]), jnp.zeros_like(x[0])])
+    lam = k**2 if spectral else (4 / g.h**2) * math.sin(0.5 * k * g.h) ** 2
+    u = jaxrod.stokes_solve(g, f, mu)
+    assert jnp.max(jnp.abs(u - f / (mu * lam))) <= 1e-13 * jnp.max(jnp.abs(f)) / (mu * lam)
