@@ -12,7 +12,6 @@ keys are those of `jaxrod.presets` (a TOML file is a flat table of them, optiona
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import tomllib
@@ -62,23 +61,12 @@ def run(args) -> int:
 
     if not args.float32:
         jax.config.update("jax_enable_x64", True)
-    from .integrate import simulate
-    from .presets import build
+    from .presets import run as run_config
 
     cfg = load_config(args.source, args.set)
-    scene = build(cfg)
-    attrs = {"command": " ".join(["jaxrod", *args.argv]), "config": json.dumps(cfg)}
     t0 = time.perf_counter()
-    tr = simulate(
-        scene,
-        cfg["t1"],
-        cfg["dt"],
-        save_every=int(cfg["save_every"]),
-        out=args.out,
-        progress=not args.no_progress,
-        method=cfg.get("method", "midpoint"),
-        attrs=attrs,
-    )
+    command = " ".join(["jaxrod", *args.argv])
+    tr = run_config(cfg, args.out, progress=not args.no_progress, command=command)
     print(
         f"jaxrod run: {len(tr)} frames to t = {float(tr.t[-1]):g} in {time.perf_counter() - t0:.1f} s "
         f"-> {args.out}"

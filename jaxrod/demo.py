@@ -25,7 +25,6 @@ import numpy as np  # noqa: E402
 
 from . import analytic, diagnostics, presets  # noqa: E402
 from .diagnostics import plot_file  # noqa: E402
-from .integrate import simulate  # noqa: E402
 
 
 def _parser():
@@ -47,18 +46,9 @@ def main(argv=None) -> dict:
     cfg = presets.config(
         "michell", n=args.n, nodes=args.nodes, t1=args.t1, dt=args.dt, save_every=args.save_every
     )
-    scene = presets.build(cfg)
     path = out / "michell.h5"
     t0 = time.perf_counter()
-    tr = simulate(
-        scene,
-        cfg["t1"],
-        cfg["dt"],
-        save_every=cfg["save_every"],
-        out=path,
-        progress=not args.no_progress,
-        attrs={"command": "python -m jaxrod.demo", "config": json.dumps(cfg)},
-    )
+    tr = presets.run(cfg, path, progress=not args.no_progress, command="python -m jaxrod.demo")
     run_s = time.perf_counter() - t0
     t = np.asarray(tr.t)
     A2 = diagnostics.mode_series(tr, (2,))[:, 0]

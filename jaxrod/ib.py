@@ -64,9 +64,20 @@ def spread(grid: Grid, delta: Delta, points, values, *, supp: Support | None = N
     """f(x) = Σ_p v_p δ_c(x − X_p): point values `(P, 3)` onto a `(3, n, n, n)` field (the adjoint of
     `interpolate` under the h³-weighted sum)."""
     supp = support(grid, delta, points) if supp is None else supp
+    return scatter(grid, supp.index, spread_values(supp, values, grid.h))
+
+
+def spread_values(supp: Support, values: Float[Array, "P 3"], h) -> Float[Array, "3 P S"]:
+    """The values v_p δ_c(x − X_p) that `spread` adds at `supp.index`."""
+    return values.T[:, :, None] * supp.weight / h**3
+
+
+def scatter(grid: Grid, index, values) -> Float[Array, "3 n n n"]:
+    """Σ of `values` `(3, ...)` at the flat grid indices `index` (same trailing shape), into a
+    `(3, n, n, n)` field: the one scatter behind `spread`, `couple_spread` and the coupled step, which
+    passes the force and couple terms concatenated."""
     n = grid.n
-    contrib = values.T[:, :, None] * supp.weight / grid.h**3  # (3, P, S)
-    f = jnp.zeros((3, n**3), contrib.dtype).at[:, supp.index.ravel()].add(contrib.reshape(3, -1))
+    f = jnp.zeros((3, n**3), values.dtype).at[:, index.ravel()].add(values.reshape(3, -1))
     return f.reshape(3, n, n, n)
 
 
@@ -140,7 +151,4 @@ def couple_values(supp: CoupleSupport, couples: Float[Array, "P 3"], h) -> Float
 
 def couple_spread(grid: Grid, couples, supp: CoupleSupport):
     """½ ∇_h × Σ_p N_p δ_c(x − X_p) (eq. 98) as one scatter of `couple_values`: `(3, n, n, n)`."""
-    n = grid.n
-    v = couple_values(supp, couples, grid.h)
-    f = jnp.zeros((3, n**3), v.dtype).at[:, supp.index.ravel()].add(v.reshape(3, -1))
-    return f.reshape(3, n, n, n)
+    return scatter(grid, supp.index, couple_values(supp, couples, grid.h))

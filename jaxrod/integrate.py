@@ -16,8 +16,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .adaptive import adaptive_interval
 from .rod import Rod
-from .scene import Dry, NavierStokes, Scene, Stokes
+from .scene import Dry, Scene, Stokes
 from .step import QUANTITIES, State, elastic_energy, fluid_energy, initial_state, nonfinite_code, step
 from .trajectory import Trajectory, concatenate
 
@@ -51,7 +52,7 @@ def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_ev
         state, k, bad, code = carry
         active = k < n_total
         if method == "adaptive":
-            new = jax.lax.cond(active, lambda s: _adaptive_step(scene, s, dt, tol), lambda s: s, state)
+            new = jax.lax.cond(active, lambda s: adaptive_interval(scene, s, dt, tol), lambda s: s, state)
         else:
             new = jax.lax.cond(active, lambda s: step(scene, s, dt), lambda s: s, state)
         k1 = k + active.astype(k.dtype)
@@ -67,12 +68,6 @@ def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_ev
     init = (state, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
     (state, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
     return state, k, bad, code, out
-
-
-def _adaptive_step(scene: Scene, state: State, dt, tol):
-    from .adaptive import adaptive_interval
-
-    return adaptive_interval(scene, state, dt, tol)
 
 
 def _check(scene, t1, dt, save_every, method):
@@ -155,15 +150,10 @@ def simulate(
             {**_run_attrs(t1, dt, save_every, method), **(attrs or {})},
             fluid_snapshots=save_fluid,
         )
+    if resume is None:
         first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
-        writer.append({k: np.asarray(v)[None] for k, v in first.items()})
-        if writer.ns:
-            writer.write_state(state.u, 1)
-        if save_fluid and state.u is not None:
-            writer.snapshot(0.0, state.u)
-    else:
-        first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
-        parts.append({k: np.asarray(v)[None] for k, v in first.items()})
+        _emit(writer, parts, {k: np.asarray(v)[None] for k, v in first.items()})
+        _checkpoint(writer, state, 0.0, save_fluid)
 
     remaining = steps - k_done
     n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
@@ -199,11 +189,7 @@ def simulate(
                 )
             _emit(writer, parts, frames)
             done += nf
-            if writer is not None:
-                if writer.ns:
-                    writer.write_state(state.u, writer.frames)
-                if save_fluid and state.u is not None:
-                    writer.snapshot(float(frames["t"][-1]), state.u)
+            _checkpoint(writer, state, float(frames["t"][-1]), save_fluid)
             if bar is not None:
                 bar.update(int(frames["step"][-1]) - bar.n)
     finally:
@@ -224,14 +210,15 @@ def _emit(writer, parts, frames):
         parts.append(frames)
 
 
+def _checkpoint(writer, state: State, t: float, save_fluid: bool):
+    """After frames are written: the NS restart state for them, and the optional velocity snapshot."""
+    if writer is None:
+        return
+    if writer.ns:
+        writer.write_state(state.u, writer.frames)
+    if save_fluid and state.u is not None:
+        writer.snapshot(t, state.u)
+
+
 def _run_attrs(t1, dt, save_every, method):
     return {"run.t1": float(t1), "run.dt": float(dt), "run.save_every": int(save_every), "run.method": method}
-
-
-def final_state(trajectory: Trajectory) -> State:
-    """The `State` of a trajectory's last frame (rod, and u for NS)."""
-    return State(trajectory.rod(-1), None if trajectory.u is None else jnp.asarray(trajectory.u))
-
-
-def is_navier_stokes(scene: Scene) -> bool:
-    return isinstance(scene.fluid, NavierStokes)

@@ -74,6 +74,17 @@ def scene_attrs(scene: Scene) -> dict:
     return a
 
 
+# The fields of a saved frame (`simulate`'s chunks, `Trajectory`) and their datasets.
+FRAMES = {
+    "t": "t",
+    "step": "step",
+    "X": "rod/X",
+    "D": "rod/D",
+    "energy": "energy",
+    "kinetic_energy": "fluid/kinetic_energy",
+}
+
+
 def _version() -> str:
     from . import __version__
 
@@ -99,7 +110,7 @@ class Writer:
             shape=(0,) + shape,
             maxshape=(None,) + shape,
             dtype=dtype,
-            chunks=(max(1, 4096 // (int(np.prod(shape)) or 1)) or 1,) + shape,
+            chunks=(max(1, 4096 // max(1, int(np.prod(shape)))),) + shape,
         )
         mk("t", ())
         mk("step", (), np.int64)
@@ -108,8 +119,8 @@ class Writer:
         mk("energy", ())
         if self.ns:
             mk("fluid/kinetic_energy", ())
-        if fluid_snapshots and isinstance(scene.fluid, (Stokes, NavierStokes)):
-            n = scene.fluid.grid.n
+        n = scene.fluid.grid.n if isinstance(scene.fluid, (Stokes, NavierStokes)) else 0
+        if fluid_snapshots and n:
             f.create_dataset(
                 "fluid/u",
                 shape=(0, 3, n, n, n),
@@ -119,7 +130,6 @@ class Writer:
             )
             mk("fluid/t", ())
         if self.ns:
-            n = scene.fluid.grid.n
             f.create_dataset("state/u", shape=(2, 3, n, n, n), dtype=dt)
             f.create_dataset("state/frames", data=np.zeros(2, np.int64))
         for k, v in {**scene_attrs(scene), **(attrs or {})}.items():
@@ -144,16 +154,15 @@ class Writer:
 
     def append(self, chunk: dict):
         """Append frames (a dict of arrays with leading frame axis) and flush."""
-        names = {"t": "t", "step": "step", "X": "rod/X", "D": "rod/D", "energy": "energy"}
-        if self.ns:
-            names["kinetic_energy"] = "fluid/kinetic_energy"
         T0, T = self.frames, len(chunk["t"])
         if T == 0:
             return
         # Every dataset but /t first, then /t: a reader (or `read_restart`) takes the frame count from
         # the shortest dataset, so a frame is complete once /t has it.
-        for key in [k for k in names if k != "t"] + ["t"]:
-            ds = self.f[names[key]]
+        for key in list(FRAMES)[1:] + ["t"]:
+            if FRAMES[key] not in self.f:  # kinetic energy: NS only
+                continue
+            ds = self.f[FRAMES[key]]
             ds.resize(T0 + T, axis=0)
             ds[T0:] = np.asarray(chunk[key])
         self.f.flush()
@@ -181,10 +190,16 @@ class Writer:
 
 
 def _frame_count(f) -> int:
-    names = ["t", "step", "rod/X", "rod/D", "energy"] + (
-        ["fluid/kinetic_energy"] if "fluid/kinetic_energy" in f else []
-    )
-    return min(int(f[k].shape[0]) for k in names)
+    return min(int(f[name].shape[0]) for name in FRAMES.values() if name in f)
+
+
+def _restart(f):
+    """`(frames, u)` of the newest complete NS restart state (`(0, None)` if there is none)."""
+    if "state/frames" not in f:
+        return 0, None
+    fr = f["state/frames"][...]
+    slot = int(np.argmax(fr))
+    return (int(fr[slot]), f["state/u"][slot]) if fr[slot] > 0 else (0, None)
 
 
 def read_restart(path):
@@ -194,19 +209,14 @@ def read_restart(path):
         T = _frame_count(f)
         u = None
         if "state/frames" in f:
-            fr = f["state/frames"][...]
-            slot = int(np.argmax(fr))
-            if fr[slot] <= 0:
+            frames, u = _restart(f)
+            if u is None:
                 raise ValueError(f"resume: {path} holds no complete restart state yet.")
-            T = min(T, int(fr[slot]))
-            u = f["state/u"][slot]
+            T = min(T, frames)
         if T == 0:
             raise ValueError(f"resume: {path} holds no complete frame.")
         i = T - 1
         return T, f["rod/X"][i], f["rod/D"][i], int(f["step"][i]), float(f["t"][i]), u
-
-
-FRAME_DATASETS = ("t", "step", "rod/X", "rod/D", "energy", "fluid/kinetic_energy")
 
 
 def truncate(path, frames: int):
@@ -226,7 +236,7 @@ def truncate(path, frames: int):
         def copy(name, obj):
             if not isinstance(obj, h5py.Dataset):
                 return
-            data = obj[:frames] if name in FRAME_DATASETS else obj[...]
+            data = obj[:frames] if name in FRAMES.values() else obj[...]
             resizable = obj.maxshape[0] is None
             dst.create_dataset(
                 name,
@@ -244,22 +254,9 @@ def load(path) -> Trajectory:
     killed run). `u` is the newest restart velocity of an NS run, or `None`."""
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
         T = _frame_count(f)
-        ke = f["fluid/kinetic_energy"][:T] if "fluid/kinetic_energy" in f else np.zeros(T)
-        u = None
-        if "state/frames" in f:
-            fr = f["state/frames"][...]
-            if fr.max() > 0:
-                u = f["state/u"][int(np.argmax(fr))]
+        fields = {k: f[name][:T] if name in f else np.zeros(T) for k, name in FRAMES.items()}
         return Trajectory(
-            t=f["t"][:T],
-            X=f["rod/X"][:T],
-            D=f["rod/D"][:T],
-            energy=f["energy"][:T],
-            kinetic_energy=ke,
-            step=f["step"][:T],
-            ds=np.asarray(f.attrs["rod.ds"]),
-            u=u,
-            closed=bool(f.attrs["rod.closed"]),
+            **fields, ds=np.asarray(f.attrs["rod.ds"]), u=_restart(f)[1], closed=bool(f.attrs["rod.closed"])
         )
 
 

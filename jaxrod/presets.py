@@ -13,6 +13,8 @@ A config is a flat dict (TOML keys, `--set key=value`):
 
 from __future__ import annotations
 
+import json
+
 import jax.numpy as jnp
 
 from .delta import Delta
@@ -145,3 +147,21 @@ def build(cfg: dict, dtype=None) -> Scene:
                 f"config: model must be navier-stokes, unsteady-stokes, stokes or dry; got {model!r}."
             )
     return Scene(rod, moduli, fluid, couples=bool(cfg.get("couples", True)))
+
+
+def run(cfg: dict, out=None, *, progress: bool = True, command: str | None = None):
+    """Build the scene of a config and `jaxrod.simulate` it with the config's t1, dt, save_every and
+    method; the config (JSON) and the `command` are stored as HDF5 attributes. Returns the Trajectory."""
+    from .integrate import simulate
+
+    attrs = {"config": json.dumps(cfg)} | ({"command": command} if command else {})
+    return simulate(
+        build(cfg),
+        cfg["t1"],
+        cfg["dt"],
+        save_every=int(cfg["save_every"]),
+        out=out,
+        progress=progress,
+        method=cfg.get("method", "midpoint"),
+        attrs=attrs,
+    )

@@ -33,7 +33,15 @@ from jaxtyping import Array, Float
 from .energy import energy
 from .fluid.navier_stokes import kinetic_energy, navier_stokes_step
 from .fluid.stokes import stokes_solve
-from .ib import couple_interpolate, couple_support, couple_values, interpolate, support
+from .ib import (
+    couple_interpolate,
+    couple_support,
+    couple_values,
+    interpolate,
+    scatter,
+    spread_values,
+    support,
+)
 from .loads import energy_gradient
 from .rod import Rod
 from .rotation import rotate_triads
@@ -62,19 +70,16 @@ def _forcing(scene: Scene, rod: Rod):
     scatter; also returns what the interpolation back needs (the supports and τ)."""
     fl = scene.fluid
     grid, delta = fl.grid, fl.delta
-    n, h = grid.n, grid.h
     gX, tau = energy_gradient(rod, scene.moduli)
     sX = support(grid, delta, rod.X)
-    idx = [sX.index.ravel()]
-    vals = [((-gX).T[:, :, None] * sX.weight / h**3).reshape(3, -1)]
+    idx, vals = [sX.index.ravel()], [spread_values(sX, -gX, grid.h).reshape(3, -1)]
     sQ = None
     if scene.couples:
         sQ = couple_support(grid, delta, rod.triad_points())
         idx.append(sQ.index.ravel())
-        vals.append(couple_values(sQ, -tau, h).reshape(3, -1))
-    idx, vals = jnp.concatenate(idx), jnp.concatenate(vals, axis=1)
-    f = jnp.zeros((3, n**3), vals.dtype).at[:, idx].add(vals)
-    return f.reshape(3, n, n, n), sX, sQ, tau
+        vals.append(couple_values(sQ, -tau, grid.h).reshape(3, -1))
+    f = scatter(grid, jnp.concatenate(idx), jnp.concatenate(vals, axis=1))
+    return f, sX, sQ, tau
 
 
 def _rates_from(scene: Scene, rod: Rod, u, sX, sQ, tau):

@@ -114,9 +114,9 @@ def test_rest_state_stays_at_rest():
     assert scale > 1e-4
     assert float(jnp.max(jnp.abs(U))) <= 1e-9 * scale and float(jnp.max(jnp.abs(W))) <= 1e-9 * scale
     ns = jaxrod.Scene(rod, EX4, fluid("ns"))
-    state = State(rod, ns.u)
+    state, jstep = State(rod, ns.u), jax.jit(step)
     for _ in range(20):
-        state = jax.jit(step)(ns, state, 0.01)
+        state = jstep(ns, state, 0.01)
     assert float(jnp.max(jnp.abs(state.u))) <= 1e-9 * scale
     assert float(jnp.max(jnp.abs(state.rod.X - rod.X))) <= 1e-9 * scale * 0.2
 
