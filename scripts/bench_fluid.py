@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -32,6 +30,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
+from benchmarking import machine_info  # noqa: E402
 
 import jaxrod  # noqa: E402
 
@@ -157,13 +156,7 @@ def main():
             flush=True,
         )
     out = {
-        "machine": {
-            "platform": platform.platform(),
-            "processor": platform.processor(),
-            "cpus": os.cpu_count(),
-            "jax": jax.__version__,
-            "device": str(jax.devices()[0]),
-        },
+        "machine": machine_info(),
         "method": f"{args.processes} processes x {args.repeats} interleaved repeats; paired ratios",
         "targets": {"stokes_over_ffts": 1.2, "spread_interp_200_over_stokes_at_n64": 0.10},
         "results": rows,

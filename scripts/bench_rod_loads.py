@@ -21,11 +21,8 @@ scheduling of XLA's CPU runtime on 2 cores) while the repeats within one process
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import json
 import math
-import os
-import platform
 import statistics
 import sys
 import time
@@ -36,10 +33,11 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from benchmarking import machine_info  # noqa: E402
 
 import jaxrod  # noqa: E402
 from tests.helpers import hand_rod_loads, random_moduli, random_rod  # noqa: E402
@@ -119,40 +117,6 @@ def bench_size(M, repeats, seed=0):
         "ratio_autodiff_over_hand": med["autodiff"] / med["hand"],
         "max_rel_diff": agree,
     }
-
-
-def machine_info():
-    dev = jax.devices()[0]
-    try:
-        nproc = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover (non-Linux)
-        nproc = os.cpu_count()
-    return {
-        "processor": platform.processor(),
-        "cpu_model": _cpu_model(),
-        "machine": platform.machine(),
-        "platform": platform.platform(),
-        "nproc": nproc,
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "jaxlib": importlib.metadata.version("jaxlib"),
-        "numpy": np.__version__,
-        "device": str(dev),
-        "device_kind": dev.device_kind,
-        "backend": jax.default_backend(),
-        "x64": bool(jax.config.jax_enable_x64),
-    }
-
-
-def _cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:  # pragma: no cover (non-Linux)
-        pass
-    return platform.processor()
 
 
 def fmt_t(s):

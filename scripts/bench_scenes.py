@@ -14,17 +14,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
 
+import equinox as eqx
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
+from benchmarking import machine_info  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
@@ -54,17 +54,11 @@ def variants(n, nodes):
 
 
 def runner(scene, steps, dt):
-    @eqx_jit
+    @eqx.filter_jit
     def run(scene, state):
         return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), state)
 
     return lambda: run(scene, State(scene.rod, scene.u))
-
-
-def eqx_jit(f):
-    import equinox as eqx
-
-    return eqx.filter_jit(f)
 
 
 def bench(n, nodes, steps, repeats):
@@ -123,12 +117,7 @@ def main():
         for r in rows:
             print(f"  {r['variant']:32s} {r['step_s'] * 1e3:9.3f} ms  {r['ratio_to_ns']:6.3f}")
     out = {
-        "machine": {
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "jax": jax.__version__,
-            "device": str(jax.devices()[0]),
-        },
+        "machine": machine_info(),
         "dtype": str(jnp.result_type(float)),
         "results": results,
     }

@@ -1,0 +1,45 @@
+"""Shared pieces of the benchmark scripts: the description of the machine a result was measured on."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+from pathlib import Path
+
+import jax
+import numpy as np
+
+
+def machine_info():
+    dev = jax.devices()[0]
+    try:
+        nproc = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover (non-Linux)
+        nproc = os.cpu_count()
+    return {
+        "processor": platform.processor(),
+        "cpu_model": _cpu_model(),
+        "machine": platform.machine(),
+        "platform": platform.platform(),
+        "nproc": nproc,
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "jaxlib": importlib.metadata.version("jaxlib"),
+        "numpy": np.__version__,
+        "device": str(dev),
+        "device_kind": dev.device_kind,
+        "backend": jax.default_backend(),
+        "x64": bool(jax.config.jax_enable_x64),
+    }
+
+
+def _cpu_model():
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:  # pragma: no cover (non-Linux)
+        pass
+    return platform.processor()
