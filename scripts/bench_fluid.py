@@ -30,7 +30,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-from benchmarking import machine_info  # noqa: E402
+from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 
@@ -161,9 +161,7 @@ def main():
         "targets": {"stokes_over_ffts": 1.2, "spread_interp_200_over_stokes_at_n64": 0.10},
         "results": rows,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2))
-    print(f"wrote {args.out}")
+    write_json(args.out, out)
 
 
 if __name__ == "__main__":

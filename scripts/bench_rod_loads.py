@@ -37,7 +37,7 @@ import jax.numpy as jnp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarking import machine_info  # noqa: E402
+from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from tests.helpers import hand_rod_loads, random_moduli, random_rod  # noqa: E402
@@ -167,7 +167,6 @@ def main(argv=None):
     verdict = "met at every M" if ok else f"NOT met at M = {', '.join(map(str, missed))}"
     print(f"target autodiff/hand ≤ {TARGET}: {verdict}")
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     result = {
         "benchmark": "jaxrod.rod_loads (autodiff) vs tests/helpers.py::hand_rod_loads",
         "dtype": "float64",
@@ -182,8 +181,7 @@ def main(argv=None):
         "machine": info,
         "results": rows,
     }
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
+    write_json(args.out, result)
     return 0
 
 
@@ -221,9 +219,7 @@ def _many_processes(args):
         "machine": runs[0]["machine"],
         "runs": runs,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
+    write_json(args.out, result)
     return 0
 
 

@@ -13,7 +13,6 @@ Usage: `python scripts/bench_scenes.py [--n 32 64] [--steps 20] [--repeats 7]`.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-from benchmarking import machine_info  # noqa: E402
+from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
@@ -121,9 +120,7 @@ def main():
         "dtype": str(jnp.result_type(float)),
         "results": results,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2))
-    print(f"wrote {args.out}")
+    write_json(args.out, out)
 
 
 if __name__ == "__main__":

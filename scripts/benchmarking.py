@@ -1,8 +1,10 @@
-"""Shared pieces of the benchmark scripts: the description of the machine a result was measured on."""
+"""Shared pieces of the benchmark scripts: the description of the machine a result was measured on,
+and the writing of a result file."""
 
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import os
 import platform
 from pathlib import Path
@@ -43,3 +45,11 @@ def _cpu_model():
     except OSError:  # pragma: no cover (non-Linux)
         pass
     return platform.processor()
+
+
+def write_json(path: Path, result: dict):
+    """Write a benchmark result to `path` (creating its folder) and say so."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {path}")
