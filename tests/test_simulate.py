@@ -84,6 +84,7 @@ def test_second_order_in_time(kind):
     for field in ("X", "D"):
         err = [np.max(np.abs(getattr(a, field)[-1] - getattr(b, field)[-1])) for a, b in zip(out, out[1:])]
         order = linregress(np.log(dts[:-1]), np.log(err)).slope
+        print(f"{kind} {field}: fitted order {order:.3f}")
         assert 1.8 <= order <= 2.2, (field, order, err)
     # The ring moved well beyond the differences measured (the test is not of a frozen state).
     assert np.max(np.abs(out[-1].X[-1] - out[-1].X[0])) > 1e3 * err[-1]
@@ -161,6 +162,7 @@ def test_triads_stay_orthonormal_over_1e5_steps():
     tr = jaxrod.simulate(scene, 100000 * 1e-4, 1e-4, save_every=25000, progress=False)
     D = np.asarray(tr.D[-1])
     err = np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3)))
+    print(f"max |DD^T - I| after 1e5 steps: {err:.2e}")
     assert err <= 1e-10, err
     assert len(tr) == 5
 
