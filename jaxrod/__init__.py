@@ -9,6 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 from . import analytic as analytic
 from . import diagnostics as diagnostics
 from . import io as io
+from . import parameters as parameters
 from . import presets as presets
 from . import scene as scene
 from . import topology as topology
@@ -40,6 +41,9 @@ from .ib import spread_couple as spread_couple
 from .ib import support as support
 from .integrate import NonFiniteError as NonFiniteError
 from .integrate import simulate as simulate
+from .integrate import solve as solve
+from .parameters import get_parameter as get_parameter
+from .parameters import set_parameter as set_parameter
 from .io import load as load
 from .linear_stability import MichellThreshold as MichellThreshold
 from .linear_stability import Stability as Stability

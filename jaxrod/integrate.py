@@ -1,6 +1,10 @@
-"""`simulate`: time integration of a `Scene` in chunks of `lax.scan`, with host I/O between chunks.
+"""Time integration of a `Scene`: `solve` (pure, differentiable, vmappable) and `simulate` (host I/O).
 
-The jitted chunk advances `frames_per_chunk × save_every` steps of `jaxrod.step.step` (or of an adaptive
+`solve` is one jitted `lax.scan` over the steps of `jaxrod.step.step` that returns the saved frames as a
+`Trajectory`; `jax.grad` through it is memory-bounded by checkpointing (see `solve`). `jaxrod.fit` and
+`jaxrod.ensemble` are built on it.
+
+`simulate` integrates in chunks for long runs: the jitted chunk advances `frames_per_chunk × save_every` steps of `jaxrod.step.step` (or of an adaptive
 diffrax solve, `method="adaptive"`) and returns the saved frames; nothing inside it calls the host.
 Between chunks the host appends the frames to the HDF5 file (`jaxrod.io`), flushes, and advances a
 tqdm progress bar. The chunk is compiled once per scene structure: parameters are array leaves.
@@ -70,24 +74,152 @@ def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_ev
     return state, k, bad, code, out
 
 
-def _check(scene, t1, dt, save_every, method):
+def _check(scene, t1, dt, save_every, method, where="simulate"):
     if not isinstance(scene, Scene):
-        raise ValueError(f"simulate: scene must be a jaxrod.Scene; got {type(scene).__name__}.")
+        raise ValueError(f"{where}: scene must be a jaxrod.Scene; got {type(scene).__name__}.")
     if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"simulate: dt must be positive and finite; got dt = {dt!r}.")
+        raise ValueError(f"{where}: dt must be positive and finite; got dt = {dt!r}.")
     if not (np.isfinite(t1) and t1 >= 0):
-        raise ValueError(f"simulate: t1 must be non-negative and finite; got t1 = {t1!r}.")
+        raise ValueError(f"{where}: t1 must be non-negative and finite; got t1 = {t1!r}.")
     steps = t1 / dt
     n = round(steps)
     if abs(steps - n) > 1e-6 * max(1.0, steps):
-        raise ValueError(f"simulate: t1/dt must be an integer number of steps; got t1/dt = {steps!r}.")
+        raise ValueError(f"{where}: t1/dt must be an integer number of steps; got t1/dt = {steps!r}.")
     if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
-        raise ValueError(f"simulate: save_every must be a positive integer (steps); got {save_every!r}.")
+        raise ValueError(f"{where}: save_every must be a positive integer (steps); got {save_every!r}.")
     if method not in ("midpoint", "adaptive"):
-        raise ValueError(f"simulate: method must be 'midpoint' or 'adaptive'; got {method!r}.")
+        raise ValueError(f"{where}: method must be 'midpoint' or 'adaptive'; got {method!r}.")
     if method == "adaptive" and not isinstance(scene.fluid, (Stokes, Dry)):
-        raise ValueError("simulate: method='adaptive' is for Stokes and Dry scenes (NS has a fluid state).")
+        raise ValueError(f"{where}: method='adaptive' is for Stokes and Dry scenes (NS has a fluid state).")
     return int(n)
+
+
+def _frame_out(scene: Scene, state: State):
+    return {
+        "X": state.rod.X,
+        "D": state.rod.D,
+        "energy": elastic_energy(scene, state),
+        "kinetic_energy": fluid_energy(scene, state),
+    }
+
+
+def _steps(scene: Scene, state: State, dt, n: int, K: int) -> State:
+    """`n` steps (static) as `jax.checkpoint`ed segments of at most `K` steps: reverse-mode AD stores
+    the state at segment boundaries and recomputes each segment's steps once."""
+
+    def segment(m):
+        run = lambda s: jax.lax.scan(lambda s, _: (step(scene, s, dt), None), s, None, length=m)[0]
+        return jax.checkpoint(run, prevent_cse=False)
+
+    if n // K:
+        state = jax.lax.scan(lambda s, _: (segment(K)(s), None), state, None, length=n // K)[0]
+    if n % K:
+        state = segment(n % K)(state)
+    return state
+
+
+def _frames(scene: Scene, state: State, dt, F: int, S: int, K: int):
+    """`F` frames of `S` steps each; checkpoint segments of `K` steps (K < S: within a frame; K ≥ S:
+    groups of K // S frames)."""
+
+    def frame(s, _):
+        s = _steps(scene, s, dt, S, min(K, S))
+        return s, _frame_out(scene, s)
+
+    if F == 0:
+        return state, None
+    if S >= K:
+        return jax.lax.scan(frame, state, None, length=F)
+
+    def group(G):
+        return jax.checkpoint(lambda s: jax.lax.scan(frame, s, None, length=G), prevent_cse=False)
+
+    G = K // S
+    parts = []
+    if F // G:
+        state, out = jax.lax.scan(lambda s, _: group(G)(s), state, None, length=F // G)
+        parts.append(jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), out))
+    if F % G:
+        state, out = group(F % G)(state)
+        parts.append(out)
+    return state, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+
+
+@eqx.filter_jit
+def _solve(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bool):
+    state = initial_state(scene)
+    F, r = divmod(steps, save_every)
+    first = jax.tree.map(lambda x: x[None], _frame_out(scene, state))
+    state, out = _frames(scene, state, dt, F, save_every, K)
+    parts = [first] + ([out] if out is not None else [])
+    k = [jnp.zeros(1, jnp.int32), save_every * jnp.arange(1, F + 1, dtype=jnp.int32)]
+    if r:
+        state = _steps(scene, state, dt, r, K)
+        parts.append(jax.tree.map(lambda x: x[None], _frame_out(scene, state)))
+        k.append(jnp.asarray([steps], jnp.int32))
+    fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+    k = jnp.concatenate(k)
+    if throw:
+        bad = ~(jnp.all(jnp.isfinite(fr["X"])) & jnp.all(jnp.isfinite(fr["D"])))
+        fr["X"] = eqx.error_if(
+            fr["X"],
+            bad,
+            "solve: the state turned non-finite (rerun with jaxrod.simulate to find the step and quantity, "
+            "or reduce dt).",
+        )
+    return Trajectory(
+        t=k.astype(dt.dtype) * dt,
+        X=fr["X"],
+        D=fr["D"],
+        energy=fr["energy"],
+        kinetic_energy=fr["kinetic_energy"],
+        step=k,
+        ds=scene.rod.ds,
+        u=state.u,
+        closed=scene.rod.closed,
+    )
+
+
+def solve(
+    scene: Scene,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    checkpoint_every: int = 16,
+    throw: bool = True,
+) -> Trajectory:
+    """Integrate `scene` from t = 0 to `t1` with step `dt` and return the saved frames: the pure,
+    differentiable counterpart of `simulate` (no files, no progress bar).
+
+    One jitted `lax.scan` over the steps of `jaxrod.step` (the schemes of its docstring). It can be
+    differentiated with `jax.grad` / `eqx.filter_grad` with respect to every array leaf of the scene: the
+    moduli a, b, κ, the fluid parameters μ, ρ (or the `Dry` drags) and the initial rod `scene.rod`; and
+    it can be `vmap`ped over them (`jaxrod.ensemble`).
+
+    **Memory of the gradient.** The steps run in `jax.checkpoint`ed segments of `checkpoint_every` steps:
+    reverse mode stores the state at the segment boundaries (N/K states for N steps) and, while going
+    back, recomputes one segment at a time storing its K steps' intermediates. Memory is
+    ~ (N/K)·|state| + K·|step intermediates| + the saved frames, instead of N·|step intermediates|; the
+    price is one extra forward pass. The forward run is unaffected. `scripts/bench_grad.py` measures it.
+
+    **Arguments:**
+
+    - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (Python numbers: they fix
+      the number of steps).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
+    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer).
+    - `throw`: raise (through `eqx.error_if`) when a saved frame is non-finite.
+
+    **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
+    """
+    steps = _check(scene, t1, dt, save_every, "midpoint", "solve")
+    if isinstance(checkpoint_every, bool) or int(checkpoint_every) != checkpoint_every or checkpoint_every < 1:
+        raise ValueError(
+            f"solve: checkpoint_every must be a positive integer (steps); got {checkpoint_every!r}."
+        )
+    dtype = scene.rod.X.dtype
+    return _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), int(checkpoint_every), bool(throw))
 
 
 def simulate(

@@ -1,0 +1,81 @@
+"""Gradients through `jaxrod.solve` against central finite differences (issue 5, §1).
+
+Each scene is small (n = 16 grid, 24-node twisted ring, 8 steps) and the loss mixes the saved centerline
+and the elastic energy, so it depends on every parameter through the whole coupled step: forces and
+couples by AD of the energy, spreading, the fluid solve and the interpolation back.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxrod
+from jaxrod import presets
+
+DT, STEPS = 0.004, 8
+
+
+def scene(model):
+    extra = {"drag": 1.0, "rotational_drag": 0.5} if model == "dry" else {}
+    cfg = presets.config("michell", model=model, n=16, nodes=24, twist=3, amplitude=0.1, kappa3=0.2, **extra)
+    return presets.build(cfg)
+
+
+def loss(sc):
+    tr = jaxrod.solve(sc, DT * STEPS, DT, save_every=2, checkpoint_every=3)
+    w = jnp.cos(jnp.arange(tr.X[0].size, dtype=tr.X.dtype)).reshape(tr.X[0].shape)
+    # Displacements and energy changes (not the positions themselves, whose size would only add round-off),
+    # plus the NS kinetic energy: over 8 steps from rest the NS rod barely moves, and μ acts mostly on u.
+    disp = jnp.sum((tr.X[1:] - tr.X[0]) * w) + jnp.sum(tr.energy[1:] - tr.energy[0])
+    return disp + 1e6 * jnp.sum(tr.kinetic_energy)
+
+
+# The FD step is ε = 1e-4·|p|: the central difference's truncation error is O(ε²) ~ 1e-8 relative (the
+# loss is smooth in the parameters: the 4-point delta is C¹ and every other operation is analytic), and
+# round-off is ~1e-15·|L|/(ε|g|) ≤ 1e-9 for these losses; both far below the 1e-6 the issue asks for.
+CASES = {
+    "stokes": ["a1", "kappa3", "mu"],
+    "navier-stokes": ["a3", "kappa3", "mu"],
+    "dry": ["a1", "kappa3", "drag"],
+}
+
+
+@pytest.mark.parametrize("model", list(CASES))
+def test_gradient_matches_finite_differences(model):
+    sc = scene(model)
+    names = CASES[model]
+
+    @eqx.filter_jit
+    def value_and_grads(sc):
+        def f(vals):
+            s = sc
+            for name, v in zip(names, vals):
+                s = jaxrod.set_parameter(s, name, v)
+            return loss(s)
+
+        vals = [jaxrod.get_parameter(sc, nm) for nm in names]
+        val, g = jax.value_and_grad(f)(vals)
+        # The initial configuration too: one centerline coordinate.
+        gX = jax.grad(lambda X: loss(eqx.tree_at(lambda s: s.rod.X, sc, X)))(sc.rod.X)
+        return val, g, gX
+
+    f_loss = eqx.filter_jit(loss)
+    _, grads, gX = value_and_grads(sc)
+    for name, g in zip(names, grads):
+        p = float(jaxrod.get_parameter(sc, name))
+        eps = 1e-4 * abs(p)
+        up = float(f_loss(jaxrod.set_parameter(sc, name, p + eps)))
+        dn = float(f_loss(jaxrod.set_parameter(sc, name, p - eps)))
+        fd = (up - dn) / (2 * eps)
+        print(f"{model} d/d{name}: AD {float(g):.10e}  FD {fd:.10e}")
+        assert abs(float(g) - fd) <= 1e-6 * abs(fd), (name, float(g), fd)
+    # d/dX[3, 2] (the z of one point), ε = 1e-5 absolute: moving one point alone strains the rod's stiff
+    # shear/stretch terms (b = 54), so the loss's third derivative is large; on NS the FD error was seen to
+    # fall as ε² (1.8e-3, 1.8e-5, 1.8e-7 relative at ε = 1e-3, 1e-4, 1e-5), round-off being ~1e-10 here.
+    eps = 1e-5
+    shift = lambda e: eqx.tree_at(lambda s: s.rod.X, sc, sc.rod.X.at[3, 2].add(e))
+    fd = (float(f_loss(shift(eps))) - float(f_loss(shift(-eps)))) / (2 * eps)
+    print(f"{model} d/dX[3,2]: AD {float(gX[3, 2]):.10e}  FD {fd:.10e}")
+    assert abs(float(gX[3, 2]) - fd) <= 1e-6 * abs(fd)
