@@ -42,8 +42,6 @@ from .ib import support as support
 from .integrate import NonFiniteError as NonFiniteError
 from .integrate import simulate as simulate
 from .integrate import solve as solve
-from .parameters import get_parameter as get_parameter
-from .parameters import set_parameter as set_parameter
 from .io import load as load
 from .linear_stability import MichellThreshold as MichellThreshold
 from .linear_stability import Stability as Stability
@@ -56,6 +54,8 @@ from .loads import energy_gradient as energy_gradient
 from .loads import internal_loads as internal_loads
 from .loads import link_frames as link_frames
 from .loads import rod_loads as rod_loads
+from .parameters import get_parameter as get_parameter
+from .parameters import set_parameter as set_parameter
 from .relax import RelaxInfo as RelaxInfo
 from .relax import relax as relax
 from .rod import Moduli as Moduli

@@ -4,10 +4,11 @@
 `Trajectory`; `jax.grad` through it is memory-bounded by checkpointing (see `solve`). `jaxrod.fit` and
 `jaxrod.ensemble` are built on it.
 
-`simulate` integrates in chunks for long runs: the jitted chunk advances `frames_per_chunk × save_every` steps of `jaxrod.step.step` (or of an adaptive
-diffrax solve, `method="adaptive"`) and returns the saved frames; nothing inside it calls the host.
-Between chunks the host appends the frames to the HDF5 file (`jaxrod.io`), flushes, and advances a
-tqdm progress bar. The chunk is compiled once per scene structure: parameters are array leaves.
+`simulate` integrates in chunks for long runs: the jitted chunk advances `frames_per_chunk × save_every`
+steps of `jaxrod.step.step` (or of an adaptive diffrax solve, `method="adaptive"`) and returns the saved
+frames; nothing inside it calls the host. Between chunks the host appends the frames to the HDF5 file
+(`jaxrod.io`), flushes, and advances a tqdm progress bar. The chunk is compiled once per scene
+structure: parameters are array leaves.
 """
 
 from __future__ import annotations
@@ -214,10 +215,9 @@ def solve(
     **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
     """
     steps = _check(scene, t1, dt, save_every, "midpoint", "solve")
-    if isinstance(checkpoint_every, bool) or int(checkpoint_every) != checkpoint_every or checkpoint_every < 1:
-        raise ValueError(
-            f"solve: checkpoint_every must be a positive integer (steps); got {checkpoint_every!r}."
-        )
+    K = checkpoint_every
+    if isinstance(K, bool) or int(K) != K or K < 1:
+        raise ValueError(f"solve: checkpoint_every must be a positive integer (steps); got {K!r}.")
     dtype = scene.rod.X.dtype
     return _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), int(checkpoint_every), bool(throw))
 

@@ -2,7 +2,7 @@
 
 | name | what | shape | positive |
 |---|---|---|---|
-| `"a"`, `"b"`, `"kappa"` | the moduli vectors (a₁, a₂, a₃), (b₁, b₂, b₃), (κ₁, κ₂, κ₃) of eq. (70) | `(3,)` | a, b |
+| `"a"`, `"b"`, `"kappa"` | the vectors (a₁, a₂, a₃), (b₁, b₂, b₃), (κ₁, κ₂, κ₃) of eq. (70) | `(3,)` | a, b |
 | `"a1"`, `"a2"`, `"a3"`, `"b1"`, … `"kappa3"` | one component | `()` | a, b |
 | `"a12"`, `"b12"` | a₁ = a₂ (bend) or b₁ = b₂ (shear) tied: one value sets both | `()` | yes |
 | `"mu"`, `"rho"` | the fluid's viscosity and density (`Stokes`, `NavierStokes`) | `()` | yes |
@@ -101,4 +101,3 @@ def set_parameter(scene: Scene, name: str, value) -> Scene:
     else:
         new = old.at[..., idx].set(value)
     return eqx.tree_at(lambda s: getattr(s.moduli, vec), scene, new)
-

@@ -8,7 +8,6 @@ couples by AD of the energy, spreading, the fluid solve and the interpolation ba
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 import pytest
 
 import jaxrod
