@@ -1,0 +1,193 @@
+"""`fit`: estimate rod moduli (and optionally κ and μ) from an observed trajectory by gradient descent.
+
+The loss compares the simulated centerline with the observed one at the saved times (and, optionally,
+the triads):
+
+    J(θ) = (1/T) Σ_t [ (1/Mx) Σ_j |X_j(t; θ) − X̂_j(t)|² / ℓ² + w_D (1/M) Σ_k ‖D_k(t; θ) − D̂_k(t)‖²_F ],
+
+ℓ² the mean squared distance of the observed points from their centroid (so J is dimensionless), the
+simulation being `jaxrod.solve` of the scene with parameters θ from the scene's initial rod. Positive
+parameters (the moduli a, b and the fluid coefficients) are optimized as their logarithms, which keeps
+them positive and makes the step sizes relative; κ is optimized as it is. The gradient is exact (reverse
+mode through the whole run, memory-bounded by `solve`'s checkpointing), and the update is any optax
+optimizer.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from jaxtyping import Array, Float
+
+from .integrate import solve
+from .parameters import check_name, get_parameter, is_positive, set_parameter
+from .scene import Scene
+from .trajectory import Trajectory
+
+
+class FitResult(eqx.Module):
+    """What `fit` returns.
+
+    **Fields:** `params` the fitted values (a dict name → array); `scene` the scene with them; `loss`
+    `(steps + 1,)` the loss at the parameters of each iteration, the last entry at the returned
+    parameters; `history` a dict name → `(steps + 1, ...)` of the parameter values along the way;
+    `trajectory` the `Trajectory` of the fitted scene at the observed times.
+    """
+
+    params: dict
+    scene: Scene
+    loss: Float[Array, " I"]
+    history: dict
+    trajectory: Trajectory
+
+
+def _observed(observed, dt, where="fit"):
+    """(t, X, D or None, dt, save_every, t1) from a Trajectory or a mapping with "t", "X" (and "D")."""
+    get = (lambda k: getattr(observed, k, None)) if isinstance(observed, Trajectory) else observed.get
+    t, X, D, step = (get(k) for k in ("t", "X", "D", "step"))
+    if t is None or X is None:
+        raise ValueError(
+            f"{where}: observed needs the saved times 't' (T,) and centerline points 'X' (T, Mx, 3)."
+        )
+    t, X = np.asarray(t, float), np.asarray(X)
+    if t.ndim != 1 or t.size < 2 or X.shape[0] != t.size:
+        raise ValueError(
+            f"{where}: observed needs T ≥ 2 frames with X of shape (T, Mx, 3); got t {t.shape}, X {X.shape}."
+        )
+    if abs(t[0]) > 1e-12 * max(1.0, abs(t[-1])):
+        raise ValueError(
+            f"{where}: the observed frames must start at t = 0 (the scene's initial rod); got t[0] = {t[0]}."
+        )
+    gaps = np.diff(t)
+    if not np.allclose(gaps, gaps[0], rtol=1e-9, atol=0):
+        raise ValueError(f"{where}: the observed frames must be evenly spaced in time.")
+    if dt is None:
+        if step is None:
+            raise ValueError(f"{where}: pass dt (the observed data carry no step numbers).")
+        step = np.asarray(step)
+        dt = float(gaps[0] / (step[1] - step[0]))
+    save_every = round(gaps[0] / dt)
+    if save_every < 1 or abs(gaps[0] / dt - save_every) > 1e-6 * save_every:
+        raise ValueError(
+            f"{where}: the frame spacing {gaps[0]:g} must be a whole number of steps dt = {dt:g}."
+        )
+    return t, X, (None if D is None else np.asarray(D)), float(dt), int(save_every), float(t[-1])
+
+
+def fit(
+    scene: Scene,
+    observed,
+    params=("a", "b"),
+    *,
+    optimizer: optax.GradientTransformation | None = None,
+    steps: int = 300,
+    dt: float | None = None,
+    triads: bool = False,
+    triad_weight: float = 1.0,
+    checkpoint_every: int = 16,
+    progress: bool = False,
+) -> FitResult:
+    """Fit parameters of `scene` to an `observed` trajectory.
+
+    **Arguments:**
+
+    - `scene`: the `jaxrod.Scene` whose initial rod and fixed parameters the simulation uses; its values
+      of the fitted parameters are the starting guess.
+    - `observed`: a `jaxrod.Trajectory` (e.g. from `jaxrod.simulate` or `jaxrod.load`), or a mapping with
+      `"t"` `(T,)` evenly spaced saved times from 0, `"X"` `(T, Mx, 3)` centerline points and optionally
+      `"D"` `(T, M, 3, 3)` triads (and `"step"`).
+    - `params`: names of the parameters to fit (see `jaxrod.parameters`): e.g. `("a12", "a3", "b")`,
+      `("a", "b", "kappa3")`, `("a", "mu")`.
+    - `optimizer`: an optax optimizer (default `optax.adam(0.05)`: on log-parameters, steps of about 5%).
+      Optimizers that need the loss (`optax.lbfgs`, line searches) get `value`, `grad` and `value_fn`.
+    - `steps`: number of iterations.
+    - `dt`: time step of the simulation (default: from the observed step numbers).
+    - `triads`: also fit the observed triads, with weight `triad_weight`.
+    - `checkpoint_every`: passed to `jaxrod.solve`.
+    - `progress`: tqdm progress bar.
+
+    **Returns:** a `FitResult`. **Raises:** `ValueError` for unknown parameter names or observed data
+    that do not match the scene.
+    """
+    params = (params,) if isinstance(params, str) else tuple(params)
+    if not params:
+        raise ValueError("fit: params must name at least one parameter.")
+    for name in params:
+        check_name(scene, name, where="fit")
+        if name == "rod":
+            raise ValueError("fit: the initial rod is not a fitted parameter (the observed frame 0 is it).")
+    if isinstance(steps, bool) or int(steps) != steps or steps < 0:
+        raise ValueError(f"fit: steps must be a non-negative integer; got {steps!r}.")
+    t, X, D, dt, save_every, t1 = _observed(observed, dt)
+    if X.shape[1:] != scene.rod.X.shape:
+        raise ValueError(
+            f"fit: observed X frames have shape {X.shape[1:]}; the scene's rod has {scene.rod.X.shape}."
+        )
+    if triads and (D is None or D.shape[1:] != scene.rod.D.shape):
+        raise ValueError("fit: triads=True needs observed triads 'D' of shape (T, M, 3, 3) matching the rod.")
+    dtype = scene.rod.X.dtype
+    Xo = jnp.asarray(X, dtype)
+    Do = jnp.asarray(D, dtype) if triads else None
+    scale = jnp.mean(jnp.sum((Xo - jnp.mean(Xo, axis=1, keepdims=True)) ** 2, -1))
+
+    to_theta = {n: (jnp.log if is_positive(n) else (lambda v: v)) for n in params}
+    from_theta = {n: (jnp.exp if is_positive(n) else (lambda v: v)) for n in params}
+    theta0 = {n: to_theta[n](jnp.asarray(get_parameter(scene, n), dtype)) for n in params}
+
+    def with_theta(theta):
+        s = scene
+        for n in params:
+            s = set_parameter(s, n, from_theta[n](theta[n]))
+        return s
+
+    def run(theta):
+        return solve(with_theta(theta), t1, dt, save_every=save_every, checkpoint_every=checkpoint_every)
+
+    def loss(theta):
+        tr = run(theta)
+        J = jnp.mean(jnp.sum((tr.X - Xo) ** 2, -1)) / scale
+        if triads:
+            J = J + triad_weight * jnp.mean(jnp.sum((tr.D - Do) ** 2, (-2, -1)))
+        return J
+
+    opt = optax.adam(0.05) if optimizer is None else optimizer
+    value_and_grad = jax.value_and_grad(loss)
+
+    @eqx.filter_jit
+    def update(theta, state):
+        value, grad = value_and_grad(theta)
+        upd, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
+        return optax.apply_updates(theta, upd), state, value
+
+    theta, state = theta0, opt.init(theta0)
+    losses, hist = [], {n: [] for n in params}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=int(steps), desc="jaxrod fit", unit="it")
+    for _ in range(int(steps)):
+        for n in params:
+            hist[n].append(from_theta[n](theta[n]))
+        theta, state, value = update(theta, state)
+        losses.append(value)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(value):.3e}")
+    if bar is not None:
+        bar.close()
+    final = eqx.filter_jit(loss)(theta)
+    losses.append(final)
+    for n in params:
+        hist[n].append(from_theta[n](theta[n]))
+    fitted = {n: from_theta[n](theta[n]) for n in params}
+    return FitResult(
+        params=fitted,
+        scene=with_theta(theta),
+        loss=jnp.stack(losses),
+        history={n: jnp.stack(v) for n, v in hist.items()},
+        trajectory=eqx.filter_jit(run)(theta),
+    )
