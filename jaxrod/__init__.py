@@ -19,6 +19,8 @@ from .energy import energy as energy
 from .energy import shear_strains as shear_strains
 from .energy import strain_energy as strain_energy
 from .energy import strains as strains
+from .ensemble import ensemble as ensemble
+from .ensemble import stack as stack
 from .fit import FitResult as FitResult
 from .fit import fit as fit
 from .fluid import advection as advection

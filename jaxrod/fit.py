@@ -87,7 +87,7 @@ def fit(
     dt: float | None = None,
     triads: bool = False,
     triad_weight: float = 1.0,
-    checkpoint_every: int = 16,
+    checkpoint_every: int | None = None,
     progress: bool = False,
 ) -> FitResult:
     """Fit parameters of `scene` to an `observed` trajectory.

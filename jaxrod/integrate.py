@@ -23,7 +23,7 @@ import numpy as np
 
 from .adaptive import adaptive_interval
 from .rod import Rod
-from .scene import Dry, Scene, Stokes
+from .scene import Dry, NavierStokes, Scene, Stokes
 from .step import QUANTITIES, State, elastic_energy, fluid_energy, initial_state, nonfinite_code, step
 from .trajectory import Trajectory, concatenate
 
@@ -146,8 +146,7 @@ def _frames(scene: Scene, state: State, dt, F: int, S: int, K: int):
     return state, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
 
 
-@eqx.filter_jit
-def _solve(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bool):
+def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bool):
     state = initial_state(scene)
     F, r = divmod(steps, save_every)
     first = jax.tree.map(lambda x: x[None], _frame_out(scene, state))
@@ -181,13 +180,27 @@ def _solve(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bool):
     )
 
 
+_solve = eqx.filter_jit(_solve_impl)
+
+
+def _default_checkpoint(scene: Scene, K, where: str) -> int:
+    """`checkpoint_every`: the default is 1 for `Stokes` and `Dry` (their state is the rod alone, so a
+    checkpoint per step is cheap, and it measured fastest: `scripts/bench_grad.py`) and 16 for
+    `NavierStokes` (its state holds the velocity field, so fewer checkpoints)."""
+    if K is None:
+        return 16 if isinstance(scene.fluid, NavierStokes) else 1
+    if isinstance(K, bool) or int(K) != K or K < 1:
+        raise ValueError(f"{where}: checkpoint_every must be a positive integer (steps); got {K!r}.")
+    return int(K)
+
+
 def solve(
     scene: Scene,
     t1: float,
     dt: float,
     *,
     save_every: int = 1,
-    checkpoint_every: int = 16,
+    checkpoint_every: int | None = None,
     throw: bool = True,
 ) -> Trajectory:
     """Integrate `scene` from t = 0 to `t1` with step `dt` and return the saved frames: the pure,
@@ -209,17 +222,16 @@ def solve(
     - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (Python numbers: they fix
       the number of steps).
     - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
-    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer).
+    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 1 for `Stokes`
+      and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u).
     - `throw`: raise (through `eqx.error_if`) when a saved frame is non-finite.
 
     **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
     """
     steps = _check(scene, t1, dt, save_every, "midpoint", "solve")
-    K = checkpoint_every
-    if isinstance(K, bool) or int(K) != K or K < 1:
-        raise ValueError(f"solve: checkpoint_every must be a positive integer (steps); got {K!r}.")
+    K = _default_checkpoint(scene, checkpoint_every, "solve")
     dtype = scene.rod.X.dtype
-    return _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), int(checkpoint_every), bool(throw))
+    return _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), K, bool(throw))
 
 
 def simulate(

@@ -1,0 +1,149 @@
+"""`ensemble`: many scenes that differ in parameters, simulated in one jitted, vmapped call, with the
+batch axis sharded across devices.
+
+**One device or many.** `ensemble` lays the batch axis over a 1-D `jax.sharding.Mesh` of the available
+devices (axis name `"batch"`, `NamedSharding(mesh, PartitionSpec("batch"))`): each device integrates its
+share of the members, with no communication (members are independent). The batch is padded to a multiple
+of the device count by repeating its last member, and the padding is dropped from the result. On a CPU,
+`XLA_FLAGS=--xla_force_host_platform_device_count=N` (set before JAX starts) splits the host into N
+devices, which is how the tests check that sharded and unsharded results agree.
+
+**Several hosts.** Start every process with `jax.distributed.initialize(coordinator_address=...,
+num_processes=..., process_id=...)` (on SLURM or TPU pods the arguments are found automatically), then
+call `ensemble(..., devices=jax.devices())`: `jax.devices()` then lists the devices of all processes, the
+mesh spans them, and each process computes the members on its own devices. Every process must call
+`ensemble` with the same arguments (the same batch); results are global arrays whose shards live on
+their devices (gather with `jax.experimental.multihost_utils.process_allgather` to write them from one
+process).
+
+**A single scene too big for one device** (e.g. n = 512 NS) is a different problem: the fluid field must
+be split across devices, and the FFT with it. The path is a distributed (pencil-decomposed) 3-D FFT such
+as jaxDecomp's `pfft3d`/`ipfft3d`, which transposes the pencils with all-to-all collectives. What would
+change here: the fluid fields `(3, n, n, n)` would be sharded on two grid axes; `jaxrod.fluid` would call
+the distributed FFT in place of `jnp.fft.rfftn`/`irfftn` (the Fourier symbols being sharded the same way);
+and `jaxrod.ib.scatter`/`interpolate`, which address the field by global flat indices, would have to
+run under `shard_map` with each device handling the points in its slab plus a halo of 2c. The rod itself
+(a few thousand nodes) would stay replicated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from .integrate import _check, _default_checkpoint, _solve_impl
+from .parameters import check_name, set_parameter
+from .rod import Rod
+from .scene import Scene
+from .trajectory import Trajectory
+
+
+def _batch_size(batch: Mapping) -> int:
+    sizes = {}
+    for name, v in batch.items():
+        leaves = jax.tree.leaves(v) if isinstance(v, Rod) else [v]
+        for leaf in leaves:
+            shape = np.shape(leaf)
+            if not shape:
+                raise ValueError(f"ensemble: batch[{name!r}] needs a leading batch axis; got a scalar.")
+            sizes[name] = shape[0]
+    if len(set(sizes.values())) != 1:
+        raise ValueError(f"ensemble: every batch entry needs the same leading size; got {sizes}.")
+    return next(iter(sizes.values()))
+
+
+def stack(scenes: Sequence[Scene]) -> Scene:
+    """Scenes of one structure (same grid, fluid model, node count, switches) stacked into one scene
+    whose array leaves have a leading batch axis."""
+    scenes = list(scenes)
+    if not scenes:
+        raise ValueError("stack: need at least one scene.")
+    structs = {jax.tree.structure(eqx.filter(s, eqx.is_array)) for s in scenes}
+    statics = [eqx.partition(s, eqx.is_array)[1] for s in scenes]
+    if len(structs) != 1 or any(not eqx.tree_equal(statics[0], s) for s in statics[1:]):
+        raise ValueError("stack: the scenes differ in structure (grid, fluid model, switches or sizes).")
+    arrays = [eqx.filter(s, eqx.is_array) for s in scenes]
+    return eqx.combine(jax.tree.map(lambda *xs: jnp.stack(xs), *arrays), statics[0])
+
+
+def batch_scenes(scene: Scene, batch) -> Scene:
+    """The batched scene of `ensemble`: `batch` a mapping name → values with a leading batch axis (names
+    of `jaxrod.parameters`; `"rod"` a `Rod` whose arrays carry the batch axis), or a sequence of scenes
+    (`stack`). Every array leaf of the result has the batch axis."""
+    if isinstance(batch, Mapping):
+        if not batch:
+            raise ValueError("ensemble: the batch is empty.")
+        for name in batch:
+            check_name(scene, name, where="ensemble")
+        _batch_size(batch)
+        names = list(batch)
+
+        def member(values):
+            s = scene
+            for n, v in zip(names, values):
+                s = set_parameter(s, n, v)
+            return s
+
+        values = [batch[n] if isinstance(batch[n], Rod) else jnp.asarray(batch[n]) for n in names]
+        return eqx.filter_vmap(member)(values)
+    if isinstance(batch, Sequence) and batch and all(isinstance(s, Scene) for s in batch):
+        return stack(batch)
+    raise ValueError("ensemble: batch must be a mapping of parameter name -> values, or a list of Scenes.")
+
+
+def ensemble(
+    scene: Scene,
+    batch,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    checkpoint_every: int | None = None,
+    devices=None,
+    throw: bool = True,
+) -> Trajectory:
+    """Simulate a batch of scenes in one jitted, vmapped `jaxrod.solve`, sharded over `devices`.
+
+    **Arguments:**
+
+    - `scene`: the template `jaxrod.Scene`.
+    - `batch`: what differs between members: a mapping parameter name → values with a leading axis of
+      size B (e.g. `{"kappa3": k3}` for excess twist through κ₃, `{"a": a_values}` with `(B, 3)` values,
+      `{"mu": mus}`, `{"rod": rods}` with a batched `Rod` for the perturbation amplitude — see
+      `jaxrod.parameters`), or a list of B scenes of the same structure.
+    - `t1`, `dt`, `save_every`, `checkpoint_every`, `throw`: as in `jaxrod.solve`.
+    - `devices`: the devices to shard the batch over (default `jax.devices()`: all of them).
+
+    **Returns:** a `Trajectory` whose arrays carry a leading batch axis (`t` `(B, T)`, `X` `(B, T, Mx, 3)`,
+    …), equal to a Python loop of `jaxrod.solve` over the members.
+    """
+    batched = batch_scenes(scene, batch)
+    template = jax.tree.map(lambda x: x[0], eqx.filter(batched, eqx.is_array))
+    template = eqx.combine(template, eqx.partition(batched, eqx.is_array)[1])
+    steps = _check(template, t1, dt, save_every, "midpoint", "ensemble")
+    K = _default_checkpoint(template, checkpoint_every, "ensemble")
+    B = int(jax.tree.leaves(eqx.filter(batched, eqx.is_array))[0].shape[0])
+    devices = list(jax.devices() if devices is None else devices)
+    pad = (-B) % len(devices)
+    arrays, static = eqx.partition(batched, eqx.is_array)
+    if pad:
+        arrays = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), arrays)
+    dt_arr = jnp.asarray(dt, template.rod.X.dtype)
+    if len(devices) > 1:
+        mesh = Mesh(np.asarray(devices), ("batch",))
+        arrays = jax.device_put(arrays, NamedSharding(mesh, PartitionSpec("batch")))
+    out = _run(arrays, static, dt_arr, steps, int(save_every), K, bool(throw))
+    if pad:
+        out = jax.tree.map(lambda x: x[:B], out)
+    return out
+
+
+@eqx.filter_jit
+def _run(arrays, static, dt, steps, save_every, K, throw):
+    one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, throw)
+    return jax.vmap(one)(arrays)
