@@ -31,7 +31,7 @@ test: lint
 
 # Long studies (CI runs them when time allows).
 test-slow: $(STAMP)
-	$(VENV)/bin/pytest -q -m slow; rc=$$?; [ $$rc -eq 0 ] || [ $$rc -eq 5 ]
+	$(VENV)/bin/pytest -q -n 2 -m slow; rc=$$?; [ $$rc -eq 0 ] || [ $$rc -eq 5 ]
 
 bench: $(STAMP)
 	$(PY) scripts/bench_rod_loads.py

@@ -71,29 +71,40 @@ def stack(scenes: Sequence[Scene]) -> Scene:
     return eqx.combine(jax.tree.map(lambda *xs: jnp.stack(xs), *arrays), statics[0])
 
 
-def batch_scenes(scene: Scene, batch) -> Scene:
-    """The batched scene of `ensemble`: `batch` a mapping name → values with a leading batch axis (names
-    of `jaxrod.parameters`; `"rod"` a `Rod` whose arrays carry the batch axis), or a sequence of scenes
-    (`stack`). Every array leaf of the result has the batch axis."""
+def _members(scene: Scene, batch):
+    """`(template, names, values)`: the scene every member starts from, the names of the parameters that
+    differ (`None` for a list of scenes, whose stacked array leaves are then the values) and the values
+    with their leading batch axis."""
     if isinstance(batch, Mapping):
         if not batch:
             raise ValueError("ensemble: the batch is empty.")
         for name in batch:
             check_name(scene, name, where="ensemble")
         _batch_size(batch)
-        names = list(batch)
-
-        def member(values):
-            s = scene
-            for n, v in zip(names, values):
-                s = set_parameter(s, n, v)
-            return s
-
-        values = [batch[n] if isinstance(batch[n], Rod) else jnp.asarray(batch[n]) for n in names]
-        return eqx.filter_vmap(member)(values)
+        names = tuple(batch)
+        values = tuple(batch[n] if isinstance(batch[n], Rod) else jnp.asarray(batch[n]) for n in names)
+        return scene, names, values
     if isinstance(batch, Sequence) and batch and all(isinstance(s, Scene) for s in batch):
-        return stack(batch)
+        stacked = stack(batch)
+        return batch[0], None, eqx.filter(stacked, eqx.is_array)
     raise ValueError("ensemble: batch must be a mapping of parameter name -> values, or a list of Scenes.")
+
+
+def _member(scene: Scene, names, values) -> Scene:
+    """One member: `scene` with the named parameters set (or, for `names=None`, its array leaves)."""
+    if names is None:
+        return eqx.combine(values, eqx.partition(scene, eqx.is_array)[1])
+    for n, v in zip(names, values):
+        scene = set_parameter(scene, n, v)
+    return scene
+
+
+def batch_scenes(scene: Scene, batch) -> Scene:
+    """The batched scene of `ensemble` (every array leaf with the batch axis): `batch` a mapping name →
+    values with a leading batch axis (names of `jaxrod.parameters`; `"rod"` a `Rod` whose arrays carry
+    the batch axis), or a sequence of scenes (`stack`)."""
+    template, names, values = _members(scene, batch)
+    return eqx.filter_vmap(lambda v: _member(template, names, v))(values)
 
 
 def ensemble(
@@ -105,9 +116,11 @@ def ensemble(
     save_every: int = 1,
     checkpoint_every: int | None = None,
     devices=None,
+    batch_size: int | None = None,
     throw: bool = True,
 ) -> Trajectory:
-    """Simulate a batch of scenes in one jitted, vmapped `jaxrod.solve`, sharded over `devices`.
+    """Simulate a batch of scenes in one jitted call of `jaxrod.solve` vmapped over the members, the
+    batch sharded over `devices`.
 
     **Arguments:**
 
@@ -118,32 +131,57 @@ def ensemble(
       `jaxrod.parameters`), or a list of B scenes of the same structure.
     - `t1`, `dt`, `save_every`, `checkpoint_every`, `throw`: as in `jaxrod.solve`.
     - `devices`: the devices to shard the batch over (default `jax.devices()`: all of them).
+    - `batch_size`: members vectorized together (`jax.vmap`) on each device; a device runs its members
+      in groups of `batch_size` one after the other (`jax.lax.map`). Default: all of a device's members
+      at once on accelerators, and 1 on CPUs, where one member's grid fields fit in cache and a
+      vectorized batch is slower (`scripts/bench_ensemble.py` measures both).
 
     **Returns:** a `Trajectory` whose arrays carry a leading batch axis (`t` `(B, T)`, `X` `(B, T, Mx, 3)`,
     …), equal to a Python loop of `jaxrod.solve` over the members.
     """
-    batched = batch_scenes(scene, batch)
-    template = jax.tree.map(lambda x: x[0], eqx.filter(batched, eqx.is_array))
-    template = eqx.combine(template, eqx.partition(batched, eqx.is_array)[1])
-    steps = _check(template, t1, dt, save_every, "midpoint", "ensemble")
-    K = _default_checkpoint(template, checkpoint_every, "ensemble")
-    B = int(jax.tree.leaves(eqx.filter(batched, eqx.is_array))[0].shape[0])
+    template, names, values = _members(scene, batch)
+    first = _member(template, names, jax.tree.map(lambda x: x[0], values))
+    steps = _check(first, t1, dt, save_every, "midpoint", "ensemble")
+    K = _default_checkpoint(first, checkpoint_every, "ensemble")
+    B = int(jax.tree.leaves(values)[0].shape[0])
     devices = list(jax.devices() if devices is None else devices)
+    if batch_size is None:
+        batch_size = 1 if devices[0].platform == "cpu" else B
+    if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
+        raise ValueError(f"ensemble: batch_size must be a positive integer; got {batch_size!r}.")
     pad = (-B) % len(devices)
-    arrays, static = eqx.partition(batched, eqx.is_array)
     if pad:
-        arrays = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), arrays)
-    dt_arr = jnp.asarray(dt, template.rod.X.dtype)
+        values = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), values)
+    mesh = None
     if len(devices) > 1:
         mesh = Mesh(np.asarray(devices), ("batch",))
-        arrays = jax.device_put(arrays, NamedSharding(mesh, PartitionSpec("batch")))
-    out = _run(arrays, static, dt_arr, steps, int(save_every), K, bool(throw))
+        values = jax.device_put(values, NamedSharding(mesh, PartitionSpec("batch")))
+    dt_arr = jnp.asarray(dt, template.rod.X.dtype)
+    out = _run(template, names, values, dt_arr, steps, int(save_every), K, int(batch_size), mesh, bool(throw))
     if pad:
         out = jax.tree.map(lambda x: x[:B], out)
     return out
 
 
 @eqx.filter_jit
-def _run(arrays, static, dt, steps, save_every, K, throw):
-    one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, throw)
-    return jax.vmap(one)(arrays)
+def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, throw):
+    # Every member's full scene, built inside the compiled call (no eager per-member work).
+    arrays = jax.vmap(lambda v: eqx.filter(_member(template, names, v), eqx.is_array))(values)
+    static = eqx.partition(template, eqx.is_array)[1]
+
+    def local(arrays):  # the members on one device
+        one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, False)
+        return jax.lax.map(one, arrays, batch_size=batch_size)
+
+    if mesh is not None:
+        spec = PartitionSpec("batch")
+        local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec)
+    out = local(arrays)
+    if throw:
+        # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
+        # would gather them); adding the zero it returns ties the outputs to it without moving them.
+        bad = ~(jnp.all(jnp.isfinite(out.X)) & jnp.all(jnp.isfinite(out.D)))
+        msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
+        zero = eqx.error_if(jnp.zeros((), out.X.dtype), bad, msg)
+        out = eqx.tree_at(lambda t: t.X, out, out.X + zero)
+    return out

@@ -77,6 +77,66 @@ def _observed(observed, dt, where="fit"):
     return t, X, (None if D is None else np.asarray(D)), float(dt), int(save_every), float(t[-1])
 
 
+def _to_theta(name, v):
+    return jnp.log(v) if is_positive(name) else v
+
+
+def _from_theta(name, v):
+    return jnp.exp(v) if is_positive(name) else v
+
+
+class _Problem(eqx.Module):
+    """The static description of a fit (hashable, so the jitted update is compiled once per problem
+    structure and reused by later `fit` calls with the same settings)."""
+
+    params: tuple = eqx.field(static=True)
+    t1: float = eqx.field(static=True)
+    dt: float = eqx.field(static=True)
+    save_every: int = eqx.field(static=True)
+    checkpoint_every: int | None = eqx.field(static=True)
+    triads: bool = eqx.field(static=True)
+    triad_weight: float = eqx.field(static=True)
+
+    def scene(self, scene, theta):
+        for n in self.params:
+            scene = set_parameter(scene, n, _from_theta(n, theta[n]))
+        return scene
+
+    def run(self, scene, theta):
+        sc = self.scene(scene, theta)
+        return solve(
+            sc,
+            self.t1,
+            self.dt,
+            save_every=self.save_every,
+            checkpoint_every=self.checkpoint_every,
+            throw=False,
+        )
+
+    def loss(self, scene, theta, data):
+        Xo, Do, scale = data
+        tr = self.run(scene, theta)
+        J = jnp.mean(jnp.sum((tr.X - Xo) ** 2, -1)) / scale
+        if self.triads:
+            J = J + self.triad_weight * jnp.mean(jnp.sum((tr.D - Do) ** 2, (-2, -1)))
+        # A trial point where the explicit step is unstable gives J = +inf: line searches then shorten the
+        # step; for plain gradient steps `fit` stops with an error (below).
+        return jnp.where(jnp.isfinite(J), J, jnp.inf)
+
+
+@eqx.filter_jit
+def _update(problem: _Problem, opt, scene, theta, state, data):
+    loss = lambda th: problem.loss(scene, th, data)
+    value, grad = jax.value_and_grad(loss)(theta)
+    upd, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
+    return optax.apply_updates(theta, upd), state, value
+
+
+_loss = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene, theta, data))
+_run = eqx.filter_jit(lambda problem, scene, theta: problem.run(scene, theta))
+_DEFAULT_OPTIMIZER = optax.adam(0.05)
+
+
 def fit(
     scene: Scene,
     observed,
@@ -110,7 +170,8 @@ def fit(
     - `progress`: tqdm progress bar.
 
     **Returns:** a `FitResult`. **Raises:** `ValueError` for unknown parameter names or observed data
-    that do not match the scene.
+    that do not match the scene; `FloatingPointError` if an iterate makes the simulation non-finite (a
+    line search's trial points may: they count as J = +inf and the search shortens the step).
     """
     params = (params,) if isinstance(params, str) else tuple(params)
     if not params:
@@ -133,34 +194,13 @@ def fit(
     Do = jnp.asarray(D, dtype) if triads else None
     scale = jnp.mean(jnp.sum((Xo - jnp.mean(Xo, axis=1, keepdims=True)) ** 2, -1))
 
-    to_theta = {n: (jnp.log if is_positive(n) else (lambda v: v)) for n in params}
-    from_theta = {n: (jnp.exp if is_positive(n) else (lambda v: v)) for n in params}
-    theta0 = {n: to_theta[n](jnp.asarray(get_parameter(scene, n), dtype)) for n in params}
-
-    def with_theta(theta):
-        s = scene
-        for n in params:
-            s = set_parameter(s, n, from_theta[n](theta[n]))
-        return s
-
-    def run(theta):
-        return solve(with_theta(theta), t1, dt, save_every=save_every, checkpoint_every=checkpoint_every)
-
-    def loss(theta):
-        tr = run(theta)
-        J = jnp.mean(jnp.sum((tr.X - Xo) ** 2, -1)) / scale
-        if triads:
-            J = J + triad_weight * jnp.mean(jnp.sum((tr.D - Do) ** 2, (-2, -1)))
-        return J
-
-    opt = optax.adam(0.05) if optimizer is None else optimizer
-    value_and_grad = jax.value_and_grad(loss)
-
-    @eqx.filter_jit
-    def update(theta, state):
-        value, grad = value_and_grad(theta)
-        upd, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
-        return optax.apply_updates(theta, upd), state, value
+    problem = _Problem(params, t1, dt, save_every, checkpoint_every, bool(triads), float(triad_weight))
+    data = (Xo, Do, scale)
+    theta0 = {n: _to_theta(n, jnp.asarray(get_parameter(scene, n), dtype)) for n in params}
+    opt = _DEFAULT_OPTIMIZER if optimizer is None else optimizer
+    from_theta = {n: (lambda v, n=n: _from_theta(n, v)) for n in params}
+    with_theta = lambda theta: problem.scene(scene, theta)
+    update = lambda theta, state: _update(problem, opt, scene, theta, state, data)
 
     theta, state = theta0, opt.init(theta0)
     losses, hist = [], {n: [] for n in params}
@@ -172,14 +212,26 @@ def fit(
     for _ in range(int(steps)):
         for n in params:
             hist[n].append(from_theta[n](theta[n]))
+        theta_prev = theta
         theta, state, value = update(theta, state)
+        if not np.isfinite(float(value)):
+            vals = {n: np.asarray(from_theta[n](theta_prev[n])).tolist() for n in params}
+            raise FloatingPointError(
+                f"fit: the simulation turned non-finite at iteration {len(losses)} with parameters {vals} "
+                "(the explicit step is unstable there): reduce dt or the optimizer's step, or start closer."
+            )
         losses.append(value)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{float(value):.3e}")
     if bar is not None:
         bar.close()
-    final = eqx.filter_jit(loss)(theta)
+    final = _loss(problem, scene, theta, data)
+    if not np.isfinite(float(final)):
+        raise FloatingPointError(
+            f"fit: the simulation turned non-finite after the last iteration ({len(losses)}): reduce dt or "
+            "the optimizer's step."
+        )
     losses.append(final)
     for n in params:
         hist[n].append(from_theta[n](theta[n]))
@@ -189,5 +241,5 @@ def fit(
         scene=with_theta(theta),
         loss=jnp.stack(losses),
         history={n: jnp.stack(v) for n, v in hist.items()},
-        trajectory=eqx.filter_jit(run)(theta),
+        trajectory=_run(problem, scene, theta),
     )

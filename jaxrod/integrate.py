@@ -184,11 +184,11 @@ _solve = eqx.filter_jit(_solve_impl)
 
 
 def _default_checkpoint(scene: Scene, K, where: str) -> int:
-    """`checkpoint_every`: the default is 1 for `Stokes` and `Dry` (their state is the rod alone, so a
-    checkpoint per step is cheap, and it measured fastest: `scripts/bench_grad.py`) and 16 for
-    `NavierStokes` (its state holds the velocity field, so fewer checkpoints)."""
+    """`checkpoint_every`: the default is 4 for `Stokes` and `Dry` (their state is the rod alone, so
+    checkpoints are cheap, while a segment's intermediates hold grid fields: `scripts/bench_grad.py`) and
+    16 for `NavierStokes` (its state holds the velocity field, so fewer checkpoints)."""
     if K is None:
-        return 16 if isinstance(scene.fluid, NavierStokes) else 1
+        return 16 if isinstance(scene.fluid, NavierStokes) else 4
     if isinstance(K, bool) or int(K) != K or K < 1:
         raise ValueError(f"{where}: checkpoint_every must be a positive integer (steps); got {K!r}.")
     return int(K)
@@ -222,7 +222,7 @@ def solve(
     - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (Python numbers: they fix
       the number of steps).
     - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
-    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 1 for `Stokes`
+    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 4 for `Stokes`
       and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u).
     - `throw`: raise (through `eqx.error_if`) when a saved frame is non-finite.
 

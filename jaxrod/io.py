@@ -368,3 +368,42 @@ def _hyperslab(h5, name, full, start, count, prec) -> str:
         f'<DataItem Dimensions="{" ".join(map(str, full))}" NumberType="Float" Precision="{prec}" '
         f'Format="HDF">{h5}:{name}</DataItem></DataItem>'
     )
+
+
+def save_ensemble(path, trajectory: Trajectory, values: dict, attrs: dict | None = None) -> Path:
+    """Write an ensemble (a `Trajectory` with a leading batch axis, from `jaxrod.ensemble`) to HDF5:
+    `/t` (B, T), `/step` (B, T), `/rod/X` (B, T, Mx, 3), `/rod/D` (B, T, M, 3, 3), `/energy` (B, T), and
+    `/batch/<name>` (B, ...) for each entry of `values` (the parameters that differ between members, or
+    results per member such as growth rates). `attrs` become root attributes."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with h5py.File(path, "w") as f:
+        f["t"], f["step"] = np.asarray(trajectory.t), np.asarray(trajectory.step)
+        f["rod/X"], f["rod/D"] = np.asarray(trajectory.X), np.asarray(trajectory.D)
+        f["energy"] = np.asarray(trajectory.energy)
+        f["fluid/kinetic_energy"] = np.asarray(trajectory.kinetic_energy)
+        for name, v in values.items():
+            f[f"batch/{name}"] = np.asarray(v)
+        f.attrs["rod.closed"] = bool(trajectory.closed)
+        f.attrs["rod.ds"] = np.asarray(trajectory.ds)
+        f.attrs["jaxrod.version"] = _version()
+        for k, v in (attrs or {}).items():
+            f.attrs[k] = v
+    return path
+
+
+def load_ensemble(path) -> tuple[Trajectory, dict]:
+    """`(trajectory, values)` of a file written by `save_ensemble`."""
+    with h5py.File(path, "r") as f:
+        tr = Trajectory(
+            t=f["t"][:],
+            X=f["rod/X"][:],
+            D=f["rod/D"][:],
+            energy=f["energy"][:],
+            kinetic_energy=f["fluid/kinetic_energy"][:],
+            step=f["step"][:],
+            ds=np.asarray(f.attrs["rod.ds"]),
+            closed=bool(f.attrs["rod.closed"]),
+        )
+        values = {k: f[f"batch/{k}"][:] for k in f["batch"]} if "batch" in f else {}
+    return tr, values

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -35,6 +36,10 @@ class Trajectory(eqx.Module):
     def rod(self, i: int = -1) -> Rod:
         """The `jaxrod.Rod` of frame `i` (default: the last)."""
         return Rod(jnp.asarray(self.X[i]), jnp.asarray(self.D[i]), self.ds, closed=self.closed)
+
+    def member(self, i: int) -> Trajectory:
+        """Member `i` of an ensemble trajectory (`jaxrod.ensemble`: every array has a leading batch axis)."""
+        return jax.tree.map(lambda x: x[i], self)
 
     @property
     def total_energy(self) -> Float[Array, " T"]:

@@ -5,8 +5,8 @@ The scene is the `michell-stokes` preset (quasi-static Stokes, n = 32, 96-node t
 centerline displacement over the saved frames plus the final elastic energy; the gradient is taken with
 respect to the whole scene (moduli, μ, the initial rod) by `eqx.filter_grad`.
 
-For each number of steps and for checkpoint segments of each `--checkpoint-every` K and of all the steps
-(no checkpointing), in a fresh process each:
+For each number of steps and for checkpoint segments of each `--checkpoint-every` K (and of all the steps,
+no checkpointing, up to `--no-checkpoint-upto` steps), in a fresh process each:
 
 - **peak memory** while running the compiled function: the kernel's high-water mark (VmHWM, reset through
   `/proc/self/clear_refs` after compiling) minus the resident memory at the call; and XLA's own account
@@ -17,7 +17,7 @@ For each number of steps and for checkpoint segments of each `--checkpoint-every
 Targets (issue 5): memory at 4 000 steps ≤ 3× that at 400; gradient ≤ 5× the forward run's time.
 Writes `scripts/results/bench_grad.json`.
 
-Usage: `python scripts/bench_grad.py [--steps 400 4000] [--repeats 3] [--checkpoint-every 1 16]`.
+Usage: `python scripts/bench_grad.py [--steps 400 4000] [--repeats 3] [--checkpoint-every 1 4 16]`.
 """
 
 from __future__ import annotations
@@ -118,7 +118,10 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, nargs="+", default=[400, 4000])
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--checkpoint-every", type=int, nargs="+", default=[1, 16])
+    p.add_argument("--checkpoint-every", type=int, nargs="+", default=[1, 4, 16])
+    p.add_argument(
+        "--no-checkpoint-upto", type=int, default=400, help="also run without checkpoints up to this"
+    )
     p.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_grad.json")
     args = p.parse_args()
@@ -128,7 +131,7 @@ def main():
     rows = []
     mb = lambda b: f"{b / 2**20:7.1f} MiB"
     for steps in args.steps:
-        for K in [*args.checkpoint_every, steps]:
+        for K in [*args.checkpoint_every, *([steps] if steps <= args.no_checkpoint_upto else [])]:
             cmd = [sys.executable, __file__, "--worker", str(steps), "--repeats", str(args.repeats)]
             res = subprocess.run(
                 cmd + ["--checkpoint-every", str(K)], check=True, capture_output=True, text=True

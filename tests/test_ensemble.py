@@ -59,6 +59,8 @@ def test_ensemble_equals_a_loop_of_single_runs(model):
             s = jaxrod.set_parameter(s, name, jax.tree.map(lambda x: x[i], v))
         one = jaxrod.solve(s, T1, DT, save_every=5)
         scale = np.abs(np.asarray(one.X)).max()
+        diff = np.abs(np.asarray(ens.X[i] - one.X)).max()
+        print(f"{model} member {i}: max |ensemble - solve| of X = {diff:.2e}")
         np.testing.assert_allclose(ens.X[i], one.X, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(ens.D[i], one.D, rtol=0, atol=1e-12)
         np.testing.assert_allclose(ens.energy[i], one.energy, rtol=1e-12)
@@ -66,18 +68,28 @@ def test_ensemble_equals_a_loop_of_single_runs(model):
     assert np.abs(np.asarray(ens.X[0, -1] - ens.X[1, -1])).max() > 1e-4
 
 
-def test_ensemble_of_scene_list_and_bad_input():
+def test_ensemble_of_scene_list_hdf5_and_bad_input(tmp_path):
     sc = scene(FLUIDS["dry"]())
     other = jaxrod.set_parameter(sc, "a3", 0.3)
     ens = jaxrod.ensemble(sc, [sc, other], T1, DT, save_every=10)
     single = jaxrod.solve(other, T1, DT, save_every=10)
     np.testing.assert_allclose(ens.X[1], single.X, rtol=0, atol=1e-12 * R)
+    np.testing.assert_array_equal(ens.member(1).X, ens.X[1])
+    # HDF5 round trip of an ensemble with per-member values (exact: float64 stored as float64).
+    path = jaxrod.io.save_ensemble(tmp_path / "ens.h5", ens, {"a3": [0.2, 0.3]}, {"note": "test"})
+    back, values = jaxrod.io.load_ensemble(path)
+    np.testing.assert_array_equal(back.X, ens.X)
+    np.testing.assert_array_equal(back.D, ens.D)
+    np.testing.assert_array_equal(values["a3"], [0.2, 0.3])
     with pytest.raises(ValueError, match="same leading size"):
         jaxrod.ensemble(sc, {"kappa3": jnp.zeros(3), "a3": jnp.ones(2)}, T1, DT)
     with pytest.raises(ValueError, match="unknown parameter 'twist'"):
         jaxrod.ensemble(sc, {"twist": jnp.zeros(3)}, T1, DT)
     with pytest.raises(ValueError, match="leading batch axis"):
         jaxrod.ensemble(sc, {"a3": 0.2}, T1, DT)
+    # A member beyond the explicit step's stability limit (drag 0.05: Δt·b/(ζΔs²) ≈ 10) stops the run.
+    with pytest.raises(Exception, match="member's state turned non-finite"):
+        jaxrod.ensemble(sc, {"drag": jnp.array([1.0, 0.05])}, 0.2, DT, save_every=50)
     stokes = scene(FLUIDS["stokes"]())
     with pytest.raises(ValueError, match="differ in structure"):
         jaxrod.ensemble(sc, [sc, stokes], T1, DT)
