@@ -104,15 +104,16 @@ SHARDED = textwrap.dedent(
     assert len(jax.devices()) == 2, jax.devices()
     rod = centered(jaxrod.ring(24, 2.5, 3, perturbation=(2, 0.05)), 10.0)
     sc = jaxrod.Scene(rod, jaxrod.Moduli([0.3, 0.3, 0.2], 54.0), jaxrod.Stokes(jaxrod.Grid(16, 10.0), 0.01))
-    for B in (6, 5):  # 5: padded to 6 for two devices, the padding dropped
-        k3 = jnp.linspace(-0.2, 0.2, B)
-        sharded = jaxrod.ensemble(sc, {"kappa3": k3}, 0.04, 0.004, save_every=5)
-        if B == 6:  # each device holds (and computed) three members
-            assert [s.data.shape[0] for s in sharded.X.addressable_shards] == [3, 3], sharded.X.sharding
-        one = jaxrod.ensemble(sc, {"kappa3": k3}, 0.04, 0.004, save_every=5, devices=jax.devices()[:1])
-        err = float(jnp.abs(sharded.X - one.X).max())
-        print("devices", len(jax.devices()), "shape", sharded.X.shape, "max difference", err)
-        assert sharded.X.shape == (B, 3, 24, 3) and err <= 1e-12 * 10.0
+    k3 = jnp.linspace(-0.2, 0.2, 6)
+    run = lambda k, dev=None: jaxrod.ensemble(sc, {"kappa3": k}, 0.04, 0.004, save_every=5, devices=dev)
+    sharded, one = run(k3), run(k3, jax.devices()[:1])
+    # Each device holds (and computed) three members.
+    assert [s.data.shape[0] for s in sharded.X.addressable_shards] == [3, 3], sharded.X.sharding
+    padded = run(k3[:5])  # 5 members: padded to 6 for two devices, the padding dropped
+    for B, a, b in ((6, sharded.X, one.X), (5, padded.X, one.X[:5])):
+        err = float(jnp.abs(a - b).max())
+        print("devices", len(jax.devices()), "members", B, "shape", a.shape, "max difference", err)
+        assert a.shape == (B, 3, 24, 3) and err <= 1e-12 * 10.0
     """
 )
 

@@ -6,7 +6,6 @@ couples by AD of the energy, spreading, the fluid solve and the interpolation ba
 """
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import pytest
 
@@ -46,30 +45,19 @@ def test_gradient_matches_finite_differences(model):
     sc = scene(model)
     names = CASES[model]
 
-    @eqx.filter_jit
-    def value_and_grads(sc):
-        def f(vals):
-            s = sc
-            for name, v in zip(names, vals):
-                s = jaxrod.set_parameter(s, name, v)
-            return loss(s)
-
-        vals = [jaxrod.get_parameter(sc, nm) for nm in names]
-        val, g = jax.value_and_grad(f)(vals)
-        # The initial configuration too: one centerline coordinate.
-        gX = jax.grad(lambda X: loss(eqx.tree_at(lambda s: s.rod.X, sc, X)))(sc.rod.X)
-        return val, g, gX
-
+    # One reverse pass for all leaves of the scene (moduli, fluid, initial rod), read per parameter.
+    g = eqx.filter_jit(eqx.filter_grad(loss))(sc)
+    grads = [jaxrod.get_parameter(g, name) for name in names]
+    gX = g.rod.X
     f_loss = eqx.filter_jit(loss)
-    _, grads, gX = value_and_grads(sc)
-    for name, g in zip(names, grads):
+    for name, gp in zip(names, grads):
         p = float(jaxrod.get_parameter(sc, name))
         eps = 1e-4 * abs(p)
         up = float(f_loss(jaxrod.set_parameter(sc, name, p + eps)))
         dn = float(f_loss(jaxrod.set_parameter(sc, name, p - eps)))
         fd = (up - dn) / (2 * eps)
-        print(f"{model} d/d{name}: AD {float(g):.10e}  FD {fd:.10e}")
-        assert abs(float(g) - fd) <= 1e-6 * abs(fd), (name, float(g), fd)
+        print(f"{model} d/d{name}: AD {float(gp):.10e}  FD {fd:.10e}")
+        assert abs(float(gp) - fd) <= 1e-6 * abs(fd), (name, float(gp), fd)
     # d/dX[3, 2] (the z of one point), ε = 1e-5 absolute: moving one point alone strains the rod's stiff
     # shear/stretch terms (b = 54), so the loss's third derivative is large; on NS the FD error was seen to
     # fall as ε² (1.8e-3, 1.8e-5, 1.8e-7 relative at ε = 1e-3, 1e-4, 1e-5), round-off being ~1e-10 here.

@@ -51,6 +51,7 @@ def test_relaxed_ring_converges_to_part2_at_second_order(twist):
         assert abs(e / float(exact.R_eq) - chord) < 0.05 * chord
 
 
+@pytest.mark.slow  # about 50 s (three resolutions of Newton relaxation); run with the slow studies
 def test_open_rod_relaxes_to_its_helix():
     # A straight open rod with intrinsic curvatures (0, kappa, tau) relaxes to the zero-energy helix.
     L, moduli, chord = helix_problem()  # end-to-end distance of the continuum helix: chord

@@ -154,6 +154,7 @@ def test_michell_threshold_in_stokes():
     assert A[0, -1] < 0.5 * A[0, 1] and A[1, -1] > 1.2 * A[1, 1]
 
 
+@pytest.mark.slow  # 10⁵ steps: a stress test (issue 6 §3), run with the slow studies
 def test_triads_stay_orthonormal_over_1e5_steps():
     """Triads are advanced by exact rotations: after 10⁵ steps (Dry scene) max |DDᵀ − I| stays at
     accumulated round-off. Each Rodrigues product is orthonormal to a few ε = 2.2e-16, and the errors
