@@ -57,6 +57,7 @@ def test_plot_rod_writes_png(tmp_path, rod):
     assert fig.axes[1].get_ylabel() == "twist angle of D¹ (rad)"
 
 
+@pytest.mark.slow  # about 40 s; run with the slow studies
 def test_demo_small(tmp_path, capsys):
     from jaxrod.ring_demo import main
 
