@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .integrate import _check, _default_checkpoint, _solve_impl
+from .integrate import _check, _default_checkpoint, _nonfinite, _solve_impl
 from .parameters import check_name, set_parameter
 from .rod import Rod
 from .scene import Scene
@@ -97,14 +97,6 @@ def _member(scene: Scene, names, values) -> Scene:
     for n, v in zip(names, values):
         scene = set_parameter(scene, n, v)
     return scene
-
-
-def batch_scenes(scene: Scene, batch) -> Scene:
-    """The batched scene of `ensemble` (every array leaf with the batch axis): `batch` a mapping name →
-    values with a leading batch axis (names of `jaxrod.parameters`; `"rod"` a `Rod` whose arrays carry
-    the batch axis), or a sequence of scenes (`stack`)."""
-    template, names, values = _members(scene, batch)
-    return eqx.filter_vmap(lambda v: _member(template, names, v))(values)
 
 
 def ensemble(
@@ -180,7 +172,7 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
     if throw:
         # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
         # would gather them); adding the zero it returns ties the outputs to it without moving them.
-        bad = ~(jnp.all(jnp.isfinite(out.X)) & jnp.all(jnp.isfinite(out.D)))
+        bad = _nonfinite(out.X, out.D)
         msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
         zero = eqx.error_if(jnp.zeros((), out.X.dtype), bad, msg)
         out = eqx.tree_at(lambda t: t.X, out, out.X + zero)

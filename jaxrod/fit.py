@@ -198,9 +198,7 @@ def fit(
     data = (Xo, Do, scale)
     theta0 = {n: _to_theta(n, jnp.asarray(get_parameter(scene, n), dtype)) for n in params}
     opt = _DEFAULT_OPTIMIZER if optimizer is None else optimizer
-    from_theta = {n: (lambda v, n=n: _from_theta(n, v)) for n in params}
-    with_theta = lambda theta: problem.scene(scene, theta)
-    update = lambda theta, state: _update(problem, opt, scene, theta, state, data)
+    values = lambda theta: {n: _from_theta(n, theta[n]) for n in params}
 
     theta, state = theta0, opt.init(theta0)
     losses, hist = [], {n: [] for n in params}
@@ -210,12 +208,12 @@ def fit(
 
         bar = tqdm(total=int(steps), desc="jaxrod fit", unit="it")
     for _ in range(int(steps)):
+        current = values(theta)
         for n in params:
-            hist[n].append(from_theta[n](theta[n]))
-        theta_prev = theta
-        theta, state, value = update(theta, state)
+            hist[n].append(current[n])
+        theta, state, value = _update(problem, opt, scene, theta, state, data)
         if not np.isfinite(float(value)):
-            vals = {n: np.asarray(from_theta[n](theta_prev[n])).tolist() for n in params}
+            vals = {n: np.asarray(v).tolist() for n, v in current.items()}
             raise FloatingPointError(
                 f"fit: the simulation turned non-finite at iteration {len(losses)} with parameters {vals} "
                 "(the explicit step is unstable there): reduce dt or the optimizer's step, or start closer."
@@ -233,12 +231,12 @@ def fit(
             "the optimizer's step."
         )
     losses.append(final)
+    fitted = values(theta)
     for n in params:
-        hist[n].append(from_theta[n](theta[n]))
-    fitted = {n: from_theta[n](theta[n]) for n in params}
+        hist[n].append(fitted[n])
     return FitResult(
         params=fitted,
-        scene=with_theta(theta),
+        scene=problem.scene(scene, theta),
         loss=jnp.stack(losses),
         history={n: jnp.stack(v) for n, v in hist.items()},
         trajectory=_run(problem, scene, theta),

@@ -38,14 +38,7 @@ class NonFiniteError(FloatingPointError):
 
 
 def _frame(scene: Scene, state: State, k, dt, t0):
-    return {
-        "t": t0 + k * dt,
-        "step": k,
-        "X": state.rod.X,
-        "D": state.rod.D,
-        "energy": elastic_energy(scene, state),
-        "kinetic_energy": fluid_energy(scene, state),
-    }
+    return {"t": t0 + k * dt, "step": k, **_frame_out(scene, state)}
 
 
 @eqx.filter_jit
@@ -104,6 +97,11 @@ def _frame_out(scene: Scene, state: State):
     }
 
 
+def _nonfinite(X, D):
+    """Whether any saved centerline point or triad is non-finite (the check of `solve` and `ensemble`)."""
+    return ~(jnp.all(jnp.isfinite(X)) & jnp.all(jnp.isfinite(D)))
+
+
 def _steps(scene: Scene, state: State, dt, n: int, K: int) -> State:
     """`n` steps (static) as `jax.checkpoint`ed segments of at most `K` steps: reverse-mode AD stores
     the state at segment boundaries and recomputes each segment's steps once."""
@@ -160,10 +158,9 @@ def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bo
     fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
     k = jnp.concatenate(k)
     if throw:
-        bad = ~(jnp.all(jnp.isfinite(fr["X"])) & jnp.all(jnp.isfinite(fr["D"])))
         fr["X"] = eqx.error_if(
             fr["X"],
-            bad,
+            _nonfinite(fr["X"], fr["D"]),
             "solve: the state turned non-finite (rerun with jaxrod.simulate to find the step and quantity, "
             "or reduce dt).",
         )

@@ -87,8 +87,9 @@ def peak_during(fn, *args):
 
 
 def measure(steps, K, repeats):
-    sc = eqx.filter(scene(), eqx.is_array)
-    fwd, grad = make(scene(), steps, K)
+    full = scene()
+    sc = eqx.filter(full, eqx.is_array)
+    fwd, grad = make(full, steps, K)
     jax.block_until_ready(fwd(sc))  # compile and warm up both
     jax.block_until_ready(grad(sc))
     row = {
