@@ -12,6 +12,7 @@ from . import io as io
 from . import parameters as parameters
 from . import presets as presets
 from . import scene as scene
+from . import timestep as timestep
 from . import topology as topology
 from .delta import Delta as Delta
 from .energy import curvatures as curvatures
@@ -76,6 +77,8 @@ from .scene import Scene as Scene
 from .scene import Stokes as Stokes
 from .step import State as State
 from .step import step as step
+from .timestep import StabilityWarning as StabilityWarning
+from .timestep import stable_dt as stable_dt
 from .trajectory import Trajectory as Trajectory
 
 try:

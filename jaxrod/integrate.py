@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import timestep
 from .adaptive import adaptive_interval
 from .rod import Rod
 from .scene import Dry, NavierStokes, Scene, Stokes
@@ -245,6 +246,7 @@ def simulate(
     method: str = "midpoint",
     tol: float = 1e-8,
     attrs: dict | None = None,
+    check_dt: str = "warn",
 ) -> Trajectory:
     """Integrate `scene` from t = 0 to `t1` with step `dt`, saving every `save_every` steps.
 
@@ -263,6 +265,9 @@ def simulate(
       diffrax, Bogacki–Shampine 3(2) with a PID step-size controller on every interval dt, relative and
       absolute tolerance `tol`; see `jaxrod.adaptive`).
     - `attrs`: extra HDF5 attributes (the CLI stores its command line here).
+    - `check_dt`: `"warn"` (default), `"raise"` or `"off"`: compare `dt` of the explicit schemes with the
+      estimated stability limit `jaxrod.stable_dt(scene)` and warn (`jaxrod.StabilityWarning`) or raise
+      `ValueError` with a suggested Δt when it is above (see `jaxrod.timestep`; not for `"adaptive"`).
 
     **Returns:** a `jaxrod.Trajectory` (with `out` or `resume`, every frame of the file).
 
@@ -272,6 +277,8 @@ def simulate(
     from . import io
 
     steps = _check(scene, t1, dt, save_every, method)
+    if method == "midpoint":
+        timestep.check_dt(scene, float(dt), check_dt, "simulate")
     save_every = int(save_every)
     dtype = scene.rod.X.dtype
     state = initial_state(scene)

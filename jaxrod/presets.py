@@ -53,15 +53,16 @@ EX4 = {
 
 PRESETS = {
     "michell": dict(EX4),
-    # Quasi-static: the explicit step is limited by b (about 0.004 at n = 16 with 48 nodes).
+    # Quasi-static: the explicit step is limited by b, Δt ≲ 2μc²/(0.0196 b) (`jaxrod.stable_dt`: 1.7e-3
+    # here, 1.85e-3 measured by scripts/stability_limits.py).
     "michell-stokes": {
         **EX4,
         "model": "stokes",
         "n": 32,
         "nodes": 96,
-        "dt": 0.002,
+        "dt": 0.0015,
         "t1": 60.0,
-        "save_every": 500,
+        "save_every": 400,
     },
     # A perturbed ring below the Michell threshold relaxing back to the circle by local drag.
     "relax": {
@@ -72,9 +73,10 @@ PRESETS = {
         "nodes": 64,
         "twist": 2,
         "amplitude": 0.2,
-        "dt": 0.001,
+        # explicit Δt below 2/(4b/(ζΔs²) + b/ζ_r + 4a/(ζ_rΔs²)) = 5.4e-4 (`jaxrod.stable_dt`)
+        "dt": 0.0004,
         "t1": 20.0,
-        "save_every": 400,
+        "save_every": 1000,
     },
     # An open straight rod with intrinsic curvature κ1 and twist κ3 relaxing to its helix by local drag
     # (curvature radius κ1/(κ1² + κ3²) = 0.8; explicit Δt limited by b/(ζ Δs²)).

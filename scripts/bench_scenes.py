@@ -26,6 +26,7 @@ import jax.numpy as jnp  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
+from jaxrod import presets  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
 from jaxrod.step import State, step  # noqa: E402
 
@@ -62,7 +63,9 @@ def runner(scene, steps, dt):
 
 def bench(n, nodes, steps, repeats):
     g, rod, scenes = variants(n, nodes)
-    fns = {k: runner(sc, steps, 0.002) for k, sc in scenes.items()}
+    # Each variant at half its estimated stability limit (the cost of a step does not depend on Δt, but
+    # a blown-up state would time NaN arithmetic).
+    fns = {k: runner(sc, steps, 0.5 * jaxrod.stable_dt(sc)) for k, sc in scenes.items()}
     u = jax.random.normal(jax.random.PRNGKey(0), (3, n, n, n))
     ns_fluid = jax.jit(
         lambda u: jax.lax.fori_loop(
@@ -100,6 +103,20 @@ def bench(n, nodes, steps, repeats):
     return rows
 
 
+def compile_time(preset="michell"):
+    """Seconds of the first `simulate` call of a preset beyond the same call once compiled (one chunk of
+    `save_every` steps): the compile time a user waits for."""
+    cfg = presets.config(preset)
+    scene, dt, k = presets.build(cfg), cfg["dt"], cfg["save_every"]
+    run = lambda: jaxrod.simulate(scene, k * dt, dt, save_every=k, progress=False)
+    t0 = time.perf_counter()
+    run()
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run()
+    return first - (time.perf_counter() - t0)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, nargs="+", default=[32, 64])
@@ -115,10 +132,14 @@ def main():
         print(f"n = {n}, {args.nodes} nodes (per step, median of {args.repeats}; ratio to the full NS step)")
         for r in rows:
             print(f"  {r['variant']:32s} {r['step_s'] * 1e3:9.3f} ms  {r['ratio_to_ns']:6.3f}")
+    comp = compile_time("michell")
+    print(f"compile time of the michell preset (first simulate call minus a compiled one): {comp:.2f} s")
     out = {
         "machine": machine_info(),
         "dtype": str(jnp.result_type(float)),
+        "dt": "each variant at 0.5 * jaxrod.stable_dt(scene)",
         "results": results,
+        "compile_michell_s": comp,
     }
     write_json(args.out, out)
 

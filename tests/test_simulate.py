@@ -158,14 +158,22 @@ def test_michell_threshold_in_stokes():
 def test_triads_stay_orthonormal_over_1e5_steps():
     """Triads are advanced by exact rotations: after 10⁵ steps (Dry scene) max |DDᵀ − I| stays at
     accumulated round-off. Each Rodrigues product is orthonormal to a few ε = 2.2e-16, and the errors
-    can add up linearly: 10⁵ · 4ε ≈ 1e-10 is the bound (measured 6e-12)."""
-    scene = jaxrod.Scene(ring(twist=2, amp=0.2), EX4, fluid("dry"))
-    tr = jaxrod.simulate(scene, 100000 * 1e-4, 1e-4, save_every=25000, progress=False)
+    can add up linearly: 10⁵ · 4ε ≈ 1e-10 is the bound (measured 6e-12). Along the way the energy of
+    this gradient flow never rises (above round-off, 1e-13 E₀) and the linking number of the ribbon,
+    a topological invariant, stays 2 to 1e-9 (exact polygon formulas: round-off only)."""
+    rod = ring(twist=2, amp=0.2)
+    scene = jaxrod.Scene(rod, EX4, fluid("dry"))
+    tr = jaxrod.simulate(scene, 100000 * 1e-4, 1e-4, save_every=5000, progress=False)
     D = np.asarray(tr.D[-1])
     err = np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3)))
     print(f"max |DD^T - I| after 1e5 steps: {err:.2e}")
     assert err <= 1e-10, err
-    assert len(tr) == 5
+    assert len(tr) == 21
+    E = np.asarray(tr.energy)
+    assert np.all(np.diff(E) <= 1e-13 * E[0]) and E[-1] < 0.5 * E[0]
+    frame = lambda x, d: jaxrod.Rod(jnp.asarray(x), jnp.asarray(d), rod.ds, closed=True)
+    lk = [float(jaxrod.topology.rod_linking_number(frame(x, d))) for x, d in zip(tr.X, tr.D)]
+    assert np.max(np.abs(np.array(lk) - 2.0)) < 1e-9, lk
 
 
 def test_bad_input_names_the_parameter():

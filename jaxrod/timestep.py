@@ -1,0 +1,116 @@
+"""The time-step limit of the explicit schemes of `jaxrod.step`, and the check `simulate` makes.
+
+The elastic forces and couples are explicit in every scheme, so Δt is bounded by the fastest rod mode.
+`stable_dt(scene)` estimates that bound; `scripts/stability_limits.py` measures it by bisection (growth
+of a 10⁻⁷ perturbation over 400 steps) and the README compares the two.
+
+**Derivation.** Linearize the rod about a smooth state. The stiffest modes are shear/stretch waves
+(modulus b) and bend/twist waves (modulus a) along the rod, of wavenumber q. Per unit length their
+stiffness is b q² and a q⁴ (eq. 70: E = ½ Σ bᵢ(Γᵢ − δ₃ᵢ)² Δs + ½ Σ aᵢ Kᵢ² Δs, with Γ and K differences of
+X and of the triads over Δs).
+
+- **`Dry`** (gradient flow, U = −∂E/∂X/(ζΔs), Ω = −τ/(ζ_r Δs)). The rates are real and negative; the
+  largest belongs to the node-alternating mode q = π/Δs. On the discrete energy the shear/stretch
+  Hessian of that mode is 4b/Δs per node for translation, coupled to the triad rotations through Γ
+  (Hessian bΔs per triad: together the rate 4b/(ζΔs²) + b/ζ_r), and the bend/twist Hessian of the
+  alternating rotation is 4a/Δs per triad (rate 4a/(ζ_rΔs²)); the two families decouple at that mode, so
+
+      λ_max = max(4 b/(ζ Δs²) + b/ζ_r, 4 a/(ζ_r Δs²))     (b = max bᵢ, a = max aᵢ).
+
+  The explicit midpoint rule is stable on the negative real axis for λΔt ≤ 2: Δt* = 2/λ_max.
+- **`Stokes`**. The rate of a mode is its stiffness times the mobility of the regularized line force,
+  m(q) ≈ ĝ(qc)·(log term)/(4πμ), which the delta of width c cuts off for q ≳ 1/c. The fastest rate,
+  b q² m(q) at q ~ 1/c, is therefore independent of Δs (for Δs ≲ c) and scales as b/(μc²); the bend
+  term a q⁴ m(q) would scale as a/(μc⁴), but the bisection sees no dependence on a (a = 0.3 and 3 give
+  the same limit), so it is left out:
+
+      λ_max ≈ C_b b/(μ c²),   Δt* = 2/λ_max = 2μc²/(C_b b),
+
+  with C_b a property of the kernel, fitted to the bisection of `scripts/stability_limits.py` (Peskin
+  4-point kernel, `STOKES_CB`).
+- **`NavierStokes`**. Without viscous damping at the grid scale (ρc²/μ ≫ Δt) the fast modes are
+  oscillations: stiffness b q² against the fluid mass ρ/q² carried by a line of width ~c, frequency
+  ω ~ √(b/ρ)/c² at q ~ 1/c. The midpoint IB scheme is stable for ωΔt below a constant:
+
+      Δt* = C_ns c² √(ρ/b)       (C_ns fitted, `NS_C`).
+
+`stable_dt` returns Δt*; the measured limits lie within the tolerances stated next to the constants.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from .rod import _is_concrete
+from .scene import Dry, NavierStokes, Stokes
+
+# Fitted to scripts/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400,
+# a from 0.3 to 3, Δs/h from 0.26 to 1.05, μ 0.01 and 0.1; see scripts/results/stability_limits.json).
+STOKES_CB = 0.0196
+NS_C = 10.0
+
+
+class StabilityWarning(UserWarning):
+    """Δt above the estimated stability limit of the explicit scheme (`jaxrod.stable_dt`)."""
+
+
+def _max(x) -> float:
+    return float(np.max(np.asarray(x)))
+
+
+def stable_dt(scene) -> float:
+    """The estimated largest stable Δt of the explicit step of `scene` (module docstring).
+
+    Uses the largest of the moduli aᵢ and bᵢ and, for batched parameters, the most restrictive member.
+    **Raises:** `ValueError` when the parameters are traced (inside `jit`/`grad`): call it outside.
+    """
+    m, fl, rod = scene.moduli, scene.fluid, scene.rod
+    leaves = [m.a, m.b, rod.ds] + [
+        getattr(fl, k) for k in ("mu", "rho", "drag", "rotational_drag") if hasattr(fl, k)
+    ]
+    if not _is_concrete(*leaves):
+        raise ValueError("stable_dt: needs concrete parameters; call it outside jit/grad/vmap.")
+    a, b = _max(m.a), _max(m.b)
+    if isinstance(fl, Dry):
+        ds = float(np.min(np.asarray(rod.ds)))
+        zeta, zeta_r = float(np.min(np.asarray(fl.drag))), float(np.min(np.asarray(fl.rotational_drag)))
+        lam = max(4 * b / (zeta * ds**2) + b / zeta_r, 4 * a / (zeta_r * ds**2))
+        return 2.0 / lam
+    c = fl.delta.width
+    if isinstance(fl, Stokes):
+        mu = float(np.min(np.asarray(fl.mu)))
+        return 2.0 * mu * c**2 / (STOKES_CB * b)
+    if isinstance(fl, NavierStokes):
+        rho = float(np.min(np.asarray(fl.rho)))
+        return NS_C * c**2 * math.sqrt(rho / b)
+    raise ValueError(f"stable_dt: unknown fluid model {type(fl).__name__}.")
+
+
+CHECKS = ("warn", "raise", "off")
+
+
+def check_dt(scene, dt, check: str = "warn", where: str = "simulate") -> float | None:
+    """Compare `dt` with `stable_dt(scene)`: above it, warn (`StabilityWarning`) or raise (`ValueError`)
+    with the suggested Δt, by `check` ∈ {"warn", "raise", "off"}. Returns the estimate (None when skipped:
+    `check="off"` or traced parameters)."""
+    if check not in CHECKS:
+        raise ValueError(f"{where}: check_dt must be one of {CHECKS}; got {check!r}.")
+    if check == "off":
+        return None
+    try:
+        est = stable_dt(scene)
+    except ValueError:
+        return None
+    if dt > est:
+        msg = (
+            f"{where}: dt = {dt:g} is above the estimated stability limit {est:.3g} of the explicit "
+            f"{scene.kind} step (jaxrod.stable_dt); the run will likely blow up. Suggested: "
+            f"dt <= {0.8 * est:.3g} (or check_dt='off' to silence this)."
+        )
+        if check == "raise":
+            raise ValueError(msg)
+        warnings.warn(msg, StabilityWarning, stacklevel=3)
+    return est
