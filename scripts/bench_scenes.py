@@ -90,6 +90,13 @@ def bench(n, nodes, steps, repeats):
             jax.block_until_ready(fns[k]())
             samples[k].append((time.perf_counter() - t0) / steps)
     ref = samples["navier-stokes"]
+    pair = lambda a, b: statistics.median(x / y for x, y in zip(samples[a], samples[b]))
+    targets = {
+        # issue 6 §4: coupled Stokes step ≤ 1.3× its two bare solves; NS step ≤ 1.5× the Stokes step
+        "stokes_step_over_2_solves": pair("stokes", "bare: 2 Stokes solves"),
+        "ns_step_over_stokes_step": pair("navier-stokes", "stokes"),
+        "ns_step_over_bare_ns_fluid_step": pair("navier-stokes", "bare: NS fluid step"),
+    }
     rows = []
     for k in keys:
         rows.append(
@@ -100,7 +107,7 @@ def bench(n, nodes, steps, repeats):
                 "first_call_s": compile_s[k],
             }
         )
-    return rows
+    return rows, targets
 
 
 def compile_time(preset="michell"):
@@ -127,11 +134,14 @@ def main():
     args = p.parse_args()
     results = {}
     for n in args.n:
-        rows = bench(n, args.nodes, args.steps, args.repeats)
+        rows, targets = bench(n, args.nodes, args.steps, args.repeats)
         results[str(n)] = rows
+        results[f"{n}_targets"] = targets
         print(f"n = {n}, {args.nodes} nodes (per step, median of {args.repeats}; ratio to the full NS step)")
         for r in rows:
             print(f"  {r['variant']:32s} {r['step_s'] * 1e3:9.3f} ms  {r['ratio_to_ns']:6.3f}")
+        for k, v in targets.items():
+            print(f"  {k:40s} {v:6.3f}  (paired median)")
     comp = compile_time("michell")
     print(f"compile time of the michell preset (first simulate call minus a compiled one): {comp:.2f} s")
     out = {
