@@ -29,7 +29,7 @@ def test_presets_build_the_issue_scenes():
 def test_run_info_plot(tmp_path, capsys):
     out = tmp_path / "relax.h5"
     toml = tmp_path / "cfg.toml"
-    toml.write_text('preset = "relax"\nt1 = 0.4\nsave_every = 100\nnodes = 32\n')
+    toml.write_text('preset = "relax"\nt1 = 0.4\ndt = 0.001\nsave_every = 100\nnodes = 32\n')
     assert cli.main(["run", str(toml), "--set", "twist=1", "--out", str(out), "--no-progress"]) == 0
     attrs = jaxrod.io.attributes(out)
     assert "--set twist=1" in attrs["command"] and json.loads(attrs["config"])["twist"] == 1
