@@ -35,6 +35,9 @@ X and of the triads over Δs).
       Δt* = C_ns c² √(ρ/b)       (C_ns fitted, `NS_C`).
 
 `stable_dt` returns Δt*; the measured limits lie within the tolerances stated next to the constants.
+Δt* is the *linear* limit about a smooth ring. Far into a nonlinear run it can be lower: a twisted ring
+in Stokes at n = 48 (c = h) blew up at 0.8 Δt* after buckling strongly (`scripts/bench_accuracy.py`),
+so the warning suggests 0.5 Δt*.
 """
 
 from __future__ import annotations
@@ -111,7 +114,7 @@ def check_dt(scene, dt, check: str = "warn", where: str = "simulate") -> float |
         msg = (
             f"{where}: dt = {dt:g} is above the estimated stability limit {est:.3g} of the explicit "
             f"{scene.kind} step (jaxrod.stable_dt); the run will likely blow up. Suggested: "
-            f"dt <= {0.8 * est:.3g} (or check_dt='off' to silence this)."
+            f"dt <= {0.5 * est:.3g} (or check_dt='off' to silence this)."
         )
         if check == "raise":
             raise ValueError(msg)

@@ -3,16 +3,23 @@
 The `michell` scene (IBAMR ex4: L = 10, ρ = 1, μ = 0.01, R = 2.5, a = 0.3, a₃ = 0.2, b = 54, twist 5,
 mode-2 perturbation 0.01, c = h) at grid sizes n, with the node spacing and the time step refined with
 the grid: nodes = 200·n/64 (Δs ≈ h/2); NS Δt = 0.01·64/n (ex4's at n = 64); Stokes Δt = 0.8·`stable_dt`
-(∝ h², the explicit limit). Against the finest run (the reference, `--ref`), two errors:
+(∝ h², the explicit limit). Against the finest run (the reference), two errors:
 
-- (a) the centerline at t = `--t-shape`: each centerline is resampled by periodic Fourier interpolation
-  onto the reference's parameter points, and the error is the largest distance, relative to R;
+- (a) the centerline at a fixed time (NS t = 10, Stokes t = 3): each centerline is resampled by
+  periodic Fourier interpolation onto the reference's parameter points, and the error is the largest
+  distance, relative to R;
 - (b) the mode-2 growth rate σ, fitted to log A₂(t) while A₂ < 0.3 (skipping the first 30% of those
   frames), relative to the reference's.
 
 Wall time is that of `jaxrod.solve`'s compiled program, compiled ahead of the timed call. Fitted
 orders: slope of log error against log n. Writes
 `scripts/results/bench_accuracy.json` and `bench_accuracy.png` (error against wall time).
+
+**`--fixed-width c`.** With the default c = h, refining the grid also thins the rod: its hydrodynamic
+radius (1.25c) shrinks with h, and a slender rod's mobility grows like ln(R/c), so the growth rate has
+no finite-thickness limit to converge to. `--fixed-width 0.625` keeps the physical c (c/h = 1, 2, 3, 4
+at n = 16, 32, 48, 64), 48 nodes and one Δt, so the grid error alone is measured (written to
+`bench_accuracy_fixed_width.json/.png`).
 
 **Limits of this run.** On a 2-CPU machine the reference is n = 64 for NS and n = 48 for Stokes (the
 issue asks for 96–128; a Stokes reference at n = 96 would take hours here), so the errors of the
@@ -40,15 +47,29 @@ from jaxrod import presets  # noqa: E402
 from jaxrod.integrate import _default_checkpoint, _solve  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SIZES = {"navier-stokes": ([16, 24, 32, 48], 64, 30.0), "stokes": ([16, 24, 32], 48, 16.0)}
+# (sizes, reference size, run length, time of the centerline comparison). Stokes grows 2-6x faster than
+# NS here (σ ≈ 0.3-1.3), and its runs stop at t = 6, before the buckled ring's strands come close: at
+# n = 48 a run to t = 16 blew up at 0.8·stable_dt after large deformation (the linear limit measured at
+# n = 48 on the untwisted ring is 0.99× the estimate).
+SIZES = {"navier-stokes": ([16, 24, 32, 48], 64, 30.0, 10.0), "stokes": ([16, 24, 32], 48, 6.0, 3.0)}
+FIXED = {"navier-stokes": ([16, 32, 48], 64, 30.0, 10.0), "stokes": ([16, 32, 48], 64, 6.0, 3.0)}
 
 
-def scene_and_dt(model, n):
-    nodes = round(200 * n / 64 / 4) * 4
-    cfg = presets.config("michell", model=model, n=n, nodes=nodes)
+def scene_and_dt(model, n, width=None):
+    """The scene at grid size n and its Δt. Default: c = h, nodes = 200·n/64, Δt as in the module
+    docstring. With `width`: the delta width fixed at c = `width` (c/h = width·n/L), 48 nodes and one
+    Δt for all n (NS 0.02; Stokes 0.8·`stable_dt`, which depends on c only)."""
+    if width is None:
+        cfg = presets.config("michell", model=model, n=n, nodes=round(200 * n / 64 / 4) * 4)
+        scene = presets.build(cfg)
+        dt = 0.01 * 64 / n if model == "navier-stokes" else 0.8 * jaxrod.stable_dt(scene)
+        return scene, dt
+    cells = width * n / 10.0
+    if abs(cells - round(cells)) > 1e-9:
+        raise ValueError(f"--fixed-width {width}: c/h = {cells} at n = {n} is not an integer")
+    cfg = presets.config("michell", model=model, n=n, nodes=48, delta_cells=round(cells))
     scene = presets.build(cfg)
-    dt = 0.01 * 64 / n if model == "navier-stokes" else 0.8 * jaxrod.stable_dt(scene)
-    return scene, dt
+    return scene, (0.02 if model == "navier-stokes" else 0.8 * jaxrod.stable_dt(scene))
 
 
 def resample(X, m):
@@ -66,8 +87,8 @@ def resample(X, m):
     return np.fft.irfft(full * m, n=m, axis=0)
 
 
-def run(model, n, t_end, every_t=0.5):
-    scene, dt = scene_and_dt(model, n)
+def run(model, n, t_end, width=None, every_t=0.5):
+    scene, dt = scene_and_dt(model, n, width)
     every = max(1, round(every_t / dt))
     steps = round(t_end / dt / every) * every
     t1 = steps * dt
@@ -88,22 +109,24 @@ def run(model, n, t_end, every_t=0.5):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--models", nargs="+", default=list(SIZES))
-    p.add_argument("--t-shape", type=float, default=10.0)
-    p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_accuracy.json")
+    p.add_argument("--fixed-width", type=float, default=None, help="fixed delta width c (e.g. 0.625)")
+    p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
-    out = {"machine": machine_info(), "t_shape": args.t_shape, "results": {}}
+    name = "bench_accuracy" if args.fixed_width is None else "bench_accuracy_fixed_width"
+    args.out = args.out or ROOT / "scripts" / "results" / f"{name}.json"
+    out = {"machine": machine_info(), "fixed_width": args.fixed_width, "results": {}}
     for model in args.models:
-        sizes, ref_n, t_end = SIZES[model]
-        ref, t_ref, X_ref = run(model, ref_n, t_end)
-        k_ref = int(np.argmin(np.abs(t_ref - args.t_shape)))
+        sizes, ref_n, t_end, t_shape = SIZES[model] if args.fixed_width is None else FIXED[model]
+        ref, t_ref, X_ref = run(model, ref_n, t_end, args.fixed_width)
+        k_ref = int(np.argmin(np.abs(t_ref - t_shape)))
         print(
             f"{model}: reference n = {ref_n}, sigma = {ref['sigma']:.5f}, wall {ref['wall_s']:.1f} s",
             flush=True,
         )
         rows = []
         for n in sizes:
-            row, t, X = run(model, n, t_end)
-            k = int(np.argmin(np.abs(t - args.t_shape)))
+            row, t, X = run(model, n, t_end, args.fixed_width)
+            k = int(np.argmin(np.abs(t - t_shape)))
             Xs = resample(X[k], X_ref.shape[1])
             row["shape_error"] = float(np.max(np.linalg.norm(Xs - X_ref[k_ref], axis=-1)) / 2.5)
             row["sigma_error"] = abs(row["sigma"] - ref["sigma"]) / abs(ref["sigma"])
@@ -119,7 +142,7 @@ def main():
             for key in ("shape_error", "sigma_error")
         }
         print(f"  fitted orders in n (space and time refined together): {orders}", flush=True)
-        out["results"][model] = {"reference": ref, "rows": rows, "orders": orders}
+        out["results"][model] = {"reference": ref, "rows": rows, "orders": orders, "t_shape": t_shape}
     write_json(args.out, out)
     plot(out, args.out.with_suffix(".png"))
 
