@@ -31,6 +31,7 @@ Usage: `python scripts/bench_accuracy.py [--models navier-stokes stokes]`.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -111,9 +112,12 @@ def main():
     p.add_argument("--models", nargs="+", default=list(SIZES))
     p.add_argument("--fixed-width", type=float, default=None, help="fixed delta width c (e.g. 0.625)")
     p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--replot", action="store_true", help="redraw the PNG from an existing --out")
     args = p.parse_args()
     name = "bench_accuracy" if args.fixed_width is None else "bench_accuracy_fixed_width"
     args.out = args.out or ROOT / "scripts" / "results" / f"{name}.json"
+    if args.replot:
+        return plot(json.loads(args.out.read_text()), args.out.with_suffix(".png"))
     out = {"machine": machine_info(), "fixed_width": args.fixed_width, "results": {}}
     for model in args.models:
         sizes, ref_n, t_end, t_shape = SIZES[model] if args.fixed_width is None else FIXED[model]
@@ -150,6 +154,7 @@ def main():
 def plot(out, path):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     fig = Figure(figsize=(9, 3.8))
     FigureCanvasAgg(fig)
@@ -162,9 +167,13 @@ def plot(out, path):
                 ax.annotate(f"n={r['n']}", (r["wall_s"], r[key]), fontsize=7)
         ax.axhline(0.01, color="0.6", lw=0.8, ls="--")
         ax.axhline(0.001, color="0.6", lw=0.8, ls=":")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("wall time of the run (s)")
         ax.set_ylabel("centerline error / R" if i == 0 else "relative error of σ (mode 2)")
         ax.legend(fontsize=8)
+    width = out.get("fixed_width")
+    label = f"fixed c = {width}" if width else "c = h"
+    fig.suptitle(f"Michell ring: error against wall time, {label}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"wrote {path}")
