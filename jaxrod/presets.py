@@ -54,16 +54,17 @@ EX4 = {
 PRESETS = {
     "michell": dict(EX4),
     # Quasi-static: the explicit step is limited by b, Δt ≲ 2μc²/(0.0196 b) (`jaxrod.stable_dt`: 1.8e-3
-    # here, 1.84e-3 measured by scripts/stability_limits.py); 0.55× that, for the strongly buckled ring
-    # late in the run (see `jaxrod.timestep`).
+    # here, 1.84e-3 measured by scripts/stability_limits.py); 0.55× that. The run stops at t = 16: by
+    # t ≈ 19 the buckled ring's strands come within 0.3h of each other and, without a contact force,
+    # the step blows up at t ≈ 20 (README, limits).
     "michell-stokes": {
         **EX4,
         "model": "stokes",
         "n": 32,
         "nodes": 96,
         "dt": 0.001,
-        "t1": 60.0,
-        "save_every": 600,
+        "t1": 16.0,
+        "save_every": 400,
     },
     # A perturbed ring below the Michell threshold relaxing back to the circle by local drag.
     "relax": {
