@@ -277,8 +277,7 @@ def simulate(
     from . import io
 
     steps = _check(scene, t1, dt, save_every, method)
-    if method == "midpoint":
-        timestep.check_dt(scene, float(dt), check_dt, "simulate")
+    timestep.check_dt(scene, float(dt), check_dt, "simulate", explicit=method == "midpoint")
     save_every = int(save_every)
     dtype = scene.rod.X.dtype
     state = initial_state(scene)

@@ -75,7 +75,7 @@ PRESETS = {
         "nodes": 64,
         "twist": 2,
         "amplitude": 0.2,
-        # explicit Δt below 2/(4b/(ζΔs²) + b/ζ_r + 4a/(ζ_rΔs²)) = 5.4e-4 (`jaxrod.stable_dt`)
+        # explicit Δt below 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_rΔs²)) = 5.5e-4 (`jaxrod.stable_dt`)
         "dt": 0.0004,
         "t1": 20.0,
         "save_every": 1000,

@@ -45,10 +45,14 @@ from __future__ import annotations
 import math
 import warnings
 
+import equinox as eqx
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from .rod import _is_concrete
 from .scene import Dry, NavierStokes, Stokes
+from .step import State, step
 
 # Fitted to scripts/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400,
 # a from 0.3 to 3, Δs/h from 0.26 to 1.05, μ 0.01 and 0.1; see scripts/results/stability_limits.json).
@@ -67,49 +71,71 @@ def _max(x) -> float:
     return float(np.max(np.asarray(x)))
 
 
+def _min(x) -> float:
+    return float(np.min(np.asarray(x)))
+
+
+def _leaves(scene):
+    """The parameters `stable_dt` reads."""
+    m, fl = scene.moduli, scene.fluid
+    names = ("mu", "rho", "drag", "rotational_drag")
+    return [m.a, m.b, scene.rod.ds] + [getattr(fl, k) for k in names if hasattr(fl, k)]
+
+
 def stable_dt(scene) -> float:
     """The estimated largest stable Δt of the explicit step of `scene` (module docstring).
 
     Uses the largest of the moduli aᵢ and bᵢ and, for batched parameters, the most restrictive member.
     **Raises:** `ValueError` when the parameters are traced (inside `jit`/`grad`): call it outside.
     """
-    m, fl, rod = scene.moduli, scene.fluid, scene.rod
-    leaves = [m.a, m.b, rod.ds] + [
-        getattr(fl, k) for k in ("mu", "rho", "drag", "rotational_drag") if hasattr(fl, k)
-    ]
-    if not _is_concrete(*leaves):
+    if not _is_concrete(*_leaves(scene)):
         raise ValueError("stable_dt: needs concrete parameters; call it outside jit/grad/vmap.")
-    a, b = _max(m.a), _max(m.b)
+    fl = scene.fluid
+    a, b = _max(scene.moduli.a), _max(scene.moduli.b)
     if isinstance(fl, Dry):
-        ds = float(np.min(np.asarray(rod.ds)))
-        zeta, zeta_r = float(np.min(np.asarray(fl.drag))), float(np.min(np.asarray(fl.rotational_drag)))
-        lam = max(4 * b / (zeta * ds**2) + b / zeta_r, 4 * a / (zeta_r * ds**2))
-        return 2.0 / lam
+        ds, zeta, zeta_r = _min(scene.rod.ds), _min(fl.drag), _min(fl.rotational_drag)
+        return 2.0 / max(4 * b / (zeta * ds**2) + b / zeta_r, 4 * a / (zeta_r * ds**2))
     c = fl.delta.width
     if isinstance(fl, Stokes):
-        mu = float(np.min(np.asarray(fl.mu)))
-        return 2.0 * mu * c**2 / (STOKES_CB * b)
+        return 2.0 * _min(fl.mu) * c**2 / (STOKES_CB * b)
     if isinstance(fl, NavierStokes):
-        rho = float(np.min(np.asarray(fl.rho)))
-        return NS_C * c**2 * math.sqrt(rho / b)
+        return NS_C * c**2 * math.sqrt(_min(fl.rho) / b)
     raise ValueError(f"stable_dt: unknown fluid model {type(fl).__name__}.")
+
+
+def perturbation_growth(scene, dt, steps: int = 400) -> float:
+    """‖X(perturbed) − X‖ / ‖perturbation‖ after `steps` steps of Δt from `scene.rod` and from it plus a
+    random perturbation of 10⁻⁷Δs: the measure of stability of `scripts/stability_limits.py` (stable when
+    below 10³, i.e. an amplification per step below 1.017 over 400 steps)."""
+    return float(_growth(scene, jnp.asarray(dt, scene.rod.X.dtype), int(steps)))
+
+
+@eqx.filter_jit
+def _growth(scene, dt, steps: int):
+    rod = scene.rod
+    noise = 1e-7 * rod.ds * jax.random.normal(jax.random.PRNGKey(0), rod.X.shape, rod.X.dtype)
+
+    def run(X):
+        s0 = State(eqx.tree_at(lambda r: r.X, rod, X), scene.u)
+        return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), s0).rod.X
+
+    d = run(rod.X + noise) - run(rod.X)
+    return jnp.sqrt(jnp.sum(d**2) / jnp.sum(noise**2))
 
 
 CHECKS = ("warn", "raise", "off")
 
 
-def check_dt(scene, dt, check: str = "warn", where: str = "simulate") -> float | None:
+def check_dt(scene, dt, check: str = "warn", where: str = "simulate", *, explicit: bool = True):
     """Compare `dt` with `stable_dt(scene)`: above it, warn (`StabilityWarning`) or raise (`ValueError`)
-    with the suggested Δt, by `check` ∈ {"warn", "raise", "off"}. Returns the estimate (None when skipped:
-    `check="off"` or traced parameters)."""
+    with the suggested Δt, by `check` ∈ {"warn", "raise", "off"}. `explicit=False` (an adaptive method)
+    only validates `check`. Returns the estimate (None when skipped: `check="off"`, not explicit, or
+    traced parameters)."""
     if check not in CHECKS:
         raise ValueError(f"{where}: check_dt must be one of {CHECKS}; got {check!r}.")
-    if check == "off":
+    if check == "off" or not explicit or not _is_concrete(*_leaves(scene)):
         return None
-    try:
-        est = stable_dt(scene)
-    except ValueError:
-        return None
+    est = stable_dt(scene)
     if dt > est:
         msg = (
             f"{where}: dt = {dt:g} is above the estimated stability limit {est:.3g} of the explicit "

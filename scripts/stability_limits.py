@@ -21,17 +21,14 @@ import math
 import time
 from pathlib import Path
 
-import equinox as eqx
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
-from jaxrod.step import State, step  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = dict(n=16, nodes=48, a=0.3, a3=0.2, b=54.0, mu=0.01, cells=1)
@@ -48,25 +45,11 @@ def scene_of(model, n, nodes, a, a3, b, mu, cells):
     return jaxrod.Scene(centered(rod, 10.0), mod, fluid)
 
 
-@eqx.filter_jit
-def growth(scene, dt, steps: int):
-    """‖X(perturbed) − X‖ / ‖perturbation‖ after `steps` steps."""
-    rod = scene.rod
-    noise = 1e-7 * rod.ds * jax.random.normal(jax.random.PRNGKey(0), rod.X.shape, rod.X.dtype)
-
-    def run(X):
-        s0 = State(eqx.tree_at(lambda r: r.X, rod, X), scene.u)
-        return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), s0).rod.X
-
-    d = run(rod.X + noise) - run(rod.X)
-    return jnp.sqrt(jnp.sum(d**2) / jnp.sum(noise**2))
-
-
 def limit(scene, guess, steps, threshold=1e3, rel=0.01):
     """Bisection (geometric) for the largest Δt whose growth stays below `threshold`."""
 
     def stable(dt):
-        g = float(growth(scene, jnp.asarray(dt), steps))
+        g = jaxrod.timestep.perturbation_growth(scene, dt, steps)
         return math.isfinite(g) and g < threshold
 
     lo, hi = guess / 2, guess * 2

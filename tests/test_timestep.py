@@ -6,15 +6,11 @@ untwisted ring (all physical modes decay) over 400 steps."""
 
 import warnings
 
-import equinox as eqx
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxrod
 from jaxrod.scene import centered
-from jaxrod.step import State, step
 
 
 def ring_scene(fluid, nodes, b=54.0):
@@ -24,31 +20,16 @@ def ring_scene(fluid, nodes, b=54.0):
     return jaxrod.Scene(rod, jaxrod.Moduli([0.3, 0.3, 0.2], b), fluid)
 
 
-def growth(scene, dt, steps: int = 400):
-    """‖X(perturbed) − X‖ / ‖perturbation‖ after `steps` steps of Δt."""
-    return float(_growth(scene, jnp.asarray(dt), steps))
-
-
-@eqx.filter_jit
-def _growth(scene, dt, steps: int):
-    rod = scene.rod
-    noise = 1e-7 * rod.ds * jax.random.normal(jax.random.PRNGKey(0), rod.X.shape)
-
-    def run(X):
-        s0 = State(eqx.tree_at(lambda r: r.X, rod, X), scene.u)
-        return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), s0).rod.X
-
-    d = run(rod.X + noise) - run(rod.X)
-    return jnp.sqrt(jnp.sum(d**2) / jnp.sum(noise**2))
+growth = jaxrod.timestep.perturbation_growth
 
 
 @pytest.mark.parametrize("b", [5.4, 540.0])
 def test_dry_limit_is_the_derived_bound(b):
     """Dry: the bound 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_rΔs²)) is derived from the node-alternating mode
-    of the discrete energy, so the true limit lies just above it: 0.97× is stable (the perturbation
-    decays), 1.05× grows by orders of magnitude (the bisection of scripts/stability_limits.py puts the
-    limit at 1.01-1.06× the bound for b = 5.4 to 5400; the 3% margin below covers the O(Δt) shift of a
-    finite 400-step run)."""
+    of the discrete energy, so the true limit lies at it: 0.97× is stable (the perturbation decays),
+    1.08× grows by orders of magnitude (the bisection of scripts/stability_limits.py puts the limit at
+    0.994-1.014× the bound for b = 5.4 to 5400 and a up to 30; the margins cover that spread and the
+    1% resolution of the bisection)."""
     scene = ring_scene(jaxrod.Dry(1.0, 1.0), 64, b)
     est = jaxrod.stable_dt(scene)
     ds = float(scene.rod.ds)
@@ -82,6 +63,8 @@ def test_simulate_checks_dt():
         jaxrod.simulate(scene, 2 * dt, dt, progress=False, check_dt="raise")
     with pytest.raises(ValueError, match="check_dt must be one of"):
         jaxrod.simulate(scene, 2 * dt, dt, progress=False, check_dt="maybe")
+    with pytest.raises(ValueError, match="check_dt must be one of"):  # checked for every method
+        jaxrod.simulate(scene, 2 * dt, dt, progress=False, method="adaptive", check_dt="maybe")
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
