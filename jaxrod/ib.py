@@ -27,27 +27,53 @@ from .grid import Grid, curl
 class Support(eqx.Module):
     """The grid points near each of P points: flat indices `index` (P, S) into an n³ grid and weights
     `weight` (P, S) = Π_d φ((x_d − X_d)/c)·h/c, so that interpolation is Σ u[index]·weight and spreading
-    adds v·weight/h³. S = (4c/h)³."""
+    adds v·weight/h³. S = s³, s = 4c/h. `axes` (P, 3, s) holds the three 1D factors φ((x_d − X_d)/c)·h/c
+    of `weight` (their outer product, in (x, y, z) order): `interpolate` contracts the gathered values
+    with them one axis at a time, which is cheaper than a product with the (P, S) weights."""
 
     index: Int[Array, "P S"]
     weight: Float[Array, "P S"]
+    axes: Float[Array, "P 3 s"]
+
+
+def _index_dtype(n: int):
+    """int32 flat indices (cheaper gathers and scatters on CPU) unless n³ does not fit."""
+    return jnp.int32 if n**3 < 2**31 else jnp.int64
+
+
+def _stencil(grid: Grid, delta: Delta, points, first: int, s: int):
+    """Per-axis grid indices (P, 3, s) (wrapped into [0, n)) and 1D delta weights φ(·/c)·h/c of the s
+    grid points from `floor(X/h − 2c/h) + first` on, and the flat indices (P, s³) of their tensor
+    product."""
+    r = delta.cells(grid)
+    n, h = grid.n, grid.h
+    it = _index_dtype(n)
+    xi = points / h  # (P, 3) in grid units
+    idx = (jnp.floor(xi - 2 * r).astype(it) + first)[:, :, None] + jnp.arange(s, dtype=it)  # (P, 3, s)
+    w = delta.phi((idx.astype(xi.dtype) - xi[:, :, None]) / r) / r  # φ(dist/c)·h/c
+    idx = jnp.mod(idx, jnp.asarray(n, it))
+    nn = jnp.asarray(n, it)
+    lin = (idx[:, 0, :, None, None] * nn + idx[:, 1, None, :, None]) * nn + idx[:, 2, None, None, :]
+    return lin.reshape(points.shape[0], -1), w.astype(points.dtype)
+
+
+def _outer(a, b, c):
+    """(P, s) × (P, s) × (P, s) → (P, s³), the tensor product in (x, y, z) order."""
+    return (a[:, :, None, None] * b[:, None, :, None] * c[:, None, None, :]).reshape(a.shape[0], -1)
+
+
+def _contract(vals, a, b, c):
+    """Σ_ijk vals[..., p, ijk] a[p, i] b[p, j] c[p, k] for gathered values `vals` (..., P, s³)."""
+    s = a.shape[-1]
+    v = vals.reshape(vals.shape[:-1] + (s, s, s))
+    return jnp.einsum("...pijk,pi,pj,pk->...p", v, a, b, c)
 
 
 def support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Support:
     """Indices and weights of δ_c(x − X_p) h³ for every point (the c/h check happens here)."""
-    r = delta.cells(grid)
-    s = 4 * r
-    n, h = grid.n, grid.h
-    xi = points / h  # (P, 3) in grid units
-    base = jnp.floor(xi - 2 * r).astype(jnp.int32) + 1  # first grid index of the support
-    j = jnp.arange(s)
-    idx = base[:, :, None] + j  # (P, 3, s)
-    w = delta.phi((idx - xi[:, :, None]) / r) / r  # φ(dist/c)·h/c, sums to 1 per direction
-    idx = jnp.mod(idx, n)
-    lin = (idx[:, 0, :, None, None] * n + idx[:, 1, None, :, None]) * n + idx[:, 2, None, None, :]
-    W = w[:, 0, :, None, None] * w[:, 1, None, :, None] * w[:, 2, None, None, :]
-    P = points.shape[0]
-    return Support(index=lin.reshape(P, -1), weight=W.reshape(P, -1).astype(points.dtype))
+    s = 4 * delta.cells(grid)
+    lin, w = _stencil(grid, delta, points, 1, s)  # sums to 1 per direction
+    return Support(index=lin, weight=_outer(w[:, 0], w[:, 1], w[:, 2]), axes=w)
 
 
 def interpolate(grid: Grid, delta: Delta, u, points, *, supp: Support | None = None):
@@ -56,7 +82,8 @@ def interpolate(grid: Grid, delta: Delta, u, points, *, supp: Support | None = N
     supp = support(grid, delta, points) if supp is None else supp
     flat = u.reshape(u.shape[:-3] + (-1,))
     vals = flat[..., supp.index]  # (3, P, S)
-    out = jnp.sum(vals * supp.weight, axis=-1)
+    a = supp.axes
+    out = _contract(vals, a[:, 0], a[:, 1], a[:, 2])
     return jnp.moveaxis(out, 0, -1) if u.ndim == 4 else out
 
 
@@ -94,7 +121,9 @@ def spread_couple(grid: Grid, delta: Delta, points, couples, *, supp: Support | 
 class CoupleSupport(eqx.Module):
     """The grid points near each of P triad points for the couple terms, with the weights of the
     *gradient* of the delta: `index` (P, S′) flat indices and `grad` (P, 3, S′) = h³ ∇_h δ_c(x − X_p),
-    S′ = (4c/h + 2)³ (the central difference widens the support by one point on each side).
+    S′ = s′³, s′ = 4c/h + 2 (the central difference widens the support by one point on each side).
+    `axes` (P, 3, s′) and `daxes` (P, 3, s′) are the 1D factors: the delta weights φ(·/c)·h/c on the
+    widened stencil and their central differences, so that G_x = daxes_x ⊗ axes_y ⊗ axes_z and so on.
 
     Summation by parts (eq. 97 and the remark after eq. 98 of the notes) turns the couple terms into
     gathers and scatters with these weights, with no curl on the grid:
@@ -108,35 +137,30 @@ class CoupleSupport(eqx.Module):
 
     index: Int[Array, "P S"]
     grad: Float[Array, "P 3 S"]
+    axes: Float[Array, "P 3 s"]
+    daxes: Float[Array, "P 3 s"]
 
 
 def couple_support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> CoupleSupport:
     """Indices and gradient weights h³ ∇_h δ_c(x − X_p) for every point (see `CoupleSupport`)."""
-    r = delta.cells(grid)
-    s = 4 * r + 2
-    n, h = grid.n, grid.h
-    xi = points / h
-    base = jnp.floor(xi - 2 * r).astype(jnp.int32)  # one point before the delta's support
-    j = jnp.arange(s)
-    idx = base[:, :, None] + j  # (P, 3, s)
-    w = delta.phi((idx - xi[:, :, None]) / r) / r  # zero at both ends of the widened stencil
+    s = 4 * delta.cells(grid) + 2
+    # one point before the delta's support: the weights are zero at both ends of the widened stencil
+    lin, w = _stencil(grid, delta, points, 0, s)
     pad = jnp.pad(w, ((0, 0), (0, 0), (1, 1)))
-    dw = (pad[..., 2:] - pad[..., :-2]) / (2 * h)  # central difference of the 1D weights
-    idx = jnp.mod(idx, n)
-    lin = (idx[:, 0, :, None, None] * n + idx[:, 1, None, :, None]) * n + idx[:, 2, None, None, :]
+    dw = (pad[..., 2:] - pad[..., :-2]) / (2 * grid.h)  # central difference of the 1D weights
     wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
     dx, dy, dz = dw[:, 0], dw[:, 1], dw[:, 2]
-    outer = lambda a, b, c: a[:, :, None, None] * b[:, None, :, None] * c[:, None, None, :]
-    G = jnp.stack([outer(dx, wy, wz), outer(wx, dy, wz), outer(wx, wy, dz)], axis=1)
-    P = points.shape[0]
-    return CoupleSupport(index=lin.reshape(P, -1), grad=G.reshape(P, 3, -1).astype(points.dtype))
+    G = jnp.stack([_outer(dx, wy, wz), _outer(wx, dy, wz), _outer(wx, wy, dz)], axis=1)
+    return CoupleSupport(index=lin, grad=G, axes=w, daxes=dw)
 
 
 def couple_interpolate(grid: Grid, u, supp: CoupleSupport) -> Float[Array, "P 3"]:
     """Ω_p = ½ Σ_x u(x) × G_p(x): the angular velocity of eq. (95) without a curl on the grid."""
     vals = u.reshape(3, -1)[:, supp.index]  # (3, P, S)
-    g = supp.grad  # (P, 3, S)
-    c = lambda i, j: jnp.sum(vals[i] * g[:, j], axis=-1)
+    w, dw = supp.axes, supp.daxes
+    # T[j][c, p] = Σ_x u_c(x) G_p,j(x), each G_j a tensor product of 1D factors
+    T = [_contract(vals, *(dw[:, k] if k == j else w[:, k] for k in range(3))) for j in range(3)]
+    c = lambda i, j: T[j][i]
     return 0.5 * jnp.stack([c(1, 2) - c(2, 1), c(2, 0) - c(0, 2), c(0, 1) - c(1, 0)], axis=-1)
 
 

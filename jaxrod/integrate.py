@@ -23,6 +23,7 @@ import numpy as np
 
 from . import timestep
 from .adaptive import adaptive_interval
+from .chebyshev import rkc_step, spectral_radius
 from .rod import Rod
 from .scene import Dry, NavierStokes, Scene, Stokes
 from .step import QUANTITIES, State, elastic_energy, fluid_energy, initial_state, nonfinite_code, step
@@ -48,24 +49,30 @@ def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_ev
     last chunk). Returns (state, k, first bad step or −1, its quantity code, frames)."""
 
     def one(carry, _):
-        state, k, bad, code = carry
+        state, v, k, bad, code = carry
         active = k < n_total
         if method == "adaptive":
             new = jax.lax.cond(active, lambda s: adaptive_interval(scene, s, dt, tol), lambda s: s, state)
+        elif method == "rkc":
+            new, v = jax.lax.cond(
+                active, lambda s, v: rkc_step(scene, s, dt, v)[:2], lambda s, v: (s, v), state, v
+            )
         else:
             new = jax.lax.cond(active, lambda s: step(scene, s, dt), lambda s: s, state)
         k1 = k + active.astype(k.dtype)
         c = nonfinite_code(new)
         first = (bad < 0) & (c > 0)
-        return (new, k1, jnp.where(first, k1, bad), jnp.where(first, c, code)), None
+        return (new, v, k1, jnp.where(first, k1, bad), jnp.where(first, c, code)), None
 
     def frame(carry, _):
         carry, _ = jax.lax.scan(one, carry, None, length=save_every)
-        state, k = carry[0], carry[1]
+        state, k = carry[0], carry[2]
         return carry, _frame(scene, state, k, dt, t0)
 
-    init = (state, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
-    (state, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
+    # RKC: the power-iteration vector, warmed up on the chunk's first state (20 rate evaluations)
+    v = spectral_radius(scene, state, iters=20)[1] if method == "rkc" else None
+    init = (state, v, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
+    (state, _, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
     return state, k, bad, code, out
 
 
@@ -82,10 +89,13 @@ def _check(scene, t1, dt, save_every, method, where="simulate"):
         raise ValueError(f"{where}: t1/dt must be an integer number of steps; got t1/dt = {steps!r}.")
     if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
         raise ValueError(f"{where}: save_every must be a positive integer (steps); got {save_every!r}.")
-    if method not in ("midpoint", "adaptive"):
-        raise ValueError(f"{where}: method must be 'midpoint' or 'adaptive'; got {method!r}.")
-    if method == "adaptive" and not isinstance(scene.fluid, (Stokes, Dry)):
-        raise ValueError(f"{where}: method='adaptive' is for Stokes and Dry scenes (NS has a fluid state).")
+    if method not in ("midpoint", "adaptive", "rkc"):
+        raise ValueError(f"{where}: method must be 'midpoint', 'adaptive' or 'rkc'; got {method!r}.")
+    if method in ("adaptive", "rkc") and not isinstance(scene.fluid, (Stokes, Dry)):
+        raise ValueError(
+            f"{where}: method={method!r} is for Stokes and Dry scenes (NS has a fluid state); got "
+            f"{type(scene.fluid).__name__}."
+        )
     return int(n)
 
 
@@ -261,9 +271,12 @@ def simulate(
     - `progress`: tqdm progress bar (steps).
     - `frames_per_chunk`: frames per jitted `lax.scan` chunk (default: about 2000 steps per chunk).
     - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
-    - `method`: `"midpoint"` (the fixed-step schemes of `jaxrod.step`) or `"adaptive"` (Stokes and Dry:
+    - `method`: `"midpoint"` (the fixed-step schemes of `jaxrod.step`), `"adaptive"` (Stokes and Dry:
       diffrax, Bogacki–Shampine 3(2) with a PID step-size controller on every interval dt, relative and
-      absolute tolerance `tol`; see `jaxrod.adaptive`).
+      absolute tolerance `tol`; see `jaxrod.adaptive`) or `"rkc"` (Stokes and Dry: second-order
+      Runge–Kutta–Chebyshev steps of any dt, as many stages per step as the stiffness needs; for stiff b
+      it reaches a given time in far fewer rate evaluations than the explicit step at its limit; see
+      `jaxrod.chebyshev`).
     - `attrs`: extra HDF5 attributes (the CLI stores its command line here).
     - `check_dt`: `"warn"` (default), `"raise"` or `"off"`: compare `dt` of the explicit schemes with the
       estimated stability limit `jaxrod.stable_dt(scene)` and warn (`jaxrod.StabilityWarning`) or raise

@@ -141,6 +141,11 @@ def check_dt(scene, dt, check: str = "warn", where: str = "simulate", *, explici
             f"{where}: dt = {dt:g} is above the estimated stability limit {est:.3g} of the explicit "
             f"{scene.kind} step (jaxrod.stable_dt); the run will likely blow up. Suggested: "
             f"dt <= {0.5 * est:.3g} (or check_dt='off' to silence this)."
+            + (
+                " For a stiff Stokes or Dry scene, method='rkc' takes steps of any dt (jaxrod.chebyshev)."
+                if scene.kind in ("stokes", "dry")
+                else ""
+            )
         )
         if check == "raise":
             raise ValueError(msg)

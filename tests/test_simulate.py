@@ -205,8 +205,10 @@ def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path):
     the first non-finite quantity, and the file holds every frame before it."""
     scene = jaxrod.Scene(ring(), EX4, fluid("dry"))
     path = tmp_path / "blowup.h5"
-    with pytest.raises(jaxrod.NonFiniteError, match=r"step \d+ \(t = .*rod\.X") as info:
-        jaxrod.simulate(scene, 2.0, 0.05, save_every=1, out=path, progress=False)
+    # the dt check warns first (0.05 is ~50x the Dry estimate), then the run blows up
+    with pytest.warns(jaxrod.StabilityWarning, match="dt = 0.05"):
+        with pytest.raises(jaxrod.NonFiniteError, match=r"step \d+ \(t = .*rod\.X") as info:
+            jaxrod.simulate(scene, 2.0, 0.05, save_every=1, out=path, progress=False)
     tr = jaxrod.load(path)
     bad = int(str(info.value).split("step ")[1].split(" ")[0])
     assert len(tr) == bad and np.all(np.isfinite(tr.X)) and np.all(np.isfinite(tr.energy))
