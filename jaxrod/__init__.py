@@ -7,6 +7,7 @@ numbers in the docstrings refer to Peskin's notes (`shared/seed/kirchhoff-rod-no
 from importlib.metadata import PackageNotFoundError, version
 
 from . import analytic as analytic
+from . import chebyshev as chebyshev
 from . import diagnostics as diagnostics
 from . import io as io
 from . import parameters as parameters
@@ -14,6 +15,8 @@ from . import presets as presets
 from . import scene as scene
 from . import timestep as timestep
 from . import topology as topology
+from .chebyshev import rkc_step as rkc_step
+from .chebyshev import spectral_radius as spectral_radius
 from .delta import Delta as Delta
 from .energy import curvatures as curvatures
 from .energy import energy as energy

@@ -11,7 +11,9 @@ by the exchange of sums and the summation by parts of eq. (97).
 
 All are vectorized over points: each point's support, the 4c/h × 4c/h × 4c/h grid points with
 |x − X_p| < 2c in every direction (periodic wrap), is gathered once as flat indices and tensor-product
-weights (`support`), and can be shared by interpolation and spreading.
+weights (`support`), and can be shared by interpolation and spreading. Interpolation contracts the
+gathered (P, s, s, s) values with the three 1D weight factors one axis at a time (an einsum), which on
+CPU is cheaper than a product with the (P, s³) tensor weights; indices are int32 (n³ < 2³¹).
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ A config is a flat dict (TOML keys, `--set key=value`):
 - Rod: `shape` (`"ring"`, closed, or `"straight"`, open along x, of length `rod_length`), `nodes`
   (triads), `radius`, `twist` (integer turns), `mode` and `amplitude` of the out-of-plane perturbation.
 - Moduli: `a` (a₁ = a₂), `a3`, `b` (b₁ = b₂, and b₃ unless `b3` is given), `kappa1`, `kappa2`, `kappa3`.
-- Run: `couples`, `t1`, `dt`, `save_every` (steps between frames), `method` (`"midpoint"`/`"adaptive"`).
+- Run: `couples`, `t1`, `dt`, `save_every` (steps between frames), `method` (`"midpoint"`,
+  `"adaptive"` or `"rkc"`).
 """
 
 from __future__ import annotations
@@ -53,18 +54,20 @@ EX4 = {
 
 PRESETS = {
     "michell": dict(EX4),
-    # Quasi-static: the explicit step is limited by b, Δt ≲ 2μc²/(0.0196 b) (`jaxrod.stable_dt`: 1.8e-3
-    # here, 1.84e-3 measured by scripts/stability_limits.py); 0.55× that. The run stops at t = 16: by
-    # t ≈ 19 the buckled ring's strands come within 0.3h of each other and, without a contact force,
-    # the step blows up at t ≈ 20 (README, limits).
+    # Quasi-static, with Runge–Kutta–Chebyshev steps (`jaxrod.chebyshev`): the explicit midpoint step is
+    # limited by b to Δt ≲ 2μc²/(0.0196 b) = 1.8e-3 here (`jaxrod.stable_dt`), and at 0.54× that it
+    # blew up at t ≈ 20, when the buckled strands came within 0.3h of each other and the spectral radius
+    # grew. RKC at Δt = 0.1 (54× the estimate) ran to t = 60 with a non-increasing energy and Lk = 5
+    # at every saved frame, the strands 0.026 apart at the end (README, "Stiff rods").
     "michell-stokes": {
         **EX4,
         "model": "stokes",
         "n": 32,
         "nodes": 96,
-        "dt": 0.001,
-        "t1": 16.0,
-        "save_every": 400,
+        "dt": 0.1,
+        "t1": 60.0,
+        "save_every": 10,
+        "method": "rkc",
     },
     # A perturbed ring below the Michell threshold relaxing back to the circle by local drag.
     "relax": {

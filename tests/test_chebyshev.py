@@ -78,7 +78,7 @@ def mode2(tr):
 def test_michell_growth_at_fifty_times_the_explicit_limit():
     """The Stokes Michell ring (n = 16, 48 nodes, ex4 moduli): RKC at Δt = 0.4, 54x `stable_dt`, gives
     the mode-2 growth rate of the explicit midpoint run at 0.5x `stable_dt` to 1% (the accuracy the issue
-    asks for; measured 0.02%), with the energy non-increasing at every step (a gradient flow) and the
+    asks for; measured 6e-5), with the energy non-increasing at every step (a gradient flow) and the
     triads orthonormal to 1e-12 (they are rotated by exact exponentials)."""
     sc = stokes_michell()
     ref = jaxrod.simulate(sc, 12.0, 0.003, save_every=100, progress=False)

@@ -1,0 +1,216 @@
+"""Stiff b: time to t = 100 of the Stokes Michell ring, explicit midpoint against RKC (issue 6 §2).
+
+The scene of the issue: the `michell` preset in Stokes at n = 16 with 48 nodes (IBAMR ex4 moduli,
+b = 54, μ = 0.01, twist 5, mode-2 perturbation 0.01). Runs, each compiled ahead and timed once:
+
+- the **reference** growth rate σ: explicit midpoint at 0.41× `stable_dt` to t = 12;
+- **explicit midpoint to t = 100** at the measured linear stability limit (from
+  `scripts/results/stability_limits.json`, bisection on the untwisted ring; `stable_dt` when absent)
+  and at 0.9, 0.7, 0.5× it: whether the run stays finite with a non-increasing energy, and when it
+  blows up (the buckled strands approach each other and the spectral radius ρ grows, so the linear limit
+  does not carry a run through the buckling);
+- **RKC** (`jaxrod.chebyshev.rkc_step`, stages from a power-iteration ρ each step) to t = 100 at
+  Δt = 0.1 … 3.2: σ (fitted to frames every max(Δt, 0.25) up to t = 16), the final energy and the
+  final centerline against the Δt = 0.1 run, the number of rate evaluations (one per stage plus one
+  power iteration per step and 20 warm-up iterations), the largest stage count and ρ.
+
+The speed-up is the wall time of the explicit run at the limit over that of the largest RKC Δt whose σ
+is within 1% of the reference. `--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
+time to t = 100 is extrapolated from a run to t = 10 (labelled so in the JSON).
+Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench_stiff.py [--stiff]` (~5 min).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import equinox as eqx  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from benchmarking import machine_info, write_json  # noqa: E402
+
+import jaxrod  # noqa: E402
+from jaxrod import chebyshev, presets  # noqa: E402
+from jaxrod.step import State, step  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+T_END, T_FIT = 100.0, 16.0
+
+
+def scene_for(b):
+    return presets.build(presets.config("michell", model="stokes", n=16, nodes=48, b=b))
+
+
+def measured_limit(b, fallback):
+    path = ROOT / "scripts" / "results" / "stability_limits.json"
+    if path.exists():
+        for r in json.loads(path.read_text())["results"]:
+            if (r["model"], r["n"], r["nodes"], r["b"], r["a"], r["mu"]) == ("stokes", 16, 48, b, 0.3, 0.01):
+                return r["measured"], "bisection (stability_limits.json)"
+    return fallback, "stable_dt (no bisection on record)"
+
+
+def mode2(X):
+    return np.array([float(jaxrod.topology.mode_amplitudes(jnp.asarray(x), jnp.array([2]))[0]) for x in X])
+
+
+def run(scene, dt, t_end, method):
+    """Frames (t, X, E) every max(dt, 0.25) up to t_end and the wall time of the compiled run; for RKC
+    also the rate evaluations and the largest s and ρ."""
+    every = max(1, round(0.25 / dt))
+    frames = round(t_end / dt) // every
+
+    @eqx.filter_jit
+    def go(scene):
+        st0 = State(scene.rod, None)
+
+        def one(c, _):
+            st, v, ev, smax, rmax = c
+            if method == "rkc":
+                st, v, rho, s = chebyshev.rkc_step(scene, st, dt, v)
+                return (st, v, ev + s + 1, jnp.maximum(smax, s), jnp.maximum(rmax, rho)), None
+            return (step(scene, st, dt), v, ev + 2, smax, rmax), None
+
+        def frame(c, _):
+            c, _ = jax.lax.scan(one, c, None, length=every)
+            return c, (c[0].rod.X, jaxrod.energy(c[0].rod, scene.moduli))
+
+        if method == "rkc":
+            v = chebyshev.spectral_radius(scene, st0, iters=20)[1]
+            ev0 = 21
+        else:
+            v, ev0 = None, 0
+        init = (st0, v, jnp.int32(ev0), jnp.int32(0), jnp.zeros((), scene.rod.X.dtype))
+        return jax.lax.scan(frame, init, None, length=frames)
+
+    compiled = go.lower(scene).compile()
+    t0 = time.perf_counter()
+    (st, _, ev, smax, rmax), (X, E) = jax.block_until_ready(compiled(scene))
+    wall = time.perf_counter() - t0
+    t = (np.arange(frames) + 1) * every * dt
+    X = np.concatenate([np.asarray(scene.rod.X)[None], np.asarray(X)])
+    E = np.concatenate([[float(jaxrod.energy(scene.rod, scene.moduli))], np.asarray(E)])
+    return dict(
+        t=np.concatenate([[0.0], t]), X=X, E=E, wall=wall, evals=int(ev), smax=int(smax), rho=float(rmax)
+    )
+
+
+def summarize(r, t_end):
+    t, X, E = r["t"], r["X"], r["E"]
+    finite = np.isfinite(E) & np.all(np.isfinite(X), axis=(1, 2))
+    rise = np.nonzero(~(np.diff(E) <= 1e-9 * abs(E[0])) | ~finite[1:])[0]
+    bad_t = float(t[rise[0] + 1]) if rise.size else None
+    fit = t <= T_FIT
+    sigma = (
+        jaxrod.diagnostics.growth_rate(t[fit], mode2(X[fit]), upto=0.3, skip=0.3)
+        if finite[fit].all()
+        else None
+    )
+    return {
+        "reached_t_end": bad_t is None and bool(finite.all()),
+        "energy_rises_or_nonfinite_at_t": bad_t,
+        "sigma": sigma,
+        "E_end": float(E[-1]),
+        "wall_s": r["wall"],
+        "evals": r["evals"],
+        "max_stages": r["smax"] or None,
+        "max_rho": r["rho"] or None,
+        "t_end": t_end,
+    }
+
+
+def case(b, dts_rkc, explicit_t_end):
+    scene = scene_for(b)
+    est = jaxrod.stable_dt(scene)
+    lim, lim_src = measured_limit(b, est)
+    out = {"b": b, "stable_dt": est, "explicit_limit": lim, "explicit_limit_source": lim_src}
+    ref_dt = 0.41 * est
+    ref_dt = T_FIT / round(T_FIT / ref_dt)
+    ref = summarize(run(scene, ref_dt, T_FIT, "midpoint"), T_FIT)
+    out["reference"] = {"dt": ref_dt, **ref}
+    print(f"b = {b}: stable_dt {est:.4g}, limit {lim:.4g}; reference σ = {ref['sigma']:.5f}", flush=True)
+    out["explicit"] = []
+    for f in (1.0, 0.9, 0.7, 0.5):
+        dt = f * lim
+        dt = explicit_t_end / round(explicit_t_end / dt)
+        r = summarize(run(scene, dt, explicit_t_end, "midpoint"), explicit_t_end)
+        r["dt"], r["fraction_of_limit"] = dt, f
+        if explicit_t_end < T_END:
+            r["wall_to_t100_extrapolated_s"] = r["wall_s"] * T_END / explicit_t_end
+        out["explicit"].append(r)
+        print(
+            f"  explicit {f:.1f}x limit (dt {dt:.4g}): reached {r['reached_t_end']}, "
+            f"bad at {r['energy_rises_or_nonfinite_at_t']}, wall {r['wall_s']:.1f} s",
+            flush=True,
+        )
+    out["rkc"] = []
+    base = None
+    for dt in dts_rkc:
+        raw = run(scene, dt, T_END, "rkc")
+        r = summarize(raw, T_END)
+        if base is None:
+            base = raw["X"][-1]
+        r["dt"], r["dt_over_limit"] = dt, dt / lim
+        r["sigma_rel_err"] = abs(r["sigma"] / ref["sigma"] - 1) if r["sigma"] else None
+        r["X_end_err_vs_first"] = float(np.max(np.linalg.norm(raw["X"][-1] - base, axis=-1)))
+        out["rkc"].append(r)
+        print(
+            f"  rkc dt {dt}: σ err {r['sigma_rel_err']}, reached {r['reached_t_end']}, E_end "
+            f"{r['E_end']:.5g}, wall {r['wall_s']:.2f} s, evals {r['evals']}, s ≤ {r['max_stages']}, "
+            f"ρ ≤ {r['max_rho']:.0f}",
+            flush=True,
+        )
+    ok = [
+        r
+        for r in out["rkc"]
+        if r["reached_t_end"] and r["sigma_rel_err"] is not None and r["sigma_rel_err"] <= 0.01
+    ]
+    if ok:
+        best = max(ok, key=lambda r: r["dt"])
+        ex = out["explicit"][0]
+        ex_wall = ex.get("wall_to_t100_extrapolated_s", ex["wall_s"])
+        surv = [e for e in out["explicit"] if e["reached_t_end"]]
+        out["speedup"] = {
+            "rkc_dt": best["dt"],
+            "explicit_at_limit_wall_to_t100_s": ex_wall,
+            "rkc_wall_s": best["wall_s"],
+            "wall_ratio": ex_wall / best["wall_s"],
+            "evals_ratio": ex["evals"] * (T_END / ex["t_end"]) / best["evals"],
+            "explicit_at_limit_reached_t100": ex["reached_t_end"],
+        }
+        if surv:
+            e = max(surv, key=lambda e: e["dt"])
+            w = e.get("wall_to_t100_extrapolated_s", e["wall_s"])
+            out["speedup"]["largest_explicit_dt_reaching_t_end"] = e["dt"]
+            out["speedup"]["wall_ratio_vs_that"] = w / best["wall_s"]
+        print(
+            f"  speed-up at ≤1% σ error (rkc dt {best['dt']}): wall {out['speedup']['wall_ratio']:.1f}x, "
+            f"evaluations {out['speedup']['evals_ratio']:.1f}x",
+            flush=True,
+        )
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--stiff", action="store_true", help="also b = 540 (explicit extrapolated from t = 10)")
+    p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_stiff.json")
+    args = p.parse_args()
+    cases = [case(54.0, [0.1, 0.2, 0.4, 0.8, 1.6, 3.2], T_END)]
+    if args.stiff:
+        cases.append(case(540.0, [0.1, 0.4, 1.6], 10.0))
+    write_json(
+        args.out, {"machine": machine_info(), "scene": "michell, stokes, n = 16, 48 nodes", "cases": cases}
+    )
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
