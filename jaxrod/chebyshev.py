@@ -37,8 +37,6 @@ monotone energy at every Δt up to 3.2 (`scripts/bench_stiff.py`).
 
 from __future__ import annotations
 
-import functools
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -85,45 +83,52 @@ def coefficients(s: int, damping: float = DAMPING):
     return mu, nu, mut, gam, w0, w1, a[s], b[s]
 
 
-@functools.lru_cache(maxsize=8)
-def _table(max_stages: int, damping: float) -> np.ndarray:
-    """(4, S + 1, S + 1) table of μ, ν, μ̃, γ̃ for s = 2 … S, so that s can be a traced integer."""
-    tab = np.zeros((4, max_stages + 1, max_stages + 1))
-    for s in range(2, max_stages + 1):
-        tab[:, s, : s + 1] = coefficients(s, damping)[:4]
-    return tab
-
-
 def stages_for(rho_dt, safety: float = SAFETY, damping: float = DAMPING):
     """The smallest s ≥ 2 with β(s) ≥ safety·ρΔt (works on traced values; an int32 array)."""
     x = 1.0 + 1.5 * safety * rho_dt / (1.0 - 2.0 * damping / 15.0)
     return jnp.maximum(jnp.ceil(jnp.sqrt(x)).astype(jnp.int32), 2)
 
 
-def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, max_stages: int = MAX_STAGES, F0=None):
-    """One RKC step of y′ = F(y) for a pytree y, with `s` stages (a Python int or a traced int32 in
-    [2, max_stages]; traced s runs a `fori_loop` of dynamic length, which forward-mode and evaluation
-    support but reverse-mode AD does not). `F0` = F(y0) if already computed."""
-    tab = jnp.asarray(_table(max_stages, damping), jax.tree.leaves(y0)[0].dtype)
+def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None):
+    """One RKC step of y′ = F(y) for a pytree y, with `s` ≥ 2 stages: a Python int or a traced int32.
+    The coefficients follow from the Chebyshev recursions run alongside the stages (no table), so a
+    traced s runs a `fori_loop` of dynamic length, which evaluation and forward-mode AD support but
+    reverse-mode AD does not. `F0` = F(y0) if already computed."""
+    dtype = jax.tree.leaves(y0)[0].dtype
+    s_f = jnp.asarray(s, dtype)
+    w0 = 1 + damping / s_f**2
+
+    def cheb(j, c):  # (T_{j−1}, T_{j−2}, T′_{j−1}, T′_{j−2}, T″_{j−1}, T″_{j−2}) → index j
+        T1, T0, d1, d0, dd1, dd0 = c
+        return 2 * w0 * T1 - T0, T1, 2 * T1 + 2 * w0 * d1 - d0, d1, 4 * d1 + 2 * w0 * dd1 - dd0, dd1
+
+    one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
+    start = (w0, one, one, zero, zero, zero)  # T₁, T₀, T₁′, T₀′, T₁″, T₀″
+    Ts = jax.lax.fori_loop(2, s + 1, cheb, start)
+    w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
+    b2 = 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
     F0 = F(y0) if F0 is None else F0
-    axpy = lambda y, f, c: jax.tree.map(lambda a, b: a + c * dt * b, y, f)
-    y1 = axpy(y0, F0, tab[2, s, 1])
+    y1 = jax.tree.map(lambda y, f: y + b2 * w1 * dt * f, y0, F0)
 
     def stage(j, c):
-        ym2, ym1 = c
-        mu, nu, mut, gam = tab[0, s, j], tab[1, s, j], tab[2, s, j], tab[3, s, j]
+        ym2, ym1, cs, b1, b0 = c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}
+        a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
+        cs = cheb(j, cs)
+        bj = cs[4] / cs[2] ** 2
+        mu, nu, mut = 2 * bj * w0 / b1, -bj / b0, 2 * bj * w1 / b1
+        gam = -a1 * mut
         Fj = F(ym1)
         yj = jax.tree.map(
-            lambda a0, a1, a2, f, f0: (1 - mu - nu) * a0 + mu * a1 + nu * a2 + mut * dt * f + gam * dt * f0,
+            lambda a0, a, b, f, f0: (1 - mu - nu) * a0 + mu * a + nu * b + mut * dt * f + gam * dt * f0,
             y0,
             ym1,
             ym2,
             Fj,
             F0,
         )
-        return ym1, yj
+        return ym1, yj, cs, bj, b1
 
-    return jax.lax.fori_loop(2, s + 1, stage, (y0, y1))[1]
+    return jax.lax.fori_loop(2, s + 1, stage, (y0, y1, start, b2, b2))[1]
 
 
 def _rod_rates(scene, rod0):
@@ -189,11 +194,12 @@ def rkc_step(
 
     **Arguments:** `scene`, `state` (its rod `(Mx, 3)`, `(M, 3, 3)`), `dt`, `v` the power-iteration
     vector (`initial_vector(state)` or the previous step's), `safety` (β(s) ≥ safety·ρΔt), `damping` ε,
-    `max_stages` (static; the step raises through `eqx.error_if` when it would need more).
+    `max_stages` (a sanity bound: the step raises through `eqx.error_if` when it would need more).
 
     **Returns:** `(state, v, rho, s)`: the new state, the new power vector, the estimate ρ and the stage
     count used.
     """
+    _require_quasi_static(scene, "rkc_step")
     F, rod_at, y0 = _rod_rates(scene, state.rod)
     F0 = F(y0)
     v = _power(F, y0, F0, v)
@@ -205,7 +211,7 @@ def rkc_step(
         f"rkc: the step needs more than max_stages = {max_stages} stages (spectral radius × dt too large); "
         "reduce dt or raise max_stages.",
     )
-    y = chebyshev_step(F, y0, dt, s, damping=damping, max_stages=max_stages, F0=F0)
+    y = chebyshev_step(F, y0, dt, s, damping=damping, F0=F0)
     return State(rod_at(y), None), v, rho, s
 
 

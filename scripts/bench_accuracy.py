@@ -17,12 +17,13 @@ orders: slope of log error against log n. Writes
 
 **`--fixed-width c`.** With the default c = h, refining the grid also thins the rod: its hydrodynamic
 radius (1.25c) shrinks with h, and a slender rod's mobility grows like ln(R/c), so the growth rate has
-no finite-thickness limit to converge to. `--fixed-width 0.625` keeps the physical c (c/h = 1, 2, 3, 4
-at n = 16, 32, 48, 64), 48 nodes and one Δt, so the grid error alone is measured (written to
-`bench_accuracy_fixed_width.json/.png`).
+no finite-thickness limit to converge to. `--fixed-width 0.625` keeps the physical c (c/h = 1, 2, 3, 4,
+6 at n = 16, 32, 48, 64, 96), 48 nodes and one Δt, so the grid error alone is measured against an
+n = 96 reference (written to `bench_accuracy_fixed_width.json/.png`; about 20 min on 2 CPUs: at fixed
+c the explicit Stokes Δt does not shrink with h).
 
-**Limits of this run.** On a 2-CPU machine the reference is n = 64 for NS and n = 48 for Stokes (the
-issue asks for 96–128; a Stokes reference at n = 96 would take hours here), so the errors of the
+**Limits of this run.** With the default c = h the reference is n = 64 for NS and n = 48 for Stokes (a
+c = h Stokes reference at n = 96 needs Δt ∝ h², hours of explicit steps here), so the errors of the
 next-finest size are biased low and the orders are fitted on the coarser sizes.
 
 Usage: `python scripts/bench_accuracy.py [--models navier-stokes stokes]`.
@@ -53,7 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # n = 48 a run to t = 16 blew up at 0.8·stable_dt after large deformation (the linear limit measured at
 # n = 48 on the untwisted ring is 0.99× the estimate).
 SIZES = {"navier-stokes": ([16, 24, 32, 48], 64, 30.0, 10.0), "stokes": ([16, 24, 32], 48, 6.0, 3.0)}
-FIXED = {"navier-stokes": ([16, 32, 48], 64, 30.0, 10.0), "stokes": ([16, 32, 48], 64, 6.0, 3.0)}
+FIXED = {"navier-stokes": ([16, 32, 48, 64], 96, 30.0, 10.0), "stokes": ([16, 32, 48, 64], 96, 6.0, 3.0)}
 
 
 def scene_and_dt(model, n, width=None):
