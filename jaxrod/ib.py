@@ -44,9 +44,8 @@ def _index_dtype(n: int):
 
 
 def _stencil(grid: Grid, delta: Delta, points, first: int, s: int):
-    """Per-axis grid indices (P, 3, s) (wrapped into [0, n)) and 1D delta weights φ(·/c)·h/c of the s
-    grid points from `floor(X/h − 2c/h) + first` on, and the flat indices (P, s³) of their tensor
-    product."""
+    """For the s grid points per axis from `floor(X/h − 2c/h) + first` on (wrapped into [0, n)): the
+    flat indices (P, s³) of their tensor product and the 1D delta weights φ(·/c)·h/c, (P, 3, s)."""
     r = delta.cells(grid)
     n, h = grid.n, grid.h
     it = _index_dtype(n)
