@@ -32,21 +32,26 @@ def dexpinv(theta, w):
     return w - 0.5 * tw + c * jnp.cross(theta, tw)
 
 
-def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096) -> State:
-    """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring."""
-    rod0 = state.rod
+def rotation_rates(scene, rod0):
+    """The rates in the vector-space unknowns of the module docstring: `(F, rod_at, y0)` with
+    F(X, θ) = (U, dexp⁻¹_θ Ω) of the rod Dⁱ = exp(θ×) Dⁱ₀, `rod_at(y)` that rod, and the base point
+    y₀ = (X₀, 0). Shared by the adaptive solver and the RKC steps (`jaxrod.chebyshev`)."""
 
     def rod_at(y):
-        X, th = y
-        return eqx.tree_at(lambda r: (r.X, r.D), rod0, (X, rotate_triads(rod0.D, th)))
+        return eqx.tree_at(lambda r: (r.X, r.D), rod0, (y[0], rotate_triads(rod0.D, y[1])))
 
-    def vf(t, y, args):
+    def F(y):
         U, W = rates(scene, rod_at(y))
         return U, dexpinv(y[1], W)
 
-    y0 = (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
+    return F, rod_at, (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
+
+
+def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096) -> State:
+    """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring."""
+    F, rod_at, y0 = rotation_rates(scene, state.rod)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vf),
+        diffrax.ODETerm(lambda t, y, args: F(y)),
         diffrax.Bosh3(),
         t0=0.0,
         t1=dt,

@@ -42,10 +42,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .adaptive import dexpinv
-from .rotation import rotate_triads
+from .adaptive import rotation_rates
 from .scene import Dry, Stokes
-from .step import State, rates
+from .step import State
 
 DAMPING = 2.0 / 13.0
 SAFETY = 2.0
@@ -131,19 +130,6 @@ def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None):
     return jax.lax.fori_loop(2, s + 1, stage, (y0, y1, start, b2, b2))[1]
 
 
-def _rod_rates(scene, rod0):
-    """F(X, θ) = (U, dexp⁻¹_θ Ω) of the rod Dⁱ = exp(θ×) Dⁱ₀ and its base point y₀ = (X₀, 0)."""
-
-    def rod_at(y):
-        return eqx.tree_at(lambda r: (r.X, r.D), rod0, (y[0], rotate_triads(rod0.D, y[1])))
-
-    def F(y):
-        U, W = rates(scene, rod_at(y))
-        return U, dexpinv(y[1], W)
-
-    return F, rod_at, (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
-
-
 def _norm(v):
     return jnp.sqrt(sum(jnp.sum(x * x) for x in jax.tree.leaves(v)))
 
@@ -172,7 +158,7 @@ def spectral_radius(scene, state: State, iters: int = 30, v=None):
 
     **Returns:** `(rho, v)`, ρ a scalar array and v the last iterate (a warm start for later calls)."""
     _require_quasi_static(scene, "spectral_radius")
-    F, _, y0 = _rod_rates(scene, state.rod)
+    F, _, y0 = rotation_rates(scene, state.rod)
     F0 = F(y0)
     v = initial_vector(state) if v is None else v
     v = jax.lax.fori_loop(0, iters, lambda i, v: _power(F, y0, F0, v), v)
@@ -200,7 +186,7 @@ def rkc_step(
     count used.
     """
     _require_quasi_static(scene, "rkc_step")
-    F, rod_at, y0 = _rod_rates(scene, state.rod)
+    F, rod_at, y0 = rotation_rates(scene, state.rod)
     F0 = F(y0)
     v = _power(F, y0, F0, v)
     rho = _norm(v)

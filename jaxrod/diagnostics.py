@@ -45,12 +45,14 @@ def linking_series(tr: Trajectory, eps=None) -> np.ndarray:
     return np.asarray(jax.jit(jax.vmap(lambda r: rod_linking_number(r, eps)))(_rods(tr)))
 
 
-def mode_series(tr: Trajectory, modes=(2, 3)) -> np.ndarray:
-    """Amplitudes of the centerline's Fourier modes `(T, len(modes))` (`jaxrod.topology.mode_amplitudes`)."""
+def mode_series(tr, modes=(2, 3)) -> np.ndarray:
+    """Amplitudes of the centerline's Fourier modes `(T, len(modes))` (`jaxrod.topology.mode_amplitudes`)
+    of a `Trajectory` or of centerline frames `(T, M, 3)`."""
     from .topology import mode_amplitudes
 
     m = jnp.asarray(modes)
-    return np.asarray(jax.jit(jax.vmap(lambda X: mode_amplitudes(X, m)))(jnp.asarray(tr.X)))
+    X = tr.X if isinstance(tr, Trajectory) else tr
+    return np.asarray(jax.jit(jax.vmap(lambda X: mode_amplitudes(X, m)))(jnp.asarray(X)))
 
 
 def growth_rate(t, amplitude, *, upto=None, skip=0.2) -> float:

@@ -102,7 +102,7 @@ def run(model, n, t_end, width=None, every_t=0.5):
     wall = time.perf_counter() - t0
     assert abs(t1 - float(tr.t[-1])) < 1e-9 * t1
     X = np.asarray(tr.X)
-    A = np.array([float(jaxrod.topology.mode_amplitudes(jnp.asarray(x), jnp.array([2]))[0]) for x in X])
+    A = jaxrod.diagnostics.mode_series(X, (2,))[:, 0]
     t = np.asarray(tr.t)
     sigma = jaxrod.diagnostics.growth_rate(t, A, upto=0.3, skip=0.3)
     return dict(n=n, nodes=int(X.shape[1]), dt=dt, steps=steps, wall_s=wall, sigma=sigma), t, X

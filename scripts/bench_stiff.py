@@ -58,7 +58,7 @@ def measured_limit(b, fallback):
 
 
 def mode2(X):
-    return np.array([float(jaxrod.topology.mode_amplitudes(jnp.asarray(x), jnp.array([2]))[0]) for x in X])
+    return jaxrod.diagnostics.mode_series(X, (2,))[:, 0]
 
 
 def run(scene, dt, t_end, method):

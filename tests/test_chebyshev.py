@@ -71,8 +71,8 @@ def test_spectral_radius_is_the_explicit_limit():
 
 
 def mode2(tr):
-    A = [float(jaxrod.topology.mode_amplitudes(jnp.asarray(x), jnp.array([2]))[0]) for x in tr.X]
-    return jaxrod.diagnostics.growth_rate(np.asarray(tr.t), np.asarray(A), upto=0.3, skip=0.3)
+    A = jaxrod.diagnostics.mode_series(tr, (2,))[:, 0]
+    return jaxrod.diagnostics.growth_rate(np.asarray(tr.t), A, upto=0.3, skip=0.3)
 
 
 def test_michell_growth_at_fifty_times_the_explicit_limit():
