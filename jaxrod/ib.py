@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 from .delta import Delta
@@ -52,9 +53,20 @@ def _stencil(grid: Grid, delta: Delta, points, first: int, s: int):
     xi = points / h  # (P, 3) in grid units
     idx = (jnp.floor(xi - 2 * r).astype(it) + first)[:, :, None] + jnp.arange(s, dtype=it)  # (P, 3, s)
     w = delta.phi((idx.astype(xi.dtype) - xi[:, :, None]) / r) / r  # φ(dist/c)·h/c
-    idx = jnp.mod(idx, jnp.asarray(n, it))
-    nn = jnp.asarray(n, it)
-    lin = (idx[:, 0, :, None, None] * nn + idx[:, 1, None, :, None]) * nn + idx[:, 2, None, None, :]
+    # Σ_j φ((x_j − X)/c)·h/c = 1 for both kernels and every integer c/h (the partition of unity), so
+    # this division changes the weights by round-off only; it makes that identity hold to round-off by
+    # construction and, being a floating-point division, keeps XLA from re-evaluating φ inside every
+    # consumer of the weights (it would otherwise, for each of the P·s³ tensor-product entries):
+    # spread + interpolate of 200 points at n = 64 costs about a third less (scripts/bench_fluid.py).
+    w = w / jnp.sum(w, axis=-1, keepdims=True)
+    # Flat indices: the per-axis offsets ((j mod n)·n², (j mod n)·n, j mod n) read from small tables,
+    # then summed over the tensor product. A table read is a gather, which XLA evaluates once, where the
+    # equivalent integer arithmetic would be re-evaluated for every one of the P·s³ entries by every
+    # consumer of the indices (the gathers, and the scatter with its concatenated indices).
+    local = idx - (idx[:, :, :1] - jnp.mod(idx[:, :, :1], jnp.asarray(n, it)))  # in [0, n + s)
+    j = np.arange(n + s) % n
+    tx, ty, tz = (jnp.asarray(j * stride, dtype=it) for stride in (n * n, n, 1))
+    lin = tx[local[:, 0, :, None, None]] + ty[local[:, 1, None, :, None]] + tz[local[:, 2, None, None, :]]
     return lin.reshape(points.shape[0], -1), w.astype(points.dtype)
 
 
