@@ -105,13 +105,17 @@ def project_hat(grid: Grid, gh, scale=None):
     |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`, times an optional real `scale`
     (broadcastable to `(n, n, n/2+1)`). d, 1/|d|² and the scale are real, so they are applied to the real
     and imaginary parts separately: on CPU that fuses into one loop with a third of the arithmetic of
-    the complex products."""
+    the complex products. The component of d that multiplies each output component is selected from an
+    iota (`d_comp`), so that the loop is plain elementwise code over `(3, n, n, n/2+1)`: a stack of the
+    three components would make XLA emit a concatenation, measured slower (scripts/bench_fluid.py)."""
     d, inv_dd, _ = grid.projection_factors()
+    comp = jax.lax.broadcasted_iota(jnp.int32, gh.shape, 0)
+    d_comp = jnp.where(comp == 0, d[0], jnp.where(comp == 1, d[1], d[2]))
     parts = []
     for x in (gh.real, gh.imag):
         ratio = (d[0] * x[0] + d[1] * x[1] + d[2] * x[2]) * inv_dd
-        comp = [x[i] - d[i] * ratio for i in range(3)]
-        parts.append(jnp.stack(comp if scale is None else [c * scale for c in comp]))
+        out = x - d_comp * ratio
+        parts.append(out if scale is None else out * scale)
     return jax.lax.complex(*parts)
 
 
