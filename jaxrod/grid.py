@@ -106,8 +106,8 @@ def project_hat(grid: Grid, gh, scale=None):
     (broadcastable to `(n, n, n/2+1)`). d, 1/|d|² and the scale are real, so they are applied to the real
     and imaginary parts separately: on CPU that fuses into one loop with a third of the arithmetic of
     the complex products. The component of d that multiplies each output component is selected from an
-    iota (`d_comp`), so that the loop is plain elementwise code over `(3, n, n, n/2+1)`: a stack of the
-    three components would make XLA emit a concatenation, measured slower (scripts/bench_fluid.py)."""
+    iota (`d_comp`), so that the loop is plain elementwise code over `(3, n, n, n/2+1)` rather than a
+    concatenation of the three components (in A/B runs at n = 64 it was as fast or slightly faster)."""
     d, inv_dd, _ = grid.projection_factors()
     comp = jax.lax.broadcasted_iota(jnp.int32, gh.shape, 0)
     d_comp = jnp.where(comp == 0, d[0], jnp.where(comp == 1, d[1], d[2]))
