@@ -57,7 +57,7 @@ def _stencil(grid: Grid, delta: Delta, points, first: int, s: int):
     # this division changes the weights by round-off only; it makes that identity hold to round-off by
     # construction and, being a floating-point division, keeps XLA from re-evaluating φ inside every
     # consumer of the weights (it would otherwise, for each of the P·s³ tensor-product entries):
-    # spread + interpolate of 200 points at n = 64 costs about a third less (scripts/bench_fluid.py).
+    # spread + interpolate of 200 points at n = 64 costs about a third less (README, fluid kernels).
     w = w / jnp.sum(w, axis=-1, keepdims=True)
     # Flat indices: the per-axis offsets ((j mod n)·n², (j mod n)·n, j mod n) read from small tables,
     # then summed over the tensor product. A table read is a gather, which XLA evaluates once, where the
