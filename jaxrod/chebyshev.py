@@ -57,8 +57,10 @@ def beta(s: int, damping: float = DAMPING) -> float:
 
 
 def coefficients(s: int, damping: float = DAMPING):
-    """(μ, ν, μ̃, γ̃, w₀, w₁, a_s, b_s) of the s-stage scheme (module docstring), as float64 NumPy arrays of
-    length s + 1 indexed by stage j (entries j < 2 unused except μ̃₁)."""
+    """(w₀, w₁, a_s, b_s) of the s-stage scheme (module docstring), computed on the host in float64: one
+    step of y′ = λy multiplies y by R_s(z) = a_s + b_s T_s(w₀ + w₁z). `chebyshev_step` runs the same
+    recursions in the graph alongside its stages; this host copy is the reference for
+    `stability_interval` and the tests."""
     if s < 2:
         raise ValueError(f"chebyshev: the number of stages must be ≥ 2; got {s}.")
     w0 = 1.0 + damping / s**2
@@ -67,19 +69,8 @@ def coefficients(s: int, damping: float = DAMPING):
         T.append(2 * w0 * T[-1] - T[-2])
         dT.append(2 * T[-2] + 2 * w0 * dT[-1] - dT[-2])
         ddT.append(4 * dT[-2] + 2 * w0 * ddT[-1] - ddT[-2])
-    w1 = dT[s] / ddT[s]
-    b = np.zeros(s + 1)
-    b[2:] = [ddT[j] / dT[j] ** 2 for j in range(2, s + 1)]
-    b[0] = b[1] = b[2]
-    a = 1.0 - b * np.asarray(T)
-    mu, nu, mut, gam = (np.zeros(s + 1) for _ in range(4))
-    mut[1] = b[1] * w1
-    for j in range(2, s + 1):
-        mu[j] = 2 * b[j] * w0 / b[j - 1]
-        nu[j] = -b[j] / b[j - 2]
-        mut[j] = 2 * b[j] * w1 / b[j - 1]
-        gam[j] = -a[j - 1] * mut[j]
-    return mu, nu, mut, gam, w0, w1, a[s], b[s]
+    b_s = ddT[s] / dT[s] ** 2
+    return w0, dT[s] / ddT[s], 1.0 - b_s * T[s], b_s
 
 
 def stages_for(rho_dt, safety: float = SAFETY, damping: float = DAMPING):
@@ -209,7 +200,7 @@ def _require_quasi_static(scene, where):
 def stability_interval(s: int, damping: float = DAMPING, points: int = 4001) -> float:
     """The measured stability boundary: the largest x with |R_s(z)| ≤ 1 on [−x, 0] (sampled), for
     comparison with `beta`."""
-    w0, w1, a_s, b_s = coefficients(s, damping)[4:]
+    w0, w1, a_s, b_s = coefficients(s, damping)
     z = np.linspace(0.0, -1.2 * beta(s, damping) - 2, points)
     R = a_s + b_s * np.polynomial.chebyshev.Chebyshev.basis(s)(w0 + w1 * z)
     bad = np.nonzero(np.abs(R) > 1 + 1e-12)[0]

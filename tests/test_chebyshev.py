@@ -21,7 +21,7 @@ def test_one_step_of_the_linear_problem_is_the_stability_polynomial(s):
     """For y′ = λy one step multiplies y by R_s(z) = a_s + b_s T_s(w₀ + w₁z) (the recursion of the stages
     is the three-term recursion of T_j): equal to round-off (1e-12 relative: a few ulps per stage, s ≤ 60)
     for static and traced s; |R_s| ≤ 1 on [−β(s), 0] and β(s) is inside the measured interval."""
-    w0, w1, a_s, b_s = ch.coefficients(s)[4:]
+    w0, w1, a_s, b_s = ch.coefficients(s)
     z = -np.linspace(0.0, ch.beta(s), 37)
     R = a_s + b_s * np.polynomial.chebyshev.Chebyshev.basis(s)(w0 + w1 * z)
     for stages in (s, jnp.int32(s)):
