@@ -75,15 +75,21 @@ class Grid(eqx.Module):
         """`(d, lap)`: the gradient symbol ∇_h ↔ i d (d_j = sin(k_j h)/h, a tuple of three broadcastable
         arrays) and the Laplacian symbol Δ_h ↔ lap = −(4/h²) Σ sin²(k_j h/2). With `spectral=True`:
         d_j = k_j (zero at the Nyquist index, where a real field's derivative has no real symbol) and
-        lap = −|k|². NumPy constants of the grid's dtype, computed in float64."""
+        lap = −|k|². NumPy constants of the grid's dtype, computed in float64.
+
+        At the Nyquist index k_j = π/h the central-difference d_j is set to exactly 0, its value
+        (sin π = 0): `np.sin` returns ±1.2e-16 there. With that round-off, |d|² at the sawtooth modes
+        (every k_j ∈ {0, π/h}, k ≠ 0) would be ~1e-31/h² instead of 0, 1/|d|² ~1e30, and the projection
+        would remove the component of the field along a round-off direction. The pressure cannot act on
+        those modes (∇_h p = 0 there), so removing it would break the discrete momentum equation."""
         ks = self.wavenumbers()
         h = self.length / self.n
+        nyq = [np.abs(np.abs(k) * self.length / (2 * np.pi) - self.n / 2) < 0.5 for k in ks]
         if self.spectral:
-            nyq = [np.abs(np.abs(k) * self.length / (2 * np.pi) - self.n / 2) < 0.5 for k in ks]
             d = tuple(np.where(q, 0.0, k) for k, q in zip(ks, nyq))
             lap = -(ks[0] ** 2 + ks[1] ** 2 + ks[2] ** 2)
         else:
-            d = tuple(np.sin(k * h) / h for k in ks)
+            d = tuple(np.where(q, 0.0, np.sin(k * h) / h) for k, q in zip(ks, nyq))
             lap = -(4 / h**2) * sum(np.sin(0.5 * k * h) ** 2 for k in ks)
         dt = np.dtype(self.dtype)
         return tuple(x.astype(dt) for x in d), lap.astype(dt)

@@ -150,6 +150,36 @@ def test_stokes_solution_is_divergence_free_and_solves_the_discrete_equations():
     assert abs(float(g + e / mu)) < RTOL * abs(float(e / mu))
 
 
+def test_sawtooth_modes_get_the_viscous_response():
+    """At the sawtooth modes (every k_j ∈ {0, π/h}, k ≠ 0) the central differences vanish, so ∇_h p = 0
+    and ∇_h·u = 0 whatever p and u: the discrete Stokes equations leave u = −f̂/(μλ), which
+    `stokes_solve` documents. The curl check of the residual above is blind there (the curl vanishes on
+    these modes too), so check μΔ_h u + f = 0 itself, on a force made of all seven modes with random
+    directions. The NS step (no advection, no force) must likewise leave them to Crank–Nicolson's
+    viscous factor (1 + νλΔt/2)/(1 − νλΔt/2), λ = −(4/h²)(a + b + c), unprojected. Tolerance RTOL: a
+    few FFTs of O(1) values, round-off ~1e-15."""
+    import itertools
+
+    n, L, mu, rho, dt = 8, 2.0, 0.7, 1.3, 0.05
+    grid = jaxrod.Grid(n, L)
+    i = jnp.arange(n, dtype=float)
+    keys = jax.random.split(jax.random.PRNGKey(11), 7)
+    f = jnp.zeros((3, n, n, n))
+    expected = jnp.zeros((3, n, n, n))
+    modes = [m for m in itertools.product((0, 1), repeat=3) if sum(m)]
+    for key, (a, b, c) in zip(keys, modes):
+        wave = jnp.cos(jnp.pi * (a * i[:, None, None] + b * i[None, :, None] + c * i[None, None, :]))
+        mode = jax.random.normal(key, (3,))[:, None, None, None] * wave
+        f = f + mode
+        z = 0.5 * (mu / rho) * (-(4 / grid.h**2) * (a + b + c)) * dt
+        expected = expected + mode * (1 + z) / (1 - z)
+    u = jaxrod.stokes_solve(grid, f, mu)
+    residual = mu * jaxrod.laplacian(grid, u) + f
+    assert float(jnp.max(jnp.abs(residual))) < RTOL * float(jnp.max(jnp.abs(f)))
+    step = jaxrod.navier_stokes_step(grid, f, rho, mu, dt, advect=False)
+    assert rel(step, expected) < RTOL
+
+
 def test_ib_operators_are_differentiable_in_points_and_values():
     # d/dX of Σ_p w_p·U_p(X) against central differences (h_fd = 1e-6: truncation O(h_fd²·|φ'''|),
     # round-off O(eps/h_fd) ~ 1e-10 relative), and linearity in the spread values.

@@ -21,8 +21,9 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     - **Modes where d = 0, k ≠ 0** (every k_j ∈ {0, π/h}: the sawtooth modes, where the central
       difference vanishes). There ∇_h p and ∇_h·u are both identically zero, so the discrete equations
       do not determine p̂ and impose no constraint on û; the solver sets p̂ = 0 and returns the
-      viscous response û = −f̂/(μ λ), which satisfies both discrete equations exactly. A mode with only
-      some k_j = π/h is projected as usual (d has other non-zero components).
+      viscous response û = −f̂/(μ λ), which satisfies both discrete equations exactly (`Grid.symbols`
+      sets d_j to exactly 0 at k_j = π/h, so these modes are recognized). A mode with only some
+      k_j = π/h is projected as usual (d has other non-zero components).
 
     **Arguments:** `grid`, `f` the force density `(3, n, n, n)`, `mu` the viscosity (an array or float;
     differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
