@@ -8,6 +8,11 @@ each ratio is the median over repeats of the ratio *within* a repeat (paired, so
 drifts cancel), and the whole measurement runs in several fresh processes (`--processes`, default 3):
 the verdict uses the median over processes. Writes `scripts/results/bench_fluid.json`.
 (The NS step is timed on a random, not divergence-free, field: the cost does not depend on it.)
+Each row also records the minor page faults per call. XLA allocates every call's output and temporary
+buffers anew, and whether glibc returns pages already mapped or fresh ones (faulted in on first
+write) depends on its malloc settings: the worker processes inherit the environment, so
+`GLIBC_TUNABLES=... python scripts/bench_fluid.py --out ...` measures another setting (the result
+records it under `machine.environment`).
 
 Targets (issue 3): Stokes solve ≤ 1.2× its FFTs; spread + interpolate of 200 points ≤ 10% of a Stokes
 solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 15]
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -50,21 +56,31 @@ def _calibrate(fn, args, min_s):
         n *= 2
 
 
+def _minor_faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+
 def timeit_many(fns, args, repeats, min_s=0.02):
     """Timings of each function, interleaved repeat by repeat (alternating order) so that drifts of a
-    noisy machine hit them alike. Returns `(medians, samples)`: the median seconds per call of each
-    function and the per-repeat samples (for paired ratios)."""
+    noisy machine hit them alike. Returns `(medians, samples, faults)`: the median seconds per call of
+    each function, the per-repeat samples (for paired ratios), and the minor page faults per call of
+    the process while that function ran (first touches of freshly mapped memory: XLA allocates each
+    call's buffers anew, and how often glibc hands back fresh pages depends on its malloc settings)."""
     inner = [_calibrate(fn, a, min_s) for fn, a in zip(fns, args)]
     samples = [[] for _ in fns]
+    faults = [0] * len(fns)
     for r in range(repeats):
         order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
         for i in order:
+            f0 = _minor_faults()
             t0 = time.perf_counter()
             for _ in range(inner[i]):
                 out = fns[i](*args[i])
             jax.block_until_ready(out)
             samples[i].append((time.perf_counter() - t0) / inner[i])
-    return [statistics.median(s) for s in samples], samples
+            faults[i] += _minor_faults() - f0
+    per_call = [f / (repeats * k) for f, k in zip(faults, inner)]
+    return [statistics.median(s) for s in samples], samples, per_call
 
 
 def paired(num, den):
@@ -93,10 +109,11 @@ def bench(n, dtype, repeats):
         fns.append(jax.jit(si))
         args.append((u, pts, F))
         names.append(f"spread_interp_{P}")
-    med, samples = timeit_many(fns, args, repeats)
+    med, samples, faults = timeit_many(fns, args, repeats)
     row = {"n": n, "dtype": jnp.dtype(dtype).name}
-    for name, m in zip(names, med):
+    for name, m, nf in zip(names, med, faults):
         row[name + "_s"] = m
+        row[name + "_faults_per_call"] = nf
     S = dict(zip(names, samples))
     row["stokes_over_ffts"] = paired(S["stokes"], S["ffts"])
     row["ns_over_ffts"] = paired(S["ns_step"], S["ffts"])
@@ -136,12 +153,13 @@ def main():
     rows = []
     print(
         f"{'n':>4} {'dtype':>8} {'3+3 FFT':>10} {'Stokes':>10} {'ratio':>6} {'NS step':>10} "
-        f"{'s+i 200':>10} {'s+i 2000':>10} {'s+i200/Stokes':>13}   (medians over processes)"
+        f"{'s+i 200':>10} {'s+i 2000':>10} {'s+i200/Stokes':>13} {'faults/call FFT, Stokes':>24}"
+        "   (medians over processes)"
     )
     for k, first in enumerate(runs[0]):
         row = {"n": first["n"], "dtype": first["dtype"]}
         for key in first:
-            if key.endswith("_s") or key in RATIOS:
+            if key.endswith("_s") or key.endswith("_faults_per_call") or key in RATIOS:
                 vals = [run[k][key] for run in runs]
                 row[key] = statistics.median(vals)
                 if key in RATIOS:
@@ -152,7 +170,8 @@ def main():
             f"{row['n']:>4} {row['dtype']:>8} {ms(row['ffts_s']):>10} {ms(row['stokes_s']):>10} "
             f"{row['stokes_over_ffts']:>6.2f} {ms(row['ns_step_s']):>10} "
             f"{ms(row['spread_interp_200_s']):>10} {ms(row['spread_interp_2000_s']):>10} "
-            f"{row['spread_interp_200_over_stokes']:>13.3f}",
+            f"{row['spread_interp_200_over_stokes']:>13.3f} "
+            f"{row['ffts_faults_per_call']:>11.0f}, {row['stokes_faults_per_call']:>10.0f}",
             flush=True,
         )
     out = {

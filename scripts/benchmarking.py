@@ -34,7 +34,16 @@ def machine_info():
         "device_kind": dev.device_kind,
         "backend": jax.default_backend(),
         "x64": bool(jax.config.jax_enable_x64),
+        "environment": _tuning_environment(),
     }
+
+
+def _tuning_environment():
+    """The environment variables that change how XLA or the C allocator behave (glibc's malloc
+    tunables, XLA flags, thread pinning): timings depend on them, so a result records those that are
+    set."""
+    keys = ("GLIBC_TUNABLES", "XLA_FLAGS", "OMP_NUM_THREADS", "LD_PRELOAD", "JAX_PLATFORMS")
+    return {k: v for k, v in os.environ.items() if k in keys or k.startswith("MALLOC_")}
 
 
 def _cpu_model():
