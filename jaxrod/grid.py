@@ -86,11 +86,12 @@ class Grid(eqx.Module):
         h = self.length / self.n
         nyq = [np.abs(np.abs(k) * self.length / (2 * np.pi) - self.n / 2) < 0.5 for k in ks]
         if self.spectral:
-            d = tuple(np.where(q, 0.0, k) for k, q in zip(ks, nyq))
+            d = ks
             lap = -(ks[0] ** 2 + ks[1] ** 2 + ks[2] ** 2)
         else:
-            d = tuple(np.where(q, 0.0, np.sin(k * h) / h) for k, q in zip(ks, nyq))
+            d = tuple(np.sin(k * h) / h for k in ks)
             lap = -(4 / h**2) * sum(np.sin(0.5 * k * h) ** 2 for k in ks)
+        d = tuple(np.where(q, 0.0, x) for x, q in zip(d, nyq))
         dt = np.dtype(self.dtype)
         return tuple(x.astype(dt) for x in d), lap.astype(dt)
 
