@@ -10,7 +10,6 @@ from . import analytic as analytic
 from . import chebyshev as chebyshev
 from . import diagnostics as diagnostics
 from . import io as io
-from . import native as native
 from . import parameters as parameters
 from . import presets as presets
 from . import scene as scene

@@ -25,8 +25,6 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from . import native
-
 
 class Grid(eqx.Module):
     """Periodic cube [0, L)³ with `n` points per side (n even, ≥ 4), h = L/n.
@@ -109,86 +107,21 @@ class Grid(eqx.Module):
         return d, inv_dd.astype(dt), inv_lap.astype(dt)
 
 
-def project_hat(grid: Grid, gh, coef=None, table=None):
+def project_hat(grid: Grid, gh, scale=None):
     """The Fourier projection onto discretely divergence-free fields, ĝ − d (d·ĝ)/|d|² (0 where
-    |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`, times the real scale
-    w = (c₀ + c₁ t)/(c₂ + c₃ t) (0 where the denominator vanishes) of `coef` = (c₀, c₁, c₂, c₃)
-    (scalars, traced or not) and a constant real `table` t `(n, n, n/2+1)`: the Stokes solve's −1/(μλ)
-    is (0, 1, μ, 0) on −1/λ (0 at k = 0), the Crank–Nicolson factor 1/(1 − νλΔt/2) is
-    (1, 0, 1, −νΔt/2) on λ. `coef=None`: w = 1.
-
-    **Native kernel.** On CPU, for complex64/complex128 and a literal c₃ = 0 (the Stokes solve), the
-    value comes from the single-sweep kernel of `jaxrod.native` when it is built (`scripts/bench_fluid.py`
-    times the Stokes solve with and without it). Elsewhere, and for c₃ ≠ 0 (the Navier–Stokes step,
-    whose projection XLA fuses with the update it projects: the kernel needs that input written out
-    first, and in an A/B run at n = 64 the step was no faster with it), the XLA formulation
-    `_project_xla` runs; the arithmetic is the same.
-    Derivatives always go through the XLA formulation, linear in `gh` and in w:
-    d[w P(ĝ)] = w P(dĝ) + dw P(ĝ)."""
-    d, inv_dd, _ = grid.projection_factors()
-    real = jnp.finfo(gh.dtype).dtype if jnp.issubdtype(gh.dtype, jnp.complexfloating) else gh.dtype
-    if coef is None:
-        coef, table = (1.0, 0.0, 1.0, 0), inv_dd
-    c = jnp.stack([jnp.asarray(x, real) for x in coef])
-    t = np.asarray(table).astype(real)
-    rational = not (isinstance(coef[3], int | float) and coef[3] == 0)
-    scale = lambda c: _scale(c, t, rational)
-    if rational or not (native.enabled() and native.supports(gh.dtype) and native.available()):
-        return _project_xla(d, inv_dd, gh, scale(c))
-    d0, d1, d2 = d[0][:, 0, 0], d[1][0, :, 0], d[2][0, 0, :]
-
-    @jax.custom_jvp
-    def project(gh, c):
-        return jax.lax.platform_dependent(
-            gh,
-            c,
-            cpu=lambda gh, c: native.projection(gh, d0, d1, d2, inv_dd, t, c[..., :3]),
-            default=lambda gh, c: _project_xla(d, inv_dd, gh, scale(c)),
-        )
-
-    def project_jvp(primals, tangents):
-        (gh, c), (dgh, dc) = primals, tangents
-        out = project(gh, c)
-        zero = jax.custom_derivatives.SymbolicZero
-        terms = [] if isinstance(dgh, zero) else [_project_xla(d, inv_dd, dgh, scale(c))]
-        if not isinstance(dc, zero):
-            dw = jax.jvp(scale, (c,), (dc,))[1]
-            terms.append(_project_xla(d, inv_dd, gh, dw))
-        return out, sum(terms[1:], terms[0]) if terms else jnp.zeros_like(out)
-
-    project.defjvp(project_jvp, symbolic_zeros=True)
-    return project(gh, c)
-
-
-def _scale(c, table, rational=True):
-    """w = (c₀ + c₁ t)/(c₂ + c₃ t), 0 where the denominator vanishes: `c` `(..., 4)`, `table`
-    `(n, n, n/2+1)` → `(..., n, n, n/2+1)`. `rational=False` (c₃ = 0, the Stokes solve):
-    (c₀ + c₁ t)·(1/c₂), with no division per element in the XLA loop (one made the solve 1.3–1.5×
-    slower in A/B runs)."""
-    c0, c1, c2, c3 = (c[..., i, None, None, None] for i in range(4))
-    num = c0 + c1 * table
-    if not rational:
-        return num * jnp.where(c2 != 0, 1 / jnp.where(c2 != 0, c2, 1), 0)
-    den = c2 + c3 * table
-    return jnp.where(den != 0, num / jnp.where(den != 0, den, 1), 0)
-
-
-def _project_xla(d, inv_dd, gh, scale=None):
-    """`project_hat` as XLA operations. d, 1/|d|² and the scale are real, so they are applied to the
-    real and imaginary parts separately: on CPU that fuses into one loop with a third of the arithmetic of
+    |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`, times an optional real `scale`
+    (broadcastable to `(n, n, n/2+1)`). d, 1/|d|² and the scale are real, so they are applied to the real
+    and imaginary parts separately: on CPU that fuses into one loop with a third of the arithmetic of
     the complex products. The component of d that multiplies each output component is selected from an
     iota (`d_comp`), so that the loop is plain elementwise code over `(3, n, n, n/2+1)` rather than a
     concatenation of the three components (in A/B runs at n = 64 it was as fast or slightly faster)."""
-    comp = jax.lax.broadcasted_iota(jnp.int32, gh.shape, gh.ndim - 4)
+    d, inv_dd, _ = grid.projection_factors()
+    comp = jax.lax.broadcasted_iota(jnp.int32, gh.shape, 0)
     d_comp = jnp.where(comp == 0, d[0], jnp.where(comp == 1, d[1], d[2]))
-    if scale is not None:  # (batch..., n, n, n/2+1) against the component axis of gh
-        scale = jnp.asarray(scale)
-        scale = jnp.expand_dims(scale, -4) if scale.ndim >= 3 else scale
     parts = []
     for x in (gh.real, gh.imag):
-        x0, x1, x2 = x[..., 0, :, :, :], x[..., 1, :, :, :], x[..., 2, :, :, :]
-        ratio = (d[0] * x0 + d[1] * x1 + d[2] * x2) * inv_dd
-        out = x - d_comp * ratio[..., None, :, :, :]
+        ratio = (d[0] * x[0] + d[1] * x[1] + d[2] * x[2]) * inv_dd
+        out = x - d_comp * ratio
         parts.append(out if scale is None else out * scale)
     return jax.lax.complex(*parts)
 

@@ -76,7 +76,7 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
         r = rhs_hat(v)
         if r is not None:
             g = g + tau * r
-        return project_hat(grid, g, (1.0, 0.0, 1.0, -nu * (tau / 2)), lap)
+        return project_hat(grid, g, 1 / (1 - nu * lap * (tau / 2)))
 
     uh = fft(u)
     ustar = ifft(stage(uh, u, dt / 2))

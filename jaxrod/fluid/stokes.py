@@ -31,5 +31,5 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     n = grid.n
     _, _, inv_lap = grid.projection_factors()  # constants: n, L static
     fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
-    uh = project_hat(grid, fh, (0.0, 1.0, mu, 0), inv_lap)  # times −1/(μλ), 0 at k = 0
+    uh = project_hat(grid, fh, inv_lap / mu)  # times −1/(μλ), 0 at k = 0
     return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(f.dtype)
