@@ -7,17 +7,14 @@ after compilation, the FFT, Stokes, NS and spread + interpolate timings interlea
 each ratio is the median over repeats of the ratio *within* a repeat (paired, so that the machine's
 drifts cancel), and the whole measurement runs in several fresh processes (`--processes`, default 3):
 the verdict uses the median over processes. Writes `scripts/results/bench_fluid.json`.
-(The NS step is timed on a random, not divergence-free, field: the cost does not depend on it.)
+(The NS step is timed on a random, not divergence-free, field: the cost does not depend on it.) The
+viscosity is a traced argument, as in a `Scene` (before 2026-12-15 it was the constant 0.01, which XLA
+folded into the Stokes solve's 1/(μλ) table).
 Each row also records the minor page faults per call. XLA allocates every call's output and temporary
 buffers anew, and whether glibc returns pages already mapped or fresh ones (faulted in on first
 write) depends on its malloc settings: the worker processes inherit the environment, so
 `GLIBC_TUNABLES=... python scripts/bench_fluid.py --out ...` measures another setting (the result
 records it under `machine.environment`).
-
-The Stokes solve is timed twice: as `jaxrod.stokes_solve` runs (`stokes`: with the native projection
-kernel of `jaxrod.native` where it is built) and traced with `jaxrod.native.set_enabled(False)`
-(`stokes_xla`: XLA's fused projection loop); `native_projection` in the result says which the first was.
-The viscosity is a traced argument, as in a `Scene`.
 
 Targets (issue 3): Stokes solve ≤ 1.2× its FFTs; spread + interpolate of 200 points ≤ 10% of a Stokes
 solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 15]
@@ -101,15 +98,9 @@ def bench(n, dtype, repeats):
     u = jaxrod.stokes_solve(grid, f, 1.0)  # a divergence-free field for interpolation
     mu = jnp.asarray(0.01, dtype)  # traced, as the viscosity of a Scene is
     ffts = jax.jit(lambda a: jnp.fft.irfftn(jnp.fft.rfftn(a, axes=(1, 2, 3)), s=(n, n, n), axes=(1, 2, 3)))
-    solve = lambda a, mu: jaxrod.stokes_solve(grid, a, mu)
-    stokes = jax.jit(solve).lower(f, mu).compile()
-    jaxrod.native.set_enabled(False)  # read when tracing: this one keeps XLA's projection loop
-    stokes_xla = jax.jit(solve).lower(f, mu).compile()
-    jaxrod.native.set_enabled(None)
+    stokes = jax.jit(lambda a, mu: jaxrod.stokes_solve(grid, a, mu))
     ns = jax.jit(lambda a, mu: jaxrod.navier_stokes_step(grid, a, 1.0, mu, 0.01))
-    fns = [ffts, stokes, stokes_xla, ns]
-    args = [(f,), (f, mu), (f, mu), (f, mu)]
-    names = ["ffts", "stokes", "stokes_xla", "ns_step"]
+    fns, args, names = [ffts, stokes, ns], [(f,), (f, mu), (f, mu)], ["ffts", "stokes", "ns_step"]
     for P in (200, 2000):
         pts = jax.random.uniform(jax.random.PRNGKey(P), (P, 3), dtype) * grid.length
         F = jax.random.normal(jax.random.PRNGKey(P + 1), (P, 3), dtype)
@@ -128,7 +119,6 @@ def bench(n, dtype, repeats):
         row[name + "_faults_per_call"] = nf
     S = dict(zip(names, samples))
     row["stokes_over_ffts"] = paired(S["stokes"], S["ffts"])
-    row["stokes_xla_over_ffts"] = paired(S["stokes_xla"], S["ffts"])
     row["ns_over_ffts"] = paired(S["ns_step"], S["ffts"])
     row["spread_interp_200_over_stokes"] = paired(S["spread_interp_200"], S["stokes"])
     return row
@@ -142,7 +132,7 @@ def worker(sizes, repeats, out):
     Path(out).write_text(json.dumps(rows))
 
 
-RATIOS = ("stokes_over_ffts", "stokes_xla_over_ffts", "ns_over_ffts", "spread_interp_200_over_stokes")
+RATIOS = ("stokes_over_ffts", "ns_over_ffts", "spread_interp_200_over_stokes")
 
 
 def main():
@@ -165,7 +155,7 @@ def main():
             print(f"process {i + 1}/{args.processes} done", flush=True)
     rows = []
     print(
-        f"{'n':>4} {'dtype':>8} {'3+3 FFT':>10} {'Stokes':>10} {'ratio':>6} {'XLA loop':>8} {'NS step':>10} "
+        f"{'n':>4} {'dtype':>8} {'3+3 FFT':>10} {'Stokes':>10} {'ratio':>6} {'NS step':>10} "
         f"{'s+i 200':>10} {'s+i 2000':>10} {'s+i200/Stokes':>13} {'faults/call FFT, Stokes':>24}"
         "   (medians over processes)"
     )
@@ -181,7 +171,7 @@ def main():
         ms = lambda x: f"{x * 1e3:8.2f}ms"
         print(
             f"{row['n']:>4} {row['dtype']:>8} {ms(row['ffts_s']):>10} {ms(row['stokes_s']):>10} "
-            f"{row['stokes_over_ffts']:>6.2f} {row['stokes_xla_over_ffts']:>8.2f} {ms(row['ns_step_s']):>10} "
+            f"{row['stokes_over_ffts']:>6.2f} {ms(row['ns_step_s']):>10} "
             f"{ms(row['spread_interp_200_s']):>10} {ms(row['spread_interp_2000_s']):>10} "
             f"{row['spread_interp_200_over_stokes']:>13.3f} "
             f"{row['ffts_faults_per_call']:>11.0f}, {row['stokes_faults_per_call']:>10.0f}",
@@ -190,7 +180,6 @@ def main():
     out = {
         "machine": machine_info(),
         "method": f"{args.processes} processes x {args.repeats} interleaved repeats; paired ratios",
-        "native_projection": jaxrod.native.status(),
         "targets": {"stokes_over_ffts": 1.2, "spread_interp_200_over_stokes_at_n64": 0.10},
         "results": rows,
     }
