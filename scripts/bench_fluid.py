@@ -8,8 +8,8 @@ each ratio is the median over repeats of the ratio *within* a repeat (paired, so
 drifts cancel), and the whole measurement runs in several fresh processes (`--processes`, default 3):
 the verdict uses the median over processes. Writes `scripts/results/bench_fluid.json`.
 (The NS step is timed on a random, not divergence-free, field: the cost does not depend on it.) The
-viscosity is a traced argument, as in a `Scene` (before 2026-12-15 it was the constant 0.01, which XLA
-folded into the Stokes solve's 1/(μλ) table).
+viscosity is a traced argument, as in a `Scene` (before 2026-12-15 it was the Python constant 0.01, so
+NumPy computed the Stokes solve's 1/(μλ) table while tracing and the program read a constant table).
 Each row also records the minor page faults per call. XLA allocates every call's output and temporary
 buffers anew, and whether glibc returns pages already mapped or fresh ones (faulted in on first
 write) depends on its malloc settings: the worker processes inherit the environment, so

@@ -1,6 +1,8 @@
 """Grid operators, regularized deltas, IB operators and the Stokes solver (issue 3, first part):
 discrete identities to round-off."""
 
+import itertools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -158,8 +160,6 @@ def test_sawtooth_modes_get_the_viscous_response():
     directions. The NS step (no advection, no force) must likewise leave them to Crank–Nicolson's
     viscous factor (1 + νλΔt/2)/(1 − νλΔt/2), λ = −(4/h²)(a + b + c), unprojected. Tolerance RTOL: a
     few FFTs of O(1) values, round-off ~1e-15."""
-    import itertools
-
     n, L, mu, rho, dt = 8, 2.0, 0.7, 1.3, 0.05
     grid = jaxrod.Grid(n, L)
     i = jnp.arange(n, dtype=float)
