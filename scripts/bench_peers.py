@@ -1,14 +1,15 @@
 """Against peers (issue 6 §5): jaxrod's step next to a plain NumPy implementation of the same Stokes IB
 step, and jaxrod's dry rod mechanics next to PyElastica, in one run.
 
-**1. NumPy, same method.** `NumpyStokesIB` below is a from-scratch NumPy implementation of
-`jaxrod.step.step` for a `Stokes` scene with `couples=True`: the explicit midpoint rule with the triads
-turned by exact rotations (Rodrigues); the forces ∂E/∂X and couples τ = Σᵢ Dⁱ × ∂E/∂Dⁱ of the energy of
-eq. (70), written analytically from eqs. (84)–(89) (F of eq. 86 at the triads, N of eqs. 87–89 on the
-links: ∂E/∂X[k] = F_k − F_{k+1}, τ_k = F_k × e_k + N_{k−½} − N_{k+½}) where jaxrod differentiates the
-energy automatically; Peskin's 4-point delta with c = h; −∂E/∂X spread at the centerline points and −τ at
-the triad points with the gradient-of-delta weights of `jaxrod.ib.CoupleSupport`, in one scatter
-(`np.bincount` per component); the FFT Stokes solve with the central-difference symbols
+**1. NumPy, same method.** `NumpyStokesIB` (`tests/reference_ib.py`: the independent implementation
+that `tests/test_reference_ib.py` checks the coupled step against) is a from-scratch NumPy
+implementation of `jaxrod.step.step` for a `Stokes` scene, here with `couples=True`: the explicit
+midpoint rule with the triads turned by exact rotations (Rodrigues); the forces ∂E/∂X and couples
+τ = Σᵢ Dⁱ × ∂E/∂Dⁱ of the energy of eq. (70), written analytically from eqs. (84)–(89) (F of eq. 86 at
+the triads, N of eqs. 87–89 on the links: ∂E/∂X[k] = F_k − F_{k+1}, τ_k = F_k × e_k + N_{k−½} − N_{k+½})
+where jaxrod differentiates the energy automatically; Peskin's 4-point delta with c = h; −∂E/∂X spread
+at the centerline points and −τ at the triad points with the gradient-of-delta weights h³ ∇_h δ_c, in
+one scatter (`np.bincount` per component); the FFT Stokes solve with the central-difference symbols
 (`numpy.fft.rfftn`/`irfftn`); interpolation of U and of Ω = ½ Σ_x u × ∇_h δ_c h³. Vectorized over
 points, no Python loop over them. It is validated against jaxrod (one and ten steps, X and D) before it
 is timed.
@@ -43,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import sys
 import time
 from pathlib import Path
 
@@ -61,6 +63,10 @@ from jaxrod.scene import centered  # noqa: E402
 from jaxrod.step import State, step  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))  # the NumPy implementation lives with the tests that check it
+
+from reference_ib import NumpyStokesIB, cross, rotate  # noqa: E402
+
 L, MU = 10.0, 0.01
 A, B = [0.3, 0.3, 0.2], 54.0
 
@@ -70,167 +76,6 @@ def stokes_dt(n):
     limit that falls like h² (measured: 300 steps stay bounded at Δt = 0.001 for n = 32 and 0.0002 for
     n = 64; at Δt = 0.002 the ring blows up within 50 steps at n = 32 and within 20 at n = 64)."""
     return 0.0002 * (64 / n) ** 2
-
-
-# --------------------------------------------------------------------------------------------------
-# The NumPy implementation (float64 throughout)
-# --------------------------------------------------------------------------------------------------
-
-_J, _K = [1, 2, 0], [2, 0, 1]  # (i, j, k) cyclic: j = J[i], k = K[i]
-_E3 = np.array([0.0, 0.0, 1.0])
-
-
-def _cross(u, v):
-    """u × v along the last axis."""
-    return np.stack(
-        [
-            u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
-            u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
-            u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0],
-        ],
-        -1,
-    )
-
-
-def peskin4(r):
-    """Peskin's 4-point kernel φ(r), support |r| < 2."""
-    a = np.abs(r)
-    in1, in2 = a < 1, (a >= 1) & (a < 2)
-    inner = (3 - 2 * a + np.sqrt(np.where(in1, 1 + 4 * a - 4 * a * a, 1.0))) / 8
-    outer = (5 - 2 * a - np.sqrt(np.where(in2, -7 + 12 * a - 4 * a * a, 1.0))) / 8
-    return np.where(in1, inner, np.where(in2, outer, 0.0))
-
-
-def expmap(theta):
-    """Rodrigues: exp(θ×) `(M, 3, 3)`, with the Taylor branch below |θ|² = 1e-8."""
-    t2 = np.sum(theta * theta, axis=-1)
-    small = t2 < 1e-8
-    t2s = np.where(small, 1.0, t2)
-    t = np.sqrt(t2s)
-    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(t) / t)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(t)) / t2s)
-    K = np.zeros(theta.shape + (3,))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -theta[:, 2], theta[:, 1], -theta[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = theta[:, 2], -theta[:, 1], theta[:, 0]
-    return np.eye(3) + a[:, None, None] * K + b[:, None, None] * (K @ K)
-
-
-def rotate(D, theta):
-    """Each director row of D[k] turned by exp(θ_k×): D[k] Rᵀ."""
-    return D @ np.swapaxes(expmap(theta), 1, 2)
-
-
-class NumpyStokesIB:
-    """`jaxrod.step.step` for a closed rod in quasi-static Stokes flow with couples, in NumPy.
-
-    **Arguments:** `n` grid points per side, `length` L of the periodic box, `mu` viscosity, `a`, `b`,
-    `kappa` the moduli of eq. (70) (3 each), `ds` the reference spacing, `cells` = c/h of the delta.
-    Layout as `jaxrod.Rod` (closed): `X` `(M, 3)` at s_k + Δs/2, `D` `(M, 3, 3)` rows Dⁱ at s_k, triad k
-    seeing the edge X[k] − X[k−1].
-    """
-
-    def __init__(self, n, length, mu, a, b, kappa, ds, cells=1):
-        self.n, self.h, self.r = n, length / n, cells
-        self.a, self.b, self.kappa = (np.broadcast_to(np.asarray(v, float), (3,)) for v in (a, b, kappa))
-        self.ds = float(ds)
-        h = self.h
-        m = np.fft.fftfreq(n, d=1.0 / n)
-        k = 2 * np.pi / length
-        ks = (k * m[:, None, None], k * m[None, :, None], k * np.arange(n // 2 + 1.0)[None, None, :])
-        self.d = [np.sin(q * h) / h for q in ks]  # ∇_h ↔ i d
-        lap = -(4 / h**2) * sum(np.sin(0.5 * q * h) ** 2 for q in ks)  # Δ_h ↔ lap
-        dd = sum(x**2 for x in self.d)
-        self.inv_dd = np.where(dd > 0, 1.0 / np.where(dd > 0, dd, 1.0), 0.0)
-        self.scale = np.where(lap < 0, -1.0 / np.where(lap < 0, lap, -1.0), 0.0) / mu  # −1/(μ lap), 0 at k=0
-
-    # ---- elastic loads (eqs. 84–89) ----
-
-    def loads(self, X, D):
-        """`(∂E/∂X, τ)`, both `(M, 3)`: F_k − F_{k+1} and F_k × e_k + N_{k−½} − N_{k+½}."""
-        ds = self.ds
-        e = X - np.roll(X, 1, axis=0)
-        gamma = np.einsum("kic,kc->ki", D, e) / ds
-        F = np.einsum("ki,kic->kc", self.b * (gamma - _E3), D)  # eq. (86)
-        D1 = np.roll(D, -1, axis=0)
-        K = (np.sum(D1[:, _J] * D[:, _K], -1) - np.sum(D[:, _J] * D1[:, _K], -1)) / (2 * ds)  # eq. (88)
-        Dt = 0.5 * (_cross(D1[:, _J], D[:, _K]) + _cross(D[:, _J], D1[:, _K]))  # eq. (89)
-        N = np.einsum("ki,kic->kc", self.a * (K - self.kappa), Dt)  # eq. (87)
-        return F - np.roll(F, -1, axis=0), _cross(F, e) + np.roll(N, 1, axis=0) - N
-
-    # ---- delta supports ----
-
-    def _stencil(self, points, widen):
-        """Flat indices `(P, s³)` and 1D weights `(P, 3, s)` of δ_c around each point; `widen` adds one
-        point on each side (for the central difference of the weights)."""
-        r, n = self.r, self.n
-        xi = points / self.h
-        s = 4 * r + 2 * widen
-        base = np.floor(xi - 2 * r).astype(np.int64) + (1 - widen)
-        idx = base[:, :, None] + np.arange(s)
-        w = peskin4((idx - xi[:, :, None]) / r) / r
-        idx %= n
-        lin = (idx[:, 0, :, None, None] * n + idx[:, 1, None, :, None]) * n + idx[:, 2, None, None, :]
-        return lin.reshape(len(points), -1), w
-
-    @staticmethod
-    def _outer(wx, wy, wz):
-        return (wx[:, :, None, None] * wy[:, None, :, None] * wz[:, None, None, :]).reshape(len(wx), -1)
-
-    def support(self, points):
-        """δ_c(x − X_p) h³ at the supports: `(index, weight)` both `(P, (4c/h)³)`."""
-        lin, w = self._stencil(points, 0)
-        return lin, self._outer(w[:, 0], w[:, 1], w[:, 2])
-
-    def couple_support(self, points):
-        """h³ ∇_h δ_c(x − X_p) at the widened supports: `(index (P, S), grad (P, 3, S))`."""
-        lin, w = self._stencil(points, 1)
-        pad = np.pad(w, ((0, 0), (0, 0), (1, 1)))
-        dw = (pad[..., 2:] - pad[..., :-2]) / (2 * self.h)
-        wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
-        G = [self._outer(dw[:, 0], wy, wz), self._outer(wx, dw[:, 1], wz), self._outer(wx, wy, dw[:, 2])]
-        return lin, np.stack(G, axis=1)
-
-    # ---- fluid ----
-
-    def stokes(self, f):
-        """μ Δ_h u − ∇_h p + f = 0, ∇_h·u = 0: û = −(f̂ − d (d·f̂)/|d|²)/(μ lap), û(0) = 0."""
-        n, d = self.n, self.d
-        fh = np.fft.rfftn(f, axes=(1, 2, 3))
-        ratio = (d[0] * fh[0] + d[1] * fh[1] + d[2] * fh[2]) * self.inv_dd
-        uh = np.stack([(fh[i] - d[i] * ratio) * self.scale for i in range(3)])
-        return np.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3))
-
-    def rates(self, X, D):
-        """(U, Ω) of the rod: forces and couples spread in one scatter, one Stokes solve, interpolation."""
-        n, h3 = self.n, self.h**3
-        gX, tau = self.loads(X, D)
-        iX, wX = self.support(X)
-        iQ, G = self.couple_support(0.5 * (X + np.roll(X, 1, axis=0)))
-        vX = -gX.T[:, :, None] * wX / h3  # (3, P, S): −∂E/∂X δ_c
-        Gt, Nt = np.swapaxes(G, 0, 1), -tau.T[:, :, None]  # ½ G × (−τ) / h³
-        vQ = (0.5 / h3) * np.stack(
-            [Gt[1] * Nt[2] - Gt[2] * Nt[1], Gt[2] * Nt[0] - Gt[0] * Nt[2], Gt[0] * Nt[1] - Gt[1] * Nt[0]]
-        )
-        idx = np.concatenate([iX.ravel(), iQ.ravel()])
-        vals = np.concatenate([vX.reshape(3, -1), vQ.reshape(3, -1)], axis=1)
-        f = np.stack([np.bincount(idx, vals[c], minlength=n**3) for c in range(3)]).reshape(3, n, n, n)
-        u = self.stokes(f).reshape(3, -1)
-        U = np.einsum("cps,ps->pc", u[:, iX], wX)
-        Mq = np.swapaxes(u[:, iQ], 0, 1) @ np.swapaxes(G, 1, 2)  # (P, 3, 3): Σ_x u_i G_j
-        curl = [Mq[:, 1, 2] - Mq[:, 2, 1], Mq[:, 2, 0] - Mq[:, 0, 2], Mq[:, 0, 1] - Mq[:, 1, 0]]
-        W = 0.5 * np.stack(curl, -1)
-        return U, W
-
-    def step(self, X, D, dt):
-        """The explicit midpoint rule with rotations (RKMK2), as `jaxrod.step.step` for `Stokes`."""
-        U0, W0 = self.rates(X, D)
-        U, W = self.rates(X + 0.5 * dt * U0, rotate(D, 0.5 * dt * W0))
-        return X + dt * U, rotate(D, dt * W)
-
-    def run(self, X, D, dt, steps):
-        for _ in range(steps):
-            X, D = self.step(X, D, dt)
-        return X, D
 
 
 # --------------------------------------------------------------------------------------------------
@@ -298,7 +143,7 @@ def bench_stokes(n, steps, repeats, nodes=200):
     dt = stokes_dt(n)
     fns = {"jaxrod": runner(scene, steps, dt), "numpy": lambda: npib.run(X0, D0, dt, steps)}
     first = {k: first_call(f) for k, f in fns.items()}
-    med, samples = timeit_many(list(fns.values()), [()] * len(fns), repeats)
+    med, samples, _ = timeit_many(list(fns.values()), [()] * len(fns), repeats)  # (medians, samples, faults)
     S = dict(zip(fns, samples))
     return {
         "n": n,
@@ -331,7 +176,7 @@ def chord_triads(rod):
     X, D = np.asarray(rod.X), np.roll(np.asarray(rod.D), -1, axis=0)
     chord = np.roll(X, -1, axis=0) - X
     chord /= np.linalg.norm(chord, axis=-1, keepdims=True)
-    axis = _cross(D[:, 2], chord)
+    axis = cross(D[:, 2], chord)
     s, c = np.linalg.norm(axis, axis=-1), np.sum(D[:, 2] * chord, -1)
     theta = axis / np.where(s > 0, s, 1.0)[:, None] * np.arctan2(s, c)[:, None]
     return X.T.copy(), np.transpose(rotate(D, theta), (1, 2, 0)).copy()
@@ -390,7 +235,7 @@ def bench_dry(nodes, steps, repeats, with_pyelastica):
     if with_pyelastica:
         fns["pyelastica"], row["pyelastica_dt"], pe = pyelastica_runner(rod, steps)
     row["first_call_s"] = {k: first_call(f) for k, f in fns.items()}
-    med, samples = timeit_many(list(fns.values()), [()] * len(fns), repeats)
+    med, samples, _ = timeit_many(list(fns.values()), [()] * len(fns), repeats)  # (medians, samples, faults)
     S = dict(zip(fns, samples))
     final = fns["jaxrod_dry"]().rod.X
     row["jaxrod_dry_finite"] = bool(jnp.all(jnp.isfinite(final)))
