@@ -1,6 +1,8 @@
 """Dry equilibria by jaxrod.relax: convergence to the homework's Part 2 at second order in Δs, the
 relaxed helix of an open rod with intrinsic curvature, failure reporting, and vmap."""
 
+from decimal import Decimal
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -13,6 +15,22 @@ import jaxrod
 from jaxrod import analytic
 
 R, A, A3, B = 2.5, 0.3, 0.2, 54.0  # IBAMR ex4's moduli
+
+# The README's validation rows for this file, as printed: fitted orders of the R_eq, F and tilt errors over
+# n = 25, 50, 100, 200, and (twist 2) their relative errors at n = 200.
+README_RING = {
+    2: {"orders": ("2.00", "1.97", "1.97"), "relative_n200": ("4.1e-5", "3.4e-3", "3.4e-3")},
+    5: {"orders": ("2.00", "1.85", "1.85")},
+}
+README_HELIX_ORDER = "2.10"  # end-to-end distance of the relaxed helix, n = 40, 80, 160
+
+
+def assert_quoted(measured: float, quoted: str):
+    """|measured − quoted| ≤ ½ unit of the last digit printed. The figures are deterministic (Newton
+    converged to a residual ≤ 1e-10, quadratically: the smallest error, 4e-6, moves by < 1e-4 of itself), so
+    this checks that the README states them correctly to the digits it gives."""
+    half = 0.5 * 10.0 ** Decimal(quoted).as_tuple().exponent
+    assert abs(measured - float(quoted)) <= half, (measured, quoted)
 
 
 def ring_observables(rod, moduli):
@@ -37,34 +55,102 @@ def test_relaxed_ring_converges_to_part2_at_second_order(twist):
         Fz = float(jnp.mean(F[:, 2]))
         assert float(jnp.max(jnp.abs(F[:, 2] - Fz))) < 1e-9 * B
         assert float(jnp.max(jnp.abs(F[:, :2]))) < 1e-9 * B
-        err_R.append(abs(R_eq - float(exact.R_eq)))
-        err_F.append(abs(Fz - float(exact.F_axial)))
-        err_t.append(abs(tilt - float(exact.tilt)))
-    for errs in (err_R, err_F, err_t):
-        order = -linregress(np.log(ns), np.log(errs)).slope
-        assert 1.8 <= order <= 2.2, (errs, order)
+        err_R.append(R_eq - float(exact.R_eq))  # signed errors
+        err_F.append(Fz - float(exact.F_axial))
+        err_t.append(tilt - float(exact.tilt))
+    orders = [-linregress(np.log(ns), np.log(np.abs(errs))).slope for errs in (err_R, err_F, err_t)]
+    print(f"twist {twist}: orders {np.round(orders, 4)}")
+    # Second order in Δs, and the README's figures (measured: twist 2 2.0008, 1.9699, 1.9699; twist 5
+    # 1.9999, 1.8492, 1.8492: F and the tilt are still pre-asymptotic at 5 turns on 25 triads).
+    for order, quoted in zip(orders, README_RING[twist]["orders"]):
+        assert 1.8 <= order <= 2.2, orders
+        assert_quoted(order, quoted)
+    if "relative_n200" in README_RING[twist]:  # measured 4.113e-5, 3.407e-3, 3.407e-3
+        exact_values = (exact.R_eq, exact.F_axial, exact.tilt)
+        rel = [abs(e[-1] / float(x)) for e, x in zip((err_R, err_F, err_t), exact_values)]
+        print(f"twist {twist}: relative errors at n = 200 {rel}")
+        for r, quoted in zip(rel, README_RING[twist]["relative_n200"]):
+            assert_quoted(r, quoted)
     # The leading O(Δs²) error of R_eq is the chord-arc difference: unstretched chords of length Δs on
-    # a circle of n points need R_eq (π/n)/sin(π/n) ≈ R_eq (1 + π²/(6n²)). It accounts for the error
-    # to within 5% at n = 200 (the rest is O(Δs²)·(tilt, twist) and O(Δs⁴)).
-    for n, e in zip(ns[-2:], err_R[-2:]):
+    # a circle of n points need R_eq (π/n)/sin(π/n) ≈ R_eq (1 + π²/(6n²)), a larger radius. README: it
+    # accounts for the (signed) error within 0.4% at every n. Measured deviations from π²/(6n²): twist 2
+    # 0.19%, 0.057%, 0.023%, 0.015%; twist 5 0.34%, 0.34%, 0.36%, 0.37% at n = 25…200. The rest is the
+    # O(Δs⁴) term of (π/n)/sin(π/n) (0.18% at n = 25) and an O(Δs²) term growing with the twist (0.012%
+    # of π²/(6n²) at twist 2, 0.37% at twist 5: the bound holds for these two twists, not for any twist).
+    for n, e in zip(ns, err_R):
         chord = np.pi**2 / (6 * n**2)
-        assert abs(e / float(exact.R_eq) - chord) < 0.05 * chord
+        assert abs(e / float(exact.R_eq) / chord - 1) < 4e-3, (n, e / float(exact.R_eq) / chord - 1)
 
 
-@pytest.mark.slow  # about 50 s (three resolutions of Newton relaxation); run with the slow studies
-def test_open_rod_relaxes_to_its_helix():
-    # A straight open rod with intrinsic curvatures (0, kappa, tau) relaxes to the zero-energy helix.
+def discrete_helix_chord(length: float, kappa, n: int) -> float:
+    """End-to-end distance of the zero-energy state of an open rod of n triads, length L = nΔs, with
+    intrinsic curvatures κ (eqs. 68, 70), in closed form.
+
+    Zero energy means every strain is at its rest value. The stretch and shear terms of eq. (70) vanish:
+    Dⁱ·(X_{k+1} − X_k)/Δs = δ₃ᵢ, so each edge is Δs D³_k. Eq. (68) is the antisymmetric part of the
+    relative rotation Q_jk = Dʲ_{k+1}·Dᵏ_k of neighbouring triads: for a rotation by φ about the body
+    axis u it gives K Δs = sin φ u. So K = κ makes every link turn by φ = arcsin(|κ|Δs) about
+    u = κ/|κ|, the same body-frame rotation at every link: the triads are a uniform screw about one lab
+    axis ω, and D³_k = c ω + √(1 − c²)(cos kφ e + sin kφ ω × e) with c = D³·ω = κ₃/|κ|. Summing the n
+    edges, |Σ_k e^{ikφ}| = |sin(nφ/2)/sin(φ/2)|. The continuum helix is the limit φ → |κ|Δs."""
+    kappa = np.asarray(kappa, float)
+    w = np.linalg.norm(kappa)
+    ds, c = length / n, kappa[2] / w
+    phi = np.arcsin(w * ds)
+    return float(ds * np.hypot(n * c, np.sqrt(1 - c * c) * np.sin(n * phi / 2) / np.sin(phi / 2)))
+
+
+def relaxed_helix_chord(n: int):
+    """Relax a straight open rod of n triads with the intrinsic curvatures (0, κ, τ) of `helix_problem`:
+    its end-to-end distance, checked against `discrete_helix_chord`."""
+    L, moduli, _ = helix_problem()
+    rod, info = jaxrod.relax(jaxrod.straight(n, L), moduli, full_output=True, max_steps=200)
+    assert bool(info.converged)
+    # Zero-energy state: every strain equals its rest value (energy at round-off, squared).
+    E = float(info.energy)
+    assert E < 1e-16, E
+    assert float(jnp.max(jnp.abs(jaxrod.curvatures(rod) - moduli.kappa))) < 1e-8
+    d = float(jnp.linalg.norm(rod.X[-1] - rod.X[0]))
+    # What the residual energy allows (Cauchy–Schwarz, first order): the strains are off by at most
+    # √(2E L / b) summed over the rod, the turn of the triads by √(2E L / a), moving the end by L times
+    # that (a = 1 ≤ b = 100). Measured differences 4e-16, 4e-12, 2e-10 at n = 40, 80, 160 against bounds
+    # 2e-12, 2e-10, 2e-8; plus round-off of a sum of n edges, 1e-13 L.
+    bound = (L + 1) * np.sqrt(2 * E * L) + 1e-13 * L
+    assert abs(d - discrete_helix_chord(L, moduli.kappa, n)) <= bound, (n, d, E)
+    return d
+
+
+def test_open_rod_relaxes_to_the_discrete_helix():
+    """A straight open rod with intrinsic curvatures (0, κ, τ) relaxes (Newton from straight, n = 40) to
+    its zero-energy discrete helix, whose end-to-end distance has the closed form `discrete_helix_chord`.
+    The README's figure, the order 2.10 of the end-to-end error against the continuum helix over
+    n = 40, 80, 160, is then a property of that closed form (the slow test below relaxes at all three
+    n): 2.0992 (pairwise 2.16, 2.04: pre-asymptotic; at n = 640, 1280, 2560 it is 2.0004, with
+    error·n² → −14.75)."""
+    L, moduli, chord = helix_problem()
+    d = relaxed_helix_chord(40)
+    assert abs(d - chord) > 1e-3  # the discretization error is measurable (1.07e-2) above the check's bound
+    ns = [40, 80, 160]
+    errs = [abs(discrete_helix_chord(L, moduli.kappa, n) - chord) for n in ns]
+    order = -linregress(np.log(ns), np.log(errs)).slope
+    assert_quoted(order, README_HELIX_ORDER)
+    fine = [640, 1280, 2560]
+    errs = [abs(discrete_helix_chord(L, moduli.kappa, n) - chord) for n in fine]
+    # Second order asymptotically: the next term is O(n^-4), 6e-4 of the error at n = 640, which moves
+    # the fitted order by ~1e-3 at most (measured 4e-4).
+    assert abs(-linregress(np.log(fine), np.log(errs)).slope - 2) < 2e-3
+
+
+@pytest.mark.slow  # about 50–150 s (three resolutions of Newton relaxation); run with the slow studies
+def test_open_rod_relaxes_to_its_helix_at_second_order():
+    """The README's study itself: relaxed at n = 40, 80, 160 (each against the closed form), the error of
+    the end-to-end distance has fitted order 2.10."""
     L, moduli, chord = helix_problem()  # end-to-end distance of the continuum helix: chord
-    ns, errs = [40, 80, 160], []
-    for n in ns:
-        rod, info = jaxrod.relax(jaxrod.straight(n, L), moduli, full_output=True, max_steps=200)
-        assert bool(info.converged)
-        # Zero-energy state: every strain equals its rest value (energy at round-off, squared).
-        assert float(info.energy) < 1e-16
-        assert float(jnp.max(jnp.abs(jaxrod.curvatures(rod) - moduli.kappa))) < 1e-8
-        errs.append(abs(float(jnp.linalg.norm(rod.X[-1] - rod.X[0])) - chord))
+    ns = [40, 80, 160]
+    errs = [abs(relaxed_helix_chord(n) - chord) for n in ns]
     order = -linregress(np.log(ns), np.log(errs)).slope
     assert 1.8 <= order <= 2.2, (errs, order)
+    assert_quoted(order, README_HELIX_ORDER)
 
 
 def test_relax_reports_failure():
@@ -76,7 +162,7 @@ def test_relax_reports_failure():
         jaxrod.relax(rod, moduli, max_steps=2)
     with pytest.raises(ValueError, match="tol must be positive"):
         jaxrod.relax(rod, moduli, tol=0.0)
-    with pytest.raises(ValueError, match="max_steps must be a positive integer"):
+    with pytest.raises(ValueError, match="max_steps must be an integer ≥ 1; got 0"):
         jaxrod.relax(rod, moduli, max_steps=0)
 
 

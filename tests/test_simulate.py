@@ -81,13 +81,15 @@ def test_second_order_in_time(kind):
     }[kind]
     scene = jaxrod.Scene(ring(), EX4, fluid(kind))
     out = [jaxrod.simulate(scene, T, dt, save_every=round(T / dt), progress=False) for dt in dts]
+    errs = {}
     for field in ("X", "D"):
         err = [np.max(np.abs(getattr(a, field)[-1] - getattr(b, field)[-1])) for a, b in zip(out, out[1:])]
         order = linregress(np.log(dts[:-1]), np.log(err)).slope
         print(f"{kind} {field}: fitted order {order:.3f}")
         assert 1.8 <= order <= 2.2, (field, order, err)
-    # The ring moved well beyond the differences measured (the test is not of a frozen state).
-    assert np.max(np.abs(out[-1].X[-1] - out[-1].X[0])) > 1e3 * err[-1]
+        errs[field] = err
+    # The ring moved well beyond the differences of X measured (the test is not of a frozen state).
+    assert np.max(np.abs(out[-1].X[-1] - out[-1].X[0])) > 1e3 * errs["X"][-1]
 
 
 @pytest.mark.parametrize("kind", ["stokes", "ns"])
@@ -126,32 +128,124 @@ def _mode2(X):
     return jaxrod.topology.mode_amplitudes(X, jnp.array([2]))[0]
 
 
-def test_michell_threshold_in_stokes():
+# The README's row "Michell in Stokes": mode-2 growth rates with κ₃ set for 0.9 / 1.1 × the threshold, as
+# printed, and the run they come from: 8 frames every 500 steps of Δt = 0.004 (t = 2, 4, …, 16), fitted
+# by `diagnostics.growth_rate(skip=0.25)`, i.e. over the frames t = 6…16.
+README_MICHELL = ("-0.062", "0.032")
+MICHELL_DT, MICHELL_EVERY, MICHELL_FRAMES, MICHELL_SKIP = 0.004, 500, 8, 0.25
+
+
+@pytest.fixture(scope="module")
+def michell_run():
     """Michell's instability in a Stokes scene with ex4's moduli (L = 10, μ = 0.01, R = 2.5, n = 16, 48
-    nodes, twist 3): with the excess twist 3 − κ₃R set 10% below `michell_twist` the mode-2 amplitude
-    decays, 10% above it grows. Both members run in one vmapped scan."""
+    nodes, twist 3, mode-2 perturbation 0.01): the excess twist 3 − κ₃R set 10% below and 10% above
+    `michell_twist`, both members in one vmapped scan. Returns the frame times, the mode-2 amplitudes
+    (2, frames) and what the linearization needs."""
     thr = float(jaxrod.analytic.michell_twist(0.3, 0.2, 2))
     k3 = jnp.array([(3 - 0.9 * thr) / R, (3 - 1.1 * thr) / R])
     rod = centered(jaxrod.ring(M, R, 3, perturbation=(2, 0.01)), L)
     fl = fluid("stokes")
-    dt, frames, every = 0.004, 8, 500
+    dt, every = MICHELL_DT, MICHELL_EVERY
 
     def run(kappa3):
-        sc = jaxrod.Scene(rod, jaxrod.Moduli(EX4.a, EX4.b, jnp.array([0.0, 0.0, 1.0]) * kappa3), fl)
+        sc = jaxrod.Scene(rod, michell_moduli(kappa3), fl)
 
         def frame(s, _):
             s = jax.lax.fori_loop(0, every, lambda i, s: step(sc, s, dt), s)
             return s, _mode2(s.rod.X)
 
-        return jax.lax.scan(frame, State(rod), None, length=frames)[1]
+        return jax.lax.scan(frame, State(rod), None, length=MICHELL_FRAMES)[1]
 
     A = np.asarray(jax.jit(jax.vmap(run))(k3))  # (2, frames)
-    t = dt * every * np.arange(1, frames + 1)
-    below = jaxrod.diagnostics.growth_rate(t, A[0], skip=0.25)
-    above = jaxrod.diagnostics.growth_rate(t, A[1], skip=0.25)
-    print(f"mode-2 growth rates: 0.9 threshold {below:.4f}, 1.1 threshold {above:.4f}")
-    assert below < 0 < above
-    assert A[0, -1] < 0.5 * A[0, 1] and A[1, -1] > 1.2 * A[1, 1]
+    t = dt * every * np.arange(1, MICHELL_FRAMES + 1)
+    return {"t": t, "A": A, "k3": k3, "rod": rod, "fluid": fl}
+
+
+def michell_moduli(kappa3):
+    return jaxrod.Moduli(EX4.a, EX4.b, jnp.array([0.0, 0.0, 1.0]) * kappa3)
+
+
+def test_michell_threshold_in_stokes(michell_run):
+    """Michell's instability in Stokes flow: 10% below the threshold the mode-2 amplitude decays, 10%
+    above it grows, at the README's rates −0.062 / +0.032 (measured −0.06237, +0.03204).
+
+    The run is deterministic (the same steps reproduce to round-off), so the figures are held to the
+    digits printed, ½e-3. They are fits to a signal that is not yet a single exponential (the mode-2
+    perturbation projects on several modes; the slow test below follows it with the linearized
+    dynamics): moving the start or the end of the window by one frame changes the fit by up to 0.0016
+    below and 0.0007 above the threshold, so a third decimal is as far as the figure carries meaning.
+    That sensitivity is asserted too (≤ 0.002)."""
+    t, A = michell_run["t"], michell_run["A"]
+    rates = [jaxrod.diagnostics.growth_rate(t, a, skip=MICHELL_SKIP) for a in A]
+    print(f"mode-2 growth rates: 0.9 threshold {rates[0]:.5f}, 1.1 threshold {rates[1]:.5f}")
+    start = int(MICHELL_SKIP * len(t))
+    for a, rate, quoted in zip(A, rates, README_MICHELL):
+        assert abs(rate - float(quoted)) <= 5e-4, (rate, quoted)
+        # The same fit with one end of the window moved by one frame (t = 4…16, 8…16, 6…14; the run
+        # ends at t = 16). Measured changes: 0.0016, 0.0013, 0.0010 below; 0.0007, 0.0005, 0.0002 above.
+        for lo, hi in ((start - 1, None), (start + 1, None), (start, -1)):
+            shifted = np.polyfit(t[lo:hi], np.log(a[lo:hi]), 1)[0]
+            assert abs(shifted - rate) <= 2e-3, (lo, hi, shifted, rate)
+
+
+@pytest.mark.slow  # the linearization: a relax and a 288-column Jacobian per member (~1 min on 2 cores)
+def test_michell_growth_follows_the_linearized_stokes_dynamics(michell_run):
+    """The mode-2 amplitude of the Stokes run above follows the linearized dynamics about the relaxed
+    ring: d(δX, δΩ)/dt = J (δX, δΩ), J = ∂(U, Ω)/∂(δX, δΩ) of `rates` (eqs. 93–98 with the Stokes solve)
+    at the discrete equilibrium, by forward-mode differentiation.
+
+    - At an equilibrium J = −𝓜 H, with 𝓜 the symmetric positive definite IB mobility (spreading and
+      interpolation are adjoint, eqs. 96–97) and H the energy Hessian: J is similar to the symmetric
+      −𝓜^½ H 𝓜^½, so its spectrum is real and, by Sylvester's law of inertia, has as many positive
+      eigenvalues as H has negative ones: none at 0.9 × the threshold (above the zero modes' 1e-11
+      scale), two at 1.1 × (the mode-2 pair, split by the cubic grid into cos 2θ and sin 2θ: measured
+      0.0384, 0.0335; the out-of-plane mode-2 pair at 0.9 × is −0.0661, −0.0607).
+    - exp(Jt) applied to the initial deviation from equilibrium predicts the simulated amplitude to
+      1% at every frame (measured 0.20–0.36%): the neglected terms are quadratic in a deviation of size
+      0.01 (the perturbation; the triads are off the equilibrium ones by ≤ 7e-3 rad).
+    - Fitted over the same window, the prediction's rate is the simulation's to within the README's
+      rounding, ½e-3 (measured differences 1.1e-4, 2.4e-5): the README's figures are properties of the
+      linearized operator and the initial perturbation, not of nonlinear effects."""
+    from scipy.linalg import expm
+    from scipy.spatial.transform import Rotation
+
+    from jaxrod.tangent import n_dof, perturb
+
+    t, A, rod0, fl = michell_run["t"], michell_run["A"], michell_run["rod"], michell_run["fluid"]
+    nd = n_dof(rod0)
+
+    @jax.jit
+    def jacobian(eq, moduli):
+        scene = jaxrod.Scene(rod0, moduli, fl)
+
+        def velocity(v):
+            U, W = rates(scene, perturb(eq, v))
+            return jnp.concatenate([U.ravel(), W.ravel()])
+
+        return jax.jacfwd(velocity)(jnp.zeros(nd))
+
+    amplitude = jax.jit(_mode2)
+    for k, kappa3 in enumerate(michell_run["k3"]):
+        moduli = michell_moduli(kappa3)
+        eq = jaxrod.relax(centered(jaxrod.ring(M, R, 3), L), moduli, tol=1e-13)
+        J = np.asarray(jacobian(eq, moduli))
+        ev = np.linalg.eigvals(J)
+        assert np.max(np.abs(ev.imag)) <= 1e-9  # similar to a symmetric matrix: a real spectrum
+        unstable = np.sort(ev.real[ev.real > 1e-8])
+        print(f"member {k}: positive eigenvalues of J {unstable}")
+        assert len(unstable) == (0, 2)[k], unstable
+        # The initial state as a tangent vector at eq: δX = X₀ − X_eq, and δΩ_k the rotation vector of
+        # exp(δΩ_k×) = D₀ᵀ D_eq (rows are directors: rotate_triads maps D to D exp(δΩ×)ᵀ).
+        Q = np.einsum("kji,kjl->kil", np.asarray(rod0.D), np.asarray(eq.D))
+        v0 = np.concatenate([np.ravel(rod0.X - eq.X), Rotation.from_matrix(Q).as_rotvec().ravel()])
+        back = perturb(eq, jnp.asarray(v0))
+        assert float(jnp.max(jnp.abs(back.D - rod0.D))) <= 1e-13  # the logarithm is right
+        A_lin = np.array([float(amplitude(perturb(eq, jnp.asarray(expm(J * s) @ v0)).X)) for s in t])
+        rel = A_lin / A[k] - 1
+        print(f"member {k}: linear / simulated amplitude - 1: {np.round(rel, 5)}")
+        assert np.max(np.abs(rel)) <= 1e-2, rel
+        fit = lambda a: jaxrod.diagnostics.growth_rate(t, a, skip=MICHELL_SKIP)
+        assert abs(fit(A_lin) - fit(A[k])) <= 5e-4, (fit(A_lin), fit(A[k]))
 
 
 @pytest.mark.slow  # 10⁵ steps: a stress test (issue 6 §3), run with the slow studies
