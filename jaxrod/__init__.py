@@ -50,6 +50,8 @@ from .ib import support as support
 from .integrate import NonFiniteError as NonFiniteError
 from .integrate import simulate as simulate
 from .integrate import solve as solve
+from .io import FileFormatError as FileFormatError
+from .io import ResumeError as ResumeError
 from .io import load as load
 from .linear_stability import MichellThreshold as MichellThreshold
 from .linear_stability import Stability as Stability

@@ -148,7 +148,7 @@ def spectral_radius(scene, state: State, iters: int = 30, v=None):
     the stability limit is Δt = 2/ρ, which is what `jaxrod.stable_dt` estimates in closed form.
 
     **Returns:** `(rho, v)`, ρ a scalar array and v the last iterate (a warm start for later calls)."""
-    _require_quasi_static(scene, "spectral_radius")
+    _require_quasi_static(scene, "spectral_radius", state)
     F, _, y0 = rotation_rates(scene, state.rod)
     F0 = F(y0)
     v = initial_vector(state) if v is None else v
@@ -176,7 +176,7 @@ def rkc_step(
     **Returns:** `(state, v, rho, s)`: the new state, the new power vector, the estimate ρ and the stage
     count used.
     """
-    _require_quasi_static(scene, "rkc_step")
+    _require_quasi_static(scene, "rkc_step", state)
     F, rod_at, y0 = rotation_rates(scene, state.rod)
     F0 = F(y0)
     v = _power(F, y0, F0, v)
@@ -192,7 +192,11 @@ def rkc_step(
     return State(rod_at(y), None), v, rho, s
 
 
-def _require_quasi_static(scene, where):
+def _require_quasi_static(scene, where, state=None):
+    from .step import _check_scene_state
+
+    if state is not None:
+        _check_scene_state(where, scene, state)
     if not isinstance(scene.fluid, (Stokes, Dry)):
         raise ValueError(f"{where}: defined for Stokes and Dry scenes; got {type(scene.fluid).__name__}.")
 

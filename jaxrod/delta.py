@@ -16,10 +16,10 @@ at an integer multiple of h/c from the others: `Delta.cells(grid)` checks it.
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax.numpy as jnp
+
+from . import _checks
 
 KINDS = ("peskin4", "cosine")
 
@@ -37,13 +37,8 @@ class Delta(eqx.Module):
     kind: str = eqx.field(static=True, default="peskin4")
 
     def __init__(self, width: float, kind: str = "peskin4"):
-        w = float(width)
-        if not (w > 0 and math.isfinite(w)):
-            raise ValueError(f"Delta: width must be positive and finite; got {width!r}.")
-        if kind not in KINDS:
-            raise ValueError(f"Delta: kind must be one of {KINDS}; got {kind!r}.")
-        self.width = w
-        self.kind = kind
+        self.width = _checks.real("Delta", "width", width, positive=True)
+        self.kind = _checks.choice("Delta", "kind", kind, KINDS)
 
     def phi(self, r):
         """The 1D kernel φ(r), support |r| < 2."""

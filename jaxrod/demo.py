@@ -48,7 +48,10 @@ def main(argv=None) -> dict:
     )
     path = out / "michell.h5"
     t0 = time.perf_counter()
-    tr = presets.run(cfg, path, progress=not args.no_progress, command="python -m jaxrod.demo")
+    # The demo's own output folder: a second `make demo` replaces the files the first one wrote.
+    tr = presets.run(
+        cfg, path, progress=not args.no_progress, command="python -m jaxrod.demo", overwrite=True
+    )
     run_s = time.perf_counter() - t0
     t = np.asarray(tr.t)
     A2 = diagnostics.mode_series(tr, (2,))[:, 0]

@@ -24,6 +24,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from . import _checks
 from .rod import Moduli, Rod
 
 # The strains and the law are written on *component rows*: a triad is a list of three directors,
@@ -88,12 +89,14 @@ def link_curvatures(D0, D1, ds) -> Float[Array, "... 3"]:
 
 def curvatures(rod: Rod) -> Float[Array, "links 3"]:
     """Discrete curvatures Kᵢ(s + Δs/2) of eq. (68) on the links (`Rod.link_triads`): `(links, 3)`."""
+    check_rod_moduli("curvatures", rod)
     D0, D1 = rod.link_triads()
     return link_curvatures(D0, D1, rod.ds[..., None])
 
 
 def shear_strains(rod: Rod) -> Float[Array, "M 3"]:
     """Γᵢ = Dⁱ(s)·(X⁰(s + Δs/2) − X⁰(s − Δs/2))/Δs at the triads (Γ = (0, 0, 1) is unstrained)."""
+    check_rod_moduli("shear_strains", rod)
     return jnp.stack(shear_rows(rows(rod.D), vec_rows(rod.edges()), rod.ds[..., None]), -1)
 
 
@@ -119,12 +122,20 @@ def _require_single(rod: Rod, name: str):
         )
 
 
+def check_rod_moduli(where: str, rod, moduli=None):
+    """`TypeError` unless `rod` is a `jaxrod.Rod` (and `moduli` a `jaxrod.Moduli`, when given)."""
+    _checks.instance(where, "rod", rod, Rod, "jaxrod.Rod")
+    if moduli is not None:
+        _checks.instance(where, "moduli", moduli, Moduli, "jaxrod.Moduli")
+
+
 def energy(rod: Rod, moduli: Moduli) -> Float[Array, ""]:
     """Elastic energy of eq. (70) (with intrinsic curvature κ) of a single rod; a scalar.
 
     See the module docstring for exactly which terms appear for closed and open rods. For a batch of
     rods (leading axes) use `jax.vmap(energy)`; a batched rod here is a `ValueError`.
     """
+    check_rod_moduli("energy", rod, moduli)
     _require_single(rod, "energy")
     D0, D1, D, e = local_inputs(rod)
     return local_energy(rows(D0), rows(D1), rows(D), vec_rows(e), moduli, rod.ds)

@@ -36,8 +36,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .integrate import _check, _default_checkpoint, _nonfinite, _solve_impl
-from .parameters import check_name, set_parameter
+from . import _checks
+from .integrate import _check, _default_checkpoint, _nonfinite, _solve_impl, nonfinite_report
+from .parameters import _set, check_name, check_value
 from .rod import Rod
 from .scene import Scene
 from .trajectory import Trajectory
@@ -54,7 +55,27 @@ def _batch_size(batch: Mapping) -> int:
             sizes[name] = shape[0]
     if len(set(sizes.values())) != 1:
         raise ValueError(f"ensemble: every batch entry needs the same leading size; got {sizes}.")
-    return next(iter(sizes.values()))
+    B = next(iter(sizes.values()))
+    if B == 0:
+        raise ValueError("ensemble: the batch has 0 members; every entry needs a leading axis of size ≥ 1.")
+    return B
+
+
+def _batch_rods(scene: Scene, rods) -> Rod:
+    """A batched `Rod` for batch["rod"], checked against the scene's rod (layout, finite, orthonormal)."""
+    _checks.instance("ensemble", "batch['rod']", rods, Rod, "batched jaxrod.Rod")
+    old = scene.rod
+    if rods.closed != old.closed or rods.X.shape[1:] != old.X.shape or rods.D.shape[1:] != old.D.shape:
+        raise ValueError(
+            f"ensemble: batch['rod'] must be the scene's rod layout with a leading batch axis: "
+            f"{'closed' if old.closed else 'open'}, X (B, *{old.X.shape}), D (B, *{old.D.shape}); got "
+            f"{'closed' if rods.closed else 'open'}, X {rods.X.shape}, D {rods.D.shape}."
+        )
+    if np.ndim(rods.ds) != 1:
+        raise ValueError(
+            f"ensemble: batch['rod'].ds needs the batch axis (shape (B,)); got {np.shape(rods.ds)}."
+        )
+    return rods
 
 
 def stack(scenes: Sequence[Scene]) -> Scene:
@@ -82,12 +103,20 @@ def _members(scene: Scene, batch):
             check_name(scene, name, where="ensemble")
         _batch_size(batch)
         names = tuple(batch)
-        values = tuple(batch[n] if isinstance(batch[n], Rod) else jnp.asarray(batch[n]) for n in names)
+        values = tuple(
+            _batch_rods(scene, batch[n])
+            if n == "rod"
+            else check_value(scene, n, batch[n], where="ensemble", batched=True)
+            for n in names
+        )
         return scene, names, values
     if isinstance(batch, Sequence) and batch and all(isinstance(s, Scene) for s in batch):
         stacked = stack(batch)
         return batch[0], None, eqx.filter(stacked, eqx.is_array)
-    raise ValueError("ensemble: batch must be a mapping of parameter name -> values, or a list of Scenes.")
+    raise TypeError(
+        "ensemble: batch must be a mapping of parameter name -> values with a leading batch axis, or a "
+        f"non-empty list of Scenes; got {type(batch).__name__} {_checks.show(batch)}."
+    )
 
 
 def _member(scene: Scene, names, values) -> Scene:
@@ -95,7 +124,7 @@ def _member(scene: Scene, names, values) -> Scene:
     if names is None:
         return eqx.combine(values, eqx.partition(scene, eqx.is_array)[1])
     for n, v in zip(names, values):
-        scene = set_parameter(scene, n, v)
+        scene = _set(scene, n, v)
     return scene
 
 
@@ -137,6 +166,10 @@ def ensemble(
     K = _default_checkpoint(first, checkpoint_every, "ensemble")
     B = int(jax.tree.leaves(values)[0].shape[0])
     devices = list(jax.devices() if devices is None else devices)
+    if not devices or not all(isinstance(d, jax.Device) for d in devices):
+        raise ValueError(
+            f"ensemble: devices must be a non-empty list of jax devices; got {_checks.show(devices)}."
+        )
     if batch_size is None:
         batch_size = 1 if devices[0].platform == "cpu" else B
     if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
@@ -149,10 +182,41 @@ def ensemble(
         mesh = Mesh(np.asarray(devices), ("batch",))
         values = jax.device_put(values, NamedSharding(mesh, PartitionSpec("batch")))
     dt_arr = jnp.asarray(dt, template.rod.X.dtype)
-    out = _run(template, names, values, dt_arr, steps, int(save_every), K, int(batch_size), mesh, bool(throw))
+    throw = _checks.boolean("ensemble", "throw", throw)
+    # Traced inputs (ensemble inside the caller's jit or grad): the check runs in the graph. Otherwise
+    # the host finds the member, the frame and the quantity after the run.
+    in_graph = throw and _checks.is_traced(values, template)
+    out = _run(template, names, values, dt_arr, steps, int(save_every), K, int(batch_size), mesh, in_graph)
     if pad:
         out = jax.tree.map(lambda x: x[:B], out)
+    if throw and not in_graph:
+        _raise_nonfinite_member(out, names, values, B)
     return out
+
+
+def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
+    """`NonFiniteError` naming the first member whose saved frames turn non-finite, its parameter values,
+    the step of the first non-finite frame and the quantity (`jaxrod.integrate.nonfinite_report`)."""
+    bad = np.asarray(jax.vmap(_nonfinite)(out.X, out.D))
+    if not bad.any():
+        return
+    from .integrate import NonFiniteError
+
+    i = int(np.flatnonzero(bad)[0])
+    member = out.member(i)
+    if names is None:
+        params = f"its scene is batch[{i}]"
+    else:
+        shown = {
+            n: ("a batched Rod" if n == "rod" else np.asarray(v[i]).tolist()) for n, v in zip(names, values)
+        }
+        params = "parameters " + ", ".join(f"{n} = {v}" for n, v in shown.items())
+    where = nonfinite_report(member)
+    raise NonFiniteError(
+        f"ensemble: member {i} of {B} ({params}) turned non-finite: {where}. {int(bad.sum())} member(s) "
+        "failed; reduce dt, or rerun the member with jaxrod.simulate to find the exact step.",
+        out,
+    )
 
 
 @eqx.filter_jit
@@ -162,7 +226,7 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
     static = eqx.partition(template, eqx.is_array)[1]
 
     def local(arrays):  # the members on one device
-        one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, False)
+        one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K)
         return jax.lax.map(one, arrays, batch_size=batch_size)
 
     if mesh is not None:

@@ -15,6 +15,8 @@ optimizer.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -22,8 +24,9 @@ import numpy as np
 import optax
 from jaxtyping import Array, Float
 
+from . import _checks
 from .integrate import solve
-from .parameters import check_name, get_parameter, is_positive, set_parameter
+from .parameters import _set, check_name, get_parameter, is_positive
 from .scene import Scene
 from .trajectory import Trajectory
 
@@ -46,14 +49,21 @@ class FitResult(eqx.Module):
 
 def _observed(observed, dt, where="fit"):
     """(t, X, D or None, dt, save_every, t1) from a Trajectory or a mapping with "t", "X" (and "D")."""
+    if not isinstance(observed, (Trajectory, Mapping)):
+        raise TypeError(
+            f"{where}: observed must be a jaxrod.Trajectory or a mapping with 't' and 'X'; got "
+            f"{type(observed).__name__}."
+        )
     get = (lambda k: getattr(observed, k, None)) if isinstance(observed, Trajectory) else observed.get
     t, X, D, step = (get(k) for k in ("t", "X", "D", "step"))
     if t is None or X is None:
         raise ValueError(
             f"{where}: observed needs the saved times 't' (T,) and centerline points 'X' (T, Mx, 3)."
         )
-    t, X = np.asarray(t, float), np.asarray(X)
-    if t.ndim != 1 or t.size < 2 or X.shape[0] != t.size:
+    t = _checks.float_array(where, "observed 't'", t, np.float64)
+    X = np.asarray(_checks.float_array(where, "observed 'X'", X))
+    t = np.asarray(t)
+    if t.ndim != 1 or t.size < 2 or X.ndim != 3 or X.shape[0] != t.size:
         raise ValueError(
             f"{where}: observed needs T ≥ 2 frames with X of shape (T, Mx, 3); got t {t.shape}, X {X.shape}."
         )
@@ -61,9 +71,17 @@ def _observed(observed, dt, where="fit"):
         raise ValueError(
             f"{where}: the observed frames must start at t = 0 (the scene's initial rod); got t[0] = {t[0]}."
         )
+    for name, v in (("t", t), ("X", X)) + ((("D", np.asarray(D)),) if D is not None else ()):
+        if not np.all(np.isfinite(np.asarray(v, np.float64))):
+            frame = int(np.flatnonzero(~np.isfinite(np.asarray(v, np.float64).reshape(len(v), -1)).all(1))[0])
+            raise ValueError(f"{where}: observed {name!r} must be finite; frame {frame} holds NaN or Inf.")
     gaps = np.diff(t)
+    if not gaps[0] > 0:
+        raise ValueError(f"{where}: the observed times must increase; got t[1] - t[0] = {gaps[0]}.")
     if not np.allclose(gaps, gaps[0], rtol=1e-9, atol=0):
         raise ValueError(f"{where}: the observed frames must be evenly spaced in time.")
+    if dt is not None:
+        dt = _checks.real(where, "dt", dt, positive=True)
     if dt is None:
         if step is None:
             raise ValueError(f"{where}: pass dt (the observed data carry no step numbers).")
@@ -99,7 +117,7 @@ class _Problem(eqx.Module):
 
     def scene(self, scene, theta):
         for n in self.params:
-            scene = set_parameter(scene, n, _from_theta(n, theta[n]))
+            scene = _set(scene, n, _from_theta(n, theta[n]))
         return scene
 
     def run(self, scene, theta):
@@ -180,8 +198,20 @@ def fit(
         check_name(scene, name, where="fit")
         if name == "rod":
             raise ValueError("fit: the initial rod is not a fitted parameter (the observed frame 0 is it).")
-    if isinstance(steps, bool) or int(steps) != steps or steps < 0:
-        raise ValueError(f"fit: steps must be a non-negative integer; got {steps!r}.")
+    _checks.instance("fit", "scene", scene, Scene, "jaxrod.Scene")
+    steps = _checks.integer("fit", "steps", steps, 0)
+    triads = _checks.boolean("fit", "triads", triads)
+    progress = _checks.boolean("fit", "progress", progress)
+    triad_weight = _checks.real("fit", "triad_weight", triad_weight, nonnegative=True)
+    if optimizer is not None and not (
+        callable(getattr(optimizer, "init", None)) and callable(getattr(optimizer, "update", None))
+    ):
+        raise TypeError(
+            f"fit: optimizer must be an optax.GradientTransformation (with init and update); got "
+            f"{type(optimizer).__name__} {_checks.show(optimizer)}."
+        )
+    if checkpoint_every is not None:
+        _checks.integer("fit", "checkpoint_every", checkpoint_every, 1)
     t, X, D, dt, save_every, t1 = _observed(observed, dt)
     if X.shape[1:] != scene.rod.X.shape:
         raise ValueError(

@@ -17,13 +17,13 @@ the FFT solvers; `spectral=True` replaces them by exact wavenumbers (an option, 
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
+
+from . import _checks
 
 
 class Grid(eqx.Module):
@@ -43,15 +43,13 @@ class Grid(eqx.Module):
     dtype: object = eqx.field(static=True, default=None)
 
     def __init__(self, n: int, length: float, spectral: bool = False, dtype=None):
-        if isinstance(n, bool) or int(n) != n or n < 4 or n % 2:
-            raise ValueError(f"Grid: n must be an even integer ≥ 4; got {n!r}.")
-        self.n = int(n)
-        L = float(length)
-        if not (L > 0 and math.isfinite(L)):
-            raise ValueError(f"Grid: length must be positive and finite; got {length!r}.")
-        self.length = L
-        self.dtype = jnp.dtype(dtype or jnp.result_type(float))
-        self.spectral = bool(spectral)
+        n = _checks.integer("Grid", "n", n, 4)
+        if n % 2:
+            raise ValueError(f"Grid: n must be an even integer ≥ 4; got {n}.")
+        self.n = n
+        self.length = _checks.real("Grid", "length", length, positive=True)
+        self.dtype = _checks.float_dtype("Grid", dtype)
+        self.spectral = _checks.boolean("Grid", "spectral", spectral)
 
     @property
     def h(self):
@@ -133,16 +131,19 @@ def _dc(f, axis, h):
 
 def gradient(grid: Grid, p: Float[Array, "n n n"]) -> Float[Array, "3 n n n"]:
     """∇_h p, central differences: `(3, n, n, n)`."""
+    _checks.grid_field("gradient", "p", p, grid, vector=False)
     return jnp.stack([_dc(p, a, grid.h) for a in range(-3, 0)])
 
 
 def divergence(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "n n n"]:
     """∇_h · u, central differences: `(n, n, n)`."""
+    _checks.grid_field("divergence", "u", u, grid)
     return sum(_dc(u[i], -3 + i, grid.h) for i in range(3))
 
 
 def curl(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
     """∇_h × u, central differences (the operator of eqs. 95 and 98): `(3, n, n, n)`."""
+    _checks.grid_field("curl", "u", u, grid)
     h = grid.h
     d = lambda f, a: _dc(f, -3 + a, h)
     return jnp.stack([d(u[2], 1) - d(u[1], 2), d(u[0], 2) - d(u[2], 0), d(u[1], 0) - d(u[0], 1)])
@@ -150,5 +151,6 @@ def curl(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
 
 def laplacian(grid: Grid, u):
     """Δ_h, the 7-point Laplacian, on scalar `(n, n, n)` or vector `(3, n, n, n)` fields."""
+    _checks.grid_field("laplacian", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
     h2 = grid.h**2
     return sum(jnp.roll(u, 1, a) + jnp.roll(u, -1, a) - 2 * u for a in range(-3, 0)) / h2

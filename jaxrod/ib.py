@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
+from . import _checks
 from .delta import Delta
 from .grid import Grid, curl
 
@@ -82,8 +83,15 @@ def _contract(vals, a, b, c):
     return jnp.einsum("...pijk,pi,pj,pk->...p", v, a, b, c)
 
 
+def _grid_delta(where: str, grid, delta):
+    _checks.instance(where, "grid", grid, Grid, "jaxrod.Grid")
+    _checks.instance(where, "delta", delta, Delta, "jaxrod.Delta")
+
+
 def support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Support:
     """Indices and weights of δ_c(x − X_p) h³ for every point (the c/h check happens here)."""
+    _grid_delta("support", grid, delta)
+    _checks.point_array("support", "points", points)
     s = 4 * delta.cells(grid)
     lin, w = _stencil(grid, delta, points, 1, s)  # sums to 1 per direction
     return Support(index=lin, weight=_outer(w[:, 0], w[:, 1], w[:, 2]), axes=w)
@@ -92,6 +100,7 @@ def support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Support:
 def interpolate(grid: Grid, delta: Delta, u, points, *, supp: Support | None = None):
     """U_p = Σ_x u(x) δ_c(x − X_p) h³ (eq. 93). `u`: `(3, n, n, n)` (or `(n, n, n)`); returns
     `(P, 3)` (or `(P,)`)."""
+    _checks.grid_field("interpolate", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
     supp = support(grid, delta, points) if supp is None else supp
     flat = u.reshape(u.shape[:-3] + (-1,))
     vals = flat[..., supp.index]  # (3, P, S)
@@ -104,6 +113,7 @@ def spread(grid: Grid, delta: Delta, points, values, *, supp: Support | None = N
     """f(x) = Σ_p v_p δ_c(x − X_p): point values `(P, 3)` onto a `(3, n, n, n)` field (the adjoint of
     `interpolate` under the h³-weighted sum)."""
     supp = support(grid, delta, points) if supp is None else supp
+    _checks.point_array("spread", "values", values, supp.index.shape[0])
     return scatter(grid, supp.index, spread_values(supp, values, grid.h))
 
 
@@ -156,6 +166,8 @@ class CoupleSupport(eqx.Module):
 
 def couple_support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> CoupleSupport:
     """Indices and gradient weights h³ ∇_h δ_c(x − X_p) for every point (see `CoupleSupport`)."""
+    _grid_delta("couple_support", grid, delta)
+    _checks.point_array("couple_support", "points", points)
     s = 4 * delta.cells(grid) + 2
     # one point before the delta's support: the weights are zero at both ends of the widened stencil
     lin, w = _stencil(grid, delta, points, 0, s)
@@ -169,6 +181,7 @@ def couple_support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Cou
 
 def couple_interpolate(grid: Grid, u, supp: CoupleSupport) -> Float[Array, "P 3"]:
     """Ω_p = ½ Σ_x u(x) × G_p(x): the angular velocity of eq. (95) without a curl on the grid."""
+    _checks.grid_field("couple_interpolate", "u", u, grid)
     vals = u.reshape(3, -1)[:, supp.index]  # (3, P, S)
     w, dw = supp.axes, supp.daxes
     # T[j][c, p] = Σ_x u_c(x) G_p,j(x), each G_j a tensor product of 1D factors
@@ -188,4 +201,5 @@ def couple_values(supp: CoupleSupport, couples: Float[Array, "P 3"], h) -> Float
 
 def couple_spread(grid: Grid, couples, supp: CoupleSupport):
     """½ ∇_h × Σ_p N_p δ_c(x − X_p) (eq. 98) as one scatter of `couple_values`: `(3, n, n, n)`."""
+    _checks.point_array("couple_spread", "couples", couples, supp.index.shape[0])
     return scatter(grid, supp.index, couple_values(supp, couples, grid.h))

@@ -14,6 +14,7 @@ structure: parameters are array leaves.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import equinox as eqx
@@ -21,18 +22,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import timestep
+from . import _checks, timestep
 from .adaptive import adaptive_interval
 from .chebyshev import rkc_step, spectral_radius
-from .rod import Rod
 from .scene import Dry, NavierStokes, Scene, Stokes
 from .step import QUANTITIES, State, elastic_energy, fluid_energy, initial_state, nonfinite_code, step
 from .trajectory import Trajectory, concatenate
 
 
 class NonFiniteError(FloatingPointError):
-    """Raised by `simulate` when the state turns non-finite; the frames before it are kept (in the
-    returned exception's `trajectory` and in the HDF5 file)."""
+    """Raised by `simulate`, `solve` and `ensemble` when the state turns non-finite. The message names
+    the step, the time and the first non-finite quantity (and for `ensemble` the member and its
+    parameters); the frames are kept in the exception's `trajectory` (for `simulate` those before the
+    failure, which are also in the HDF5 file)."""
 
     def __init__(self, message, trajectory=None):
         super().__init__(message)
@@ -44,13 +46,16 @@ def _frame(scene: Scene, state: State, k, dt, t0):
 
 
 @eqx.filter_jit
-def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_every: int, method: str, tol):
-    """`frames` frames of `save_every` steps from step `k0`; steps beyond `n_total` are skipped (the
-    last chunk). Returns (state, k, first bad step or −1, its quantity code, frames)."""
+def _chunk(scene: Scene, state: State, v, k0, k_stop, dt, t0, frames: int, save_every: int, method: str, tol):
+    """Up to `frames` frames of `save_every` steps from step `k0`; steps from `k_stop` on are skipped (a
+    traced bound: the host runs fewer frames per call without recompiling). `v` is the RKC power-iteration
+    vector, carried from call to call so that the result does not depend on where the calls split the
+    run (`None` for the other methods). Returns (state, v, k, first bad step or −1, its quantity code,
+    frames)."""
 
     def one(carry, _):
         state, v, k, bad, code = carry
-        active = k < n_total
+        active = k < k_stop
         if method == "adaptive":
             new = jax.lax.cond(active, lambda s: adaptive_interval(scene, s, dt, tol), lambda s: s, state)
         elif method == "rkc":
@@ -69,28 +74,39 @@ def _chunk(scene: Scene, state: State, k0, n_total, dt, t0, frames: int, save_ev
         state, k = carry[0], carry[2]
         return carry, _frame(scene, state, k, dt, t0)
 
-    # RKC: the power-iteration vector, warmed up on the chunk's first state (20 rate evaluations)
-    v = spectral_radius(scene, state, iters=20)[1] if method == "rkc" else None
     init = (state, v, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
-    (state, _, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
-    return state, k, bad, code, out
+    (state, v, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
+    return state, v, k, bad, code, out
+
+
+@eqx.filter_jit
+def _rkc_vector(scene: Scene, state: State):
+    """RKC's power-iteration vector, warmed up on the first state (20 rate evaluations)."""
+    return spectral_radius(scene, state, iters=20)[1]
+
+
+METHODS = ("midpoint", "adaptive", "rkc")
 
 
 def _check(scene, t1, dt, save_every, method, where="simulate"):
-    if not isinstance(scene, Scene):
-        raise ValueError(f"{where}: scene must be a jaxrod.Scene; got {type(scene).__name__}.")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"{where}: dt must be positive and finite; got dt = {dt!r}.")
-    if not (np.isfinite(t1) and t1 >= 0):
-        raise ValueError(f"{where}: t1 must be non-negative and finite; got t1 = {t1!r}.")
+    """The checks of every integrator's arguments; returns the number of steps t1/dt."""
+    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    if _checks.is_traced(t1, dt):
+        raise TypeError(
+            f"{where}: t1 and dt must be concrete numbers (they fix the number of steps); got traced values. "
+            "Differentiate with respect to the scene's parameters instead (jaxrod.solve, jaxrod.fit)."
+        )
+    dt = _checks.real(where, "dt", dt, positive=True)
+    t1 = _checks.real(where, "t1", t1, nonnegative=True)
     steps = t1 / dt
     n = round(steps)
     if abs(steps - n) > 1e-6 * max(1.0, steps):
-        raise ValueError(f"{where}: t1/dt must be an integer number of steps; got t1/dt = {steps!r}.")
-    if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
-        raise ValueError(f"{where}: save_every must be a positive integer (steps); got {save_every!r}.")
-    if method not in ("midpoint", "adaptive", "rkc"):
-        raise ValueError(f"{where}: method must be 'midpoint', 'adaptive' or 'rkc'; got {method!r}.")
+        raise ValueError(
+            f"{where}: t1/dt must be an integer number of steps; got t1 = {t1!r}, dt = {dt!r}, "
+            f"t1/dt = {steps!r}."
+        )
+    _checks.integer(where, "save_every (steps between saved frames)", save_every, 1)
+    _checks.choice(where, "method", method, METHODS)
     if method in ("adaptive", "rkc") and not isinstance(scene.fluid, (Stokes, Dry)):
         raise ValueError(
             f"{where}: method={method!r} is for Stokes and Dry scenes (NS has a fluid state); got "
@@ -106,6 +122,24 @@ def _frame_out(scene: Scene, state: State):
         "energy": elastic_energy(scene, state),
         "kinetic_energy": fluid_energy(scene, state),
     }
+
+
+def nonfinite_report(tr) -> str:
+    """Where the saved frames of `tr` (a `Trajectory` of host or device arrays) first turn non-finite:
+    the step and time of the first non-finite frame, the quantity, and the last finite frame before it."""
+    fields = (("X", "rod.X (centerline)"), ("D", "rod.D (triads)"), ("energy", "the elastic energy"))
+    T = len(tr.t)
+    bad = {k: ~np.all(np.isfinite(np.asarray(getattr(tr, k)).reshape(T, -1)), axis=1) for k, _ in fields}
+    any_bad = np.logical_or.reduce(list(bad.values()))
+    if not any_bad.any():
+        return "every saved frame is finite"
+    i = int(np.flatnonzero(any_bad)[0])
+    what = next(label for k, label in fields if bad[k][i])
+    step, t = int(np.asarray(tr.step)[i]), float(np.asarray(tr.t)[i])
+    before = (
+        f"; the frame at step {int(np.asarray(tr.step)[i - 1])} was finite" if i else " (the initial state)"
+    )
+    return f"first non-finite saved frame at step {step} (t = {t:.6g}), quantity {what}{before}"
 
 
 def _nonfinite(X, D):
@@ -155,7 +189,7 @@ def _frames(scene: Scene, state: State, dt, F: int, S: int, K: int):
     return state, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
 
 
-def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bool):
+def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int):
     state = initial_state(scene)
     F, r = divmod(steps, save_every)
     first = jax.tree.map(lambda x: x[None], _frame_out(scene, state))
@@ -168,13 +202,6 @@ def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, throw: bo
         k.append(jnp.asarray([steps], jnp.int32))
     fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
     k = jnp.concatenate(k)
-    if throw:
-        fr["X"] = eqx.error_if(
-            fr["X"],
-            _nonfinite(fr["X"], fr["D"]),
-            "solve: the state turned non-finite (rerun with jaxrod.simulate to find the step and quantity, "
-            "or reduce dt).",
-        )
     return Trajectory(
         t=k.astype(dt.dtype) * dt,
         X=fr["X"],
@@ -232,14 +259,36 @@ def solve(
     - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
     - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 4 for `Stokes`
       and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u).
-    - `throw`: raise (through `eqx.error_if`) when a saved frame is non-finite.
+    - `throw`: raise when a saved frame is non-finite: `NonFiniteError` naming the step, the time and the
+      quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
+      `jit`/`grad` (traced values) through `eqx.error_if`.
 
     **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
     """
     steps = _check(scene, t1, dt, save_every, "midpoint", "solve")
     K = _default_checkpoint(scene, checkpoint_every, "solve")
+    throw = _checks.boolean("solve", "throw", throw)
     dtype = scene.rod.X.dtype
-    return _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), K, bool(throw))
+    tr = _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), K)
+    if not throw:
+        return tr
+    if _checks.is_traced(tr.X):  # inside the caller's jit/grad/vmap: the check runs in the graph
+        msg = (
+            "solve: the state turned non-finite (rerun outside jit, or with jaxrod.simulate, to find the "
+            "step and quantity; or reduce dt)."
+        )
+        return eqx.tree_at(lambda t: t.X, tr, eqx.error_if(tr.X, _nonfinite(tr.X, tr.D), msg))
+    if bool(_nonfinite(tr.X, tr.D)):
+        raise NonFiniteError(
+            f"solve: the state turned non-finite: {nonfinite_report(tr)}. Reduce dt (jaxrod.stable_dt "
+            "estimates the explicit limit), or rerun with jaxrod.simulate to find the exact step.",
+            tr,
+        )
+    return tr
+
+
+FLUSH_SECONDS = 10.0
+"""Wall time between flushes of `simulate`'s frames to the file (and progress-bar updates), about."""
 
 
 def simulate(
@@ -257,6 +306,7 @@ def simulate(
     tol: float = 1e-8,
     attrs: dict | None = None,
     check_dt: str = "warn",
+    overwrite: bool = False,
 ) -> Trajectory:
     """Integrate `scene` from t = 0 to `t1` with step `dt`, saving every `save_every` steps.
 
@@ -264,12 +314,16 @@ def simulate(
 
     - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (the number of steps).
     - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1).
-    - `out`: HDF5 path; frames are appended and flushed chunk by chunk (`jaxrod.io`), with an XDMF
-      sidecar at the end.
-    - `resume`: path of a file written by an earlier (possibly killed) run of the same scene: continue
-      from its last complete frame, appending to it. t1 is the final time of the whole run.
+    - `out`: HDF5 path; frames are appended and flushed as they come (`jaxrod.io`), with an XDMF
+      sidecar at the end. Its folder must exist, and an existing file is an error unless `overwrite`.
+    - `resume`: path of a file written by an earlier (possibly killed) run of the same scene and run
+      settings: continue from its last complete frame, appending to it. `t1` is the final time of the
+      whole run (it may be later than the earlier run's, to extend it). The file is checked first (see
+      **Resume**).
     - `progress`: tqdm progress bar (steps).
-    - `frames_per_chunk`: frames per jitted `lax.scan` chunk (default: about 2000 steps per chunk).
+    - `frames_per_chunk`: frames per call of the jitted chunk. Default: as many as take about
+      `FLUSH_SECONDS` (10 s) of wall time, measured as the run goes (at most about 2000 steps), so a
+      killed run keeps its progress and the progress bar moves. The results do not depend on it.
     - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
     - `method`: `"midpoint"` (the fixed-step schemes of `jaxrod.step`), `"adaptive"` (Stokes and Dry:
       diffrax, Bogacki–Shampine 3(2) with a PID step-size controller on every interval dt, relative and
@@ -277,39 +331,70 @@ def simulate(
       Runge–Kutta–Chebyshev steps of any dt, as many stages per step as the stiffness needs; for stiff b
       it reaches a given time in far fewer rate evaluations than the explicit step at its limit; see
       `jaxrod.chebyshev`).
-    - `attrs`: extra HDF5 attributes (the CLI stores its command line here).
+    - `tol`: the adaptive method's tolerance (> 0).
+    - `attrs`: extra HDF5 attributes (the CLI stores its command line here): numbers, strings, booleans.
     - `check_dt`: `"warn"` (default), `"raise"` or `"off"`: compare `dt` of the explicit schemes with the
       estimated stability limit `jaxrod.stable_dt(scene)` and warn (`jaxrod.StabilityWarning`) or raise
       `ValueError` with a suggested Δt when it is above (see `jaxrod.timestep`; not for `"adaptive"`).
+    - `overwrite`: replace an existing `out` file (default `False`: `FileExistsError`).
+
+    **Resume.** The file must have been written by the same scene and run: the run's dt, save_every and
+    method; the node count, closedness and Δs; the moduli a, b and κ; the fluid model, its parameters,
+    the grid and the delta; the couples switch; the dtype; and the same initial rod. Each difference is
+    named, with both values, in one `jaxrod.ResumeError`; so is a `t1` before the file's last frame. A
+    damaged file (a frame not completely written) continues from the last complete frame before the
+    damage (`jaxrod.io.DamagedFileWarning`). Once the check passes, the final state is that of an
+    uninterrupted run.
 
     **Returns:** a `jaxrod.Trajectory` (with `out` or `resume`, every frame of the file).
 
-    **Raises:** `ValueError` for bad arguments; `NonFiniteError` naming the step, the time and the
-    first non-finite quantity when the state turns non-finite (the frames before it are written).
+    **Raises:** `TypeError`/`ValueError` for bad arguments, before any computing; `FileExistsError`,
+    `FileNotFoundError` for the output path; `jaxrod.ResumeError`, `jaxrod.io.FileFormatError` for a
+    file that cannot be resumed; `NonFiniteError` naming the step, the time and the first non-finite
+    quantity when the state turns non-finite (the frames before it are written). `simulate` runs on the
+    host (files, progress bar): under `jax.grad`/`jit`/`vmap` it raises `TypeError`; differentiate
+    `jaxrod.solve` instead.
     """
     from . import io
 
+    where = "simulate"
+    if _checks.is_traced(scene):
+        raise TypeError(
+            "simulate: the scene holds traced values (simulate was called inside jax.grad, jit or vmap). "
+            "simulate writes files and drives a progress bar on the host; for gradients and batches use "
+            "jaxrod.solve (pure and differentiable), jaxrod.fit or jaxrod.ensemble."
+        )
     steps = _check(scene, t1, dt, save_every, method)
-    timestep.check_dt(scene, float(dt), check_dt, "simulate", explicit=method == "midpoint")
-    save_every = int(save_every)
+    tol = _checks.real(where, "tol", tol, positive=True)
+    progress = _checks.boolean(where, "progress", progress)
+    save_fluid = _checks.boolean(where, "save_fluid", save_fluid)
+    if frames_per_chunk is not None:
+        frames_per_chunk = _checks.integer(where, "frames_per_chunk", frames_per_chunk, 1)
+    attrs = io.check_attrs(attrs)
+    timestep.check_dt(scene, float(dt), check_dt, where, explicit=method == "midpoint")
+    t1, dt, save_every = float(t1), float(dt), int(save_every)
+    run = _run_attrs(t1, dt, save_every, method)
+    if resume is not None and out is not None and Path(resume) != Path(out):
+        raise ValueError(
+            f"simulate: pass out= (a new file) or resume= (continue a file), not both; got out = {out!r}, "
+            f"resume = {resume!r}."
+        )
     dtype = scene.rod.X.dtype
     state = initial_state(scene)
     k_done, parts = 0, []
-    path = Path(resume if resume is not None else out) if (resume or out) else None
-    writer = None
+    path, writer = None, None
     if resume is not None:
-        T, X, D, k_done, _, u = io.read_restart(resume)
-        io.truncate(resume, T)
-        rod = Rod(jnp.asarray(X, dtype), jnp.asarray(D, dtype), scene.rod.ds, closed=scene.rod.closed)
+        path = io._path(resume, where)
+        T, X, D, k_done, _, u = io.check_resume(path, scene, run)
+        io.truncate(path, T)
+        # The saved frame as it is (no constructor checks: the triads of a long float32 run have drifted
+        # from orthonormality by round-off, as they have in the uninterrupted run).
+        rod = eqx.tree_at(lambda r: (r.X, r.D), scene.rod, (jnp.asarray(X, dtype), jnp.asarray(D, dtype)))
         state = State(rod, None if u is None else jnp.asarray(u, dtype))
-        writer = io.Writer(resume, scene, resume=True)
-    elif path is not None:
-        writer = io.Writer(
-            path,
-            scene,
-            {**_run_attrs(t1, dt, save_every, method), **(attrs or {})},
-            fluid_snapshots=save_fluid,
-        )
+        writer = io.Writer(path, scene, _extended(io.attributes(path), t1), resume=True)
+    elif out is not None:
+        path = io.check_output(out, overwrite)
+        writer = io.Writer(path, scene, {**run, **attrs}, fluid_snapshots=save_fluid)
     if resume is None:
         first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
         _emit(writer, parts, {k: np.asarray(v)[None] for k, v in first.items()})
@@ -317,8 +402,9 @@ def simulate(
 
     remaining = steps - k_done
     n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
-    if frames_per_chunk is None:
-        frames_per_chunk = max(1, min(n_frames, 2000 // save_every or 1))
+    # The chunk's static capacity (one compilation); each call runs `count` ≤ capacity frames.
+    capacity = frames_per_chunk or max(1, min(n_frames, 2000 // save_every or 1))
+    count = capacity if frames_per_chunk else 1
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -326,25 +412,30 @@ def simulate(
         bar = tqdm(total=steps, initial=k_done, unit="step", desc=f"jaxrod {scene.kind}")
     idt = jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
     k = jnp.asarray(k_done, idt)
-    args = (jnp.asarray(steps, idt), jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype))
+    dt_arr, t0 = jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
+    v = _rkc_vector(scene, state) if method == "rkc" and n_frames else None
     try:
         done = 0
         while done < n_frames:
-            state, k, bad, code, frames = _chunk(
-                scene, state, k, *args, frames_per_chunk, save_every, method, tol
+            nf = min(count, n_frames - done)
+            k_stop = jnp.asarray(min(steps, k_done + (done + nf) * save_every), idt)
+            start = time.perf_counter()
+            state, v, k, bad, code, frames = _chunk(
+                scene, state, v, k, k_stop, dt_arr, t0, capacity, save_every, method, tol
             )
             frames = jax.device_get(frames)
-            nf = min(frames_per_chunk, n_frames - done)
-            frames = {key: np.asarray(v)[:nf] for key, v in frames.items()}
+            frames = {key: np.asarray(val)[:nf] for key, val in frames.items()}
             bad = int(bad)
             if bad >= 0:
-                good = {key: v[frames["step"] < bad] for key, v in frames.items()}
+                good = {key: val[frames["step"] < bad] for key, val in frames.items()}
                 _emit(writer, parts, good)
-                where = f"; the frames before it are in {path}" if path else ""
+                if writer is not None:
+                    writer.close()
+                kept = f"; the frames before it are in {path}" if path else ""
                 tr = io.load(path) if path else concatenate(parts, scene.rod.ds, scene.rod.closed)
                 raise NonFiniteError(
                     f"simulate: the state turned non-finite at step {bad} (t = {bad * dt:.6g}): first "
-                    f"non-finite quantity {QUANTITIES[int(code)]}{where}. Try a smaller dt.",
+                    f"non-finite quantity {QUANTITIES[int(code)]}{kept}. Try a smaller dt.",
                     tr,
                 )
             _emit(writer, parts, frames)
@@ -352,6 +443,9 @@ def simulate(
             _checkpoint(writer, state, float(frames["t"][-1]), save_fluid)
             if bar is not None:
                 bar.update(int(frames["step"][-1]) - bar.n)
+            if not frames_per_chunk:  # about FLUSH_SECONDS per call, from the rate of this one
+                per_frame = (time.perf_counter() - start) / nf
+                count = max(1, min(capacity, int(FLUSH_SECONDS / max(per_frame, 1e-9))))
     finally:
         if bar is not None:
             bar.close()
@@ -361,6 +455,23 @@ def simulate(
         io.write_xdmf(path)
         return io.load(path)
     return concatenate(parts, scene.rod.ds, scene.rod.closed, u=state.u)
+
+
+def _extended(file_attrs: dict, t1: float) -> dict:
+    """The attributes a resumed run updates: `run.t1` (and the CLI's stored config) when it extends the
+    earlier run."""
+    if t1 <= float(file_attrs.get("run.t1", -np.inf)):
+        return {}
+    new = {"run.t1": t1}
+    if "config" in file_attrs:
+        import json
+
+        try:
+            cfg = json.loads(file_attrs["config"])
+            new["config"] = json.dumps({**cfg, "t1": t1})
+        except (TypeError, ValueError):
+            pass
+    return new
 
 
 def _emit(writer, parts, frames):

@@ -37,8 +37,129 @@ import h5py
 import jax
 import numpy as np
 
+from . import _checks
 from .scene import Dry, NavierStokes, Scene, Stokes
 from .trajectory import Trajectory
+
+
+class FileFormatError(ValueError):
+    """A file that `jaxrod` cannot read as its own output: not HDF5, not written by `jaxrod.simulate`,
+    or damaged so that not even one complete frame can be read. The message names the file."""
+
+
+class ResumeError(ValueError):
+    """`simulate(resume=...)` with a file that the run cannot continue exactly: the file was written by
+    another scene or run (the message names each differing attribute with both values), or `t1` lies
+    before the file's last frame."""
+
+
+class DamagedFileWarning(UserWarning):
+    """A file with frames that were not completely written (a killed process, a copy cut short): `load`
+    and `resume` use the complete frames before the first damaged one, and this warning names the file
+    and how many frames were dropped."""
+
+
+def _path(path, where: str) -> Path:
+    if not isinstance(path, (str, Path)) and not hasattr(path, "__fspath__"):
+        raise TypeError(f"{where}: a file path must be a str or os.PathLike; got {_checks.show(path)}.")
+    return Path(path)
+
+
+def _open(path, where: str, *, jaxrod_file: bool = True):
+    """`h5py.File(path, "r")` (SWMR) with one-line errors: `FileNotFoundError`, `IsADirectoryError`,
+    `FileFormatError` for a file that is not HDF5 or (with `jaxrod_file`) not written by `simulate`."""
+    path = _path(path, where)
+    if not path.exists():
+        raise FileNotFoundError(f"{where}: no such file: {path}")
+    if path.is_dir():
+        raise IsADirectoryError(f"{where}: {path} is a directory, not an HDF5 file.")
+    size, stored = path.stat().st_size, _stored_eof(path)
+    if stored is not None and size < stored:
+        raise FileFormatError(
+            f"{where}: {path} is damaged: it was cut short ({size} of its {stored} bytes are there), so no "
+            "frame of it can be trusted."
+        )
+    try:  # a normal read first: HDF5 then checks the file's integrity itself
+        f = h5py.File(path, "r", libver="latest")
+    except OSError as e:
+        if "signature" in str(e) or "truncated" in str(e):
+            raise FileFormatError(
+                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+            ) from None
+        try:  # a file still open for writing, or left so by a killed run: read it as SWMR does
+            f = h5py.File(path, "r", libver="latest", swmr=True)
+        except OSError as e:
+            raise FileFormatError(
+                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+            ) from None
+    if jaxrod_file and not ("rod/X" in f and "t" in f and "rod.ds" in f.attrs and "rod.closed" in f.attrs):
+        f.close()
+        raise FileFormatError(
+            f"{where}: {path} is an HDF5 file but not one written by jaxrod.simulate (it lacks /t, /rod/X or "
+            "the rod.ds and rod.closed attributes)."
+        )
+    return f
+
+
+def _stored_eof(path: Path) -> int | None:
+    """The end-of-file address that an HDF5 superblock of version 2 or 3 (what `libver="latest"`
+    writes) records, or `None` for other files. A file shorter than it was cut short: HDF5 itself
+    reports that on a normal open, but a reader in SWMR mode (needed for a file left open by a killed
+    run) would retry its metadata reads for minutes instead."""
+    with open(path, "rb") as fh:
+        head = fh.read(48)
+    if len(head) < 12 or head[:8] != b"\x89HDF\r\n\x1a\n" or head[8] not in (2, 3):
+        return None
+    so = head[9]  # size of offsets
+    start = 12 + 2 * so  # signature, version, sizes, flags; base address, extension address; then EOF
+    if so not in (4, 8) or len(head) < start + so:
+        return None
+    return int.from_bytes(head[start : start + so], "little")
+
+
+def _first_line(e) -> str:
+    return str(e).splitlines()[0] if str(e) else type(e).__name__
+
+
+def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
+    """The checks on an output path before any computing: its folder exists, it is not a folder, and an
+    existing file is only replaced with `overwrite=True` (`FileExistsError` otherwise)."""
+    path = _path(path, where)
+    overwrite = _checks.boolean(where, "overwrite", overwrite)
+    if path.is_dir():
+        raise IsADirectoryError(f"{where}: out = {path} is a directory; give a file name such as run.h5.")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"{where}: the folder of out = {path} does not exist: {path.parent}")
+    if path.exists() and not overwrite:
+        raise FileExistsError(
+            f"{where}: out = {path} exists; pass overwrite=True (CLI: --force) to replace it, or "
+            f"resume={str(path)!r} (CLI: jaxrod resume) to continue it."
+        )
+    return path
+
+
+def check_attrs(attrs, where: str = "simulate") -> dict:
+    """`attrs` as a dict of HDF5-storable attributes (str keys; numbers, strings, booleans or numeric
+    arrays as values)."""
+    if attrs is None:
+        return {}
+    _checks.instance(where, "attrs", attrs, dict, "dict of HDF5 attributes")
+    for k, v in attrs.items():
+        if not isinstance(k, str) or not k:
+            raise TypeError(f"{where}: attrs keys must be non-empty strings; got {_checks.show(k)}.")
+        ok = isinstance(v, (str, bytes, bool, int, float, np.bool_, np.number))
+        if not ok:
+            try:
+                a = np.asarray(v)
+                ok = a.dtype != object and (np.issubdtype(a.dtype, np.number) or a.dtype.kind in "bSU")
+            except Exception:
+                ok = False
+        if not ok:
+            raise TypeError(
+                f"{where}: attrs[{k!r}] must be a number, string, boolean or numeric array (an HDF5 "
+                f"attribute); got {type(v).__name__} {_checks.show(v)}."
+            )
+    return dict(attrs)
 
 
 def scene_attrs(scene: Scene) -> dict:
@@ -100,18 +221,27 @@ class Writer:
         rod = scene.rod
         dt = rod.X.dtype
         if resume:
+            # Attributes can only change before SWMR writing starts (`attrs`: e.g. a later run.t1).
             self.f = h5py.File(self.path, "r+", libver="latest")
+            for k, v in (attrs or {}).items():
+                self.f.attrs[k] = v
+            if "complete_frames" not in self.f:  # a file of an earlier version
+                self.f.create_dataset("complete_frames", data=np.array([_frame_count(self.f)], np.int64))
             self.f.swmr_mode = True
             return
         self.f = f = h5py.File(self.path, "w", libver="latest")
         Mx, M = rod.X.shape[0], rod.n_triads
+        # Unwritten or lost chunks read as the fill value: NaN (and step −1), never as zeros, so that a
+        # damaged file is detected (`complete_frames`).
         mk = lambda name, shape, dtype=dt: f.create_dataset(
             name,
             shape=(0,) + shape,
             maxshape=(None,) + shape,
             dtype=dtype,
             chunks=(max(1, 4096 // max(1, int(np.prod(shape)))),) + shape,
+            fillvalue=-1 if np.issubdtype(dtype, np.integer) else np.nan,
         )
+        f.create_dataset("complete_frames", data=np.zeros(1, np.int64))
         mk("t", ())
         mk("step", (), np.int64)
         mk("rod/X", (Mx, 3))
@@ -166,6 +296,9 @@ class Writer:
             ds.resize(T0 + T, axis=0)
             ds[T0:] = np.asarray(chunk[key])
         self.f.flush()
+        # The count of complete frames, written once the frames are on disk.
+        self.f["complete_frames"][0] = T0 + T
+        self.f.flush()
 
     def write_state(self, u, frames: int):
         """The NS restart state after `frames` frames, double-buffered (see the module docstring)."""
@@ -190,33 +323,161 @@ class Writer:
 
 
 def _frame_count(f) -> int:
-    return min(int(f[name].shape[0]) for name in FRAMES.values() if name in f)
+    """Frames recorded: the shortest frame dataset, and at most the `complete_frames` count."""
+    T = min(int(f[name].shape[0]) for name in FRAMES.values() if name in f)
+    if "complete_frames" in f:
+        T = min(T, int(f["complete_frames"][0]))
+    return T
+
+
+def complete_frames(f) -> tuple[int, int]:
+    """`(good, recorded)`: of the `recorded` frames (`_frame_count`), the number `good` before the first
+    damaged one. A frame is damaged when any of its values is non-finite (lost chunks read as NaN; a
+    finished frame is always finite, since `simulate` stops before writing a non-finite one), its step
+    is not larger than the previous one, or its time is not step·dt."""
+    T = _frame_count(f)
+    if T == 0:
+        return 0, 0
+    t, step = np.asarray(f["t"][:T], np.float64), np.asarray(f["step"][:T])
+    ok = np.isfinite(t) & (step >= 0)
+    ok[1:] &= np.diff(step) > 0
+    dt = f.attrs.get("run.dt")
+    if dt is not None:
+        eps = np.finfo(f["t"].dtype).eps
+        ok &= np.abs(t - step * float(dt)) <= 100 * eps * np.maximum(1.0, np.abs(t))
+    for name in ("rod/X", "rod/D", "energy", "fluid/kinetic_energy"):
+        if name in f:
+            ok &= np.isfinite(np.asarray(f[name][:T]).reshape(T, -1)).all(axis=1)
+    bad = np.flatnonzero(~ok)
+    return (int(bad[0]) if bad.size else T), T
+
+
+def _good_frames(f, path, where: str) -> int:
+    """`complete_frames` with the damage reported: `FileFormatError` when no frame is complete, else a
+    `DamagedFileWarning` when frames are dropped."""
+    good, recorded = complete_frames(f)
+    if good == 0:
+        raise FileFormatError(
+            f"{where}: {path} holds no complete frame"
+            + (f" ({recorded} recorded, the first one damaged)." if recorded else ".")
+        )
+    if good < recorded:
+        import warnings
+
+        warnings.warn(
+            f"{where}: {path} is damaged: frame {good} of {recorded} (step {int(f['step'][good])}) and later "
+            f"are incomplete; using the {good} complete frames before it.",
+            DamagedFileWarning,
+            stacklevel=3,
+        )
+    return good
 
 
 def _restart(f):
-    """`(frames, u)` of the newest complete NS restart state (`(0, None)` if there is none)."""
+    """`(frames, u)` of the newest complete, finite NS restart state (`(0, None)` if there is none)."""
     if "state/frames" not in f:
         return 0, None
     fr = f["state/frames"][...]
-    slot = int(np.argmax(fr))
-    return (int(fr[slot]), f["state/u"][slot]) if fr[slot] > 0 else (0, None)
+    for slot in np.argsort(fr)[::-1]:
+        if fr[slot] <= 0:
+            break
+        u = f["state/u"][int(slot)]
+        if np.all(np.isfinite(u)):
+            return int(fr[slot]), u
+    return 0, None
 
 
-def read_restart(path):
+def read_restart(path, where: str = "resume"):
     """`(frames, X, D, step, t, u)`: the last complete frame of a file for `simulate(resume=...)`. For NS
     the frame is the one of the newest complete restart state, and `u` its velocity."""
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
-        T = _frame_count(f)
+    with _open(path, where) as f:
+        T = _good_frames(f, path, where)
         u = None
         if "state/frames" in f:
             frames, u = _restart(f)
             if u is None:
-                raise ValueError(f"resume: {path} holds no complete restart state yet.")
+                raise FileFormatError(f"{where}: {path} holds no complete restart state of the fluid yet.")
             T = min(T, frames)
-        if T == 0:
-            raise ValueError(f"resume: {path} holds no complete frame.")
         i = T - 1
         return T, f["rod/X"][i], f["rod/D"][i], int(f["step"][i]), float(f["t"][i]), u
+
+
+def _differences(file_attrs: dict, want: dict) -> list[str]:
+    """`"name: file X, this run Y"` for each attribute of `want` that the file lacks or holds otherwise
+    (numbers to 1e-12 relative: the file stores the run's values in float64)."""
+    out = []
+    for k, v in want.items():
+        if k not in file_attrs:
+            out.append(f"{k}: not in the file, this run {_fmt(v)}")
+            continue
+        f = file_attrs[k]
+        if isinstance(v, str) or isinstance(f, (str, bytes)):
+            same = str(f.decode() if isinstance(f, bytes) else f) == str(v)
+        else:
+            a, b = np.asarray(f, np.float64), np.asarray(v, np.float64)
+            same = a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=0)
+        if not same:
+            out.append(f"{k}: file {_fmt(f)}, this run {_fmt(v)}")
+    return out
+
+
+def _fmt(v) -> str:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, np.ndarray):
+        return repr(v.tolist())
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (np.floating, float)):
+        return f"{float(v):.12g}"
+    return repr(v.decode() if isinstance(v, bytes) else v)
+
+
+# Attributes that describe the software, not the physics or the run: not compared by `resume`.
+_NOT_COMPARED = ("jaxrod.version", "jax.version")
+
+
+def check_resume(path, scene: Scene, run: dict, where: str = "resume"):
+    """Check that `simulate(scene, ..., resume=path)` can continue the file exactly, and return
+    `read_restart(path)`. `run` holds the run's `run.*` attributes (`run.t1`, `run.dt`,
+    `run.save_every`, `run.method`).
+
+    Compared: `run.dt`, `run.save_every`, `run.method`; every scene attribute of `scene_attrs` (the
+    node count, closedness and Δs, the moduli a, b and κ, the fluid model and its parameters, the grid,
+    the delta's width and kind, the couples switch, the dtype); and the initial rod (frame 0) with
+    `scene.rod`. `run.t1` must be no earlier than the file's last frame. **Raises:** `ResumeError`
+    naming each differing attribute with the file's and the run's values; `FileNotFoundError`,
+    `FileFormatError` for a missing, foreign or damaged file."""
+    with _open(path, where) as f:
+        file_attrs = dict(f.attrs)
+        want = {k: v for k, v in scene_attrs(scene).items() if k not in _NOT_COMPARED}
+        want.update({k: v for k, v in run.items() if k != "run.t1"})
+        diffs = _differences(file_attrs, want)
+        if not diffs and "rod/X" in f and f["rod/X"].shape[0]:
+            rod = scene.rod
+            for name, mine in (("rod/X", rod.X), ("rod/D", rod.D)):
+                a, b = np.asarray(f[name][0], np.float64), np.asarray(mine, np.float64)
+                if a.shape != b.shape or not np.allclose(
+                    a, b, rtol=0, atol=1e-12 * max(1.0, np.abs(b).max())
+                ):
+                    err = np.abs(a - b).max() if a.shape == b.shape else np.inf
+                    label = name.replace("/", ".")
+                    diffs.append(
+                        f"initial {label} (the file's frame 0 against scene.rod): max difference {err:.3g}"
+                    )
+    if diffs:
+        raise ResumeError(
+            f"{where}: {path} was written by another scene or run, so it cannot be continued exactly: "
+            + "; ".join(diffs)
+            + "."
+        )
+    restart = read_restart(path, where)
+    t_last, t1 = restart[4], float(run["run.t1"])
+    if t1 < t_last * (1 - 1e-12):
+        raise ResumeError(
+            f"{where}: t1 = {t1:g} is before the last frame of {path} (t = {t_last:g}); give t1 ≥ {t_last:g}."
+        )
+    return restart
 
 
 def truncate(path, frames: int):
@@ -236,6 +497,13 @@ def truncate(path, frames: int):
         def copy(name, obj):
             if not isinstance(obj, h5py.Dataset):
                 return
+            if name == "complete_frames":
+                dst.create_dataset(name, data=np.array([frames], np.int64))
+                return
+            if name == "state/frames":  # a restart state of a later frame than those kept is dropped
+                fr = obj[...]
+                dst.create_dataset(name, data=np.where(fr <= frames, fr, 0))
+                return
             data = obj[:frames] if name in FRAMES.values() else obj[...]
             resizable = obj.maxshape[0] is None
             dst.create_dataset(
@@ -243,6 +511,7 @@ def truncate(path, frames: int):
                 data=data,
                 maxshape=(None,) + obj.shape[1:] if resizable else None,
                 chunks=obj.chunks if resizable else None,
+                fillvalue=obj.fillvalue if resizable else None,
             )
 
         src.visititems(copy)
@@ -251,9 +520,14 @@ def truncate(path, frames: int):
 
 def load(path) -> Trajectory:
     """The `Trajectory` saved in an HDF5 file by `simulate` (every complete frame; also a file left by a
-    killed run). `u` is the newest restart velocity of an NS run, or `None`."""
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
-        T = _frame_count(f)
+    killed run). `u` is the newest restart velocity of an NS run, or `None`.
+
+    **Raises:** `FileNotFoundError`; `FileFormatError` for a file that is not HDF5, was not written by
+    `jaxrod.simulate`, or holds no complete frame. A damaged file (frames not completely written) gives
+    its complete frames before the first damaged one, with a `DamagedFileWarning`: never frames of
+    zeros."""
+    with _open(path, "load") as f:
+        T = _good_frames(f, path, "load")
         fields = {k: f[name][:T] if name in f else np.zeros(T) for k, name in FRAMES.items()}
         return Trajectory(
             **fields, ds=np.asarray(f.attrs["rod.ds"]), u=_restart(f)[1], closed=bool(f.attrs["rod.closed"])
@@ -262,13 +536,21 @@ def load(path) -> Trajectory:
 
 def velocity(path, i: int = -1) -> np.ndarray:
     """Fluid snapshot `i` of `/fluid/u` in jaxrod's `(3, n, n, n)` layout (u[c, i, j, k] at x_i, y_j, z_k)."""
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+    with _open(path, "velocity") as f:
+        if "fluid/u" not in f:
+            raise ValueError(
+                f"velocity: {path} holds no velocity snapshots (simulate(..., save_fluid=True))."
+            )
+        Tu = f["fluid/u"].shape[0]
+        i = _checks.integer("velocity", "i", i, -Tu, Tu - 1) if Tu else 0
+        if not Tu:
+            raise ValueError(f"velocity: {path} holds no velocity snapshot yet.")
         return np.swapaxes(f["fluid/u"][i], 1, 3)
 
 
 def attributes(path) -> dict:
     """The root attributes of a file (scene and run parameters, versions, command line)."""
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+    with _open(path, "attributes", jaxrod_file=False) as f:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()}
 
 
@@ -280,7 +562,7 @@ def datasets(path) -> dict:
         if isinstance(obj, h5py.Dataset):
             out[name] = (obj.shape, str(obj.dtype))
 
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+    with _open(path, "datasets", jaxrod_file=False) as f:
         f.visititems(visit)
     return out
 
@@ -297,8 +579,8 @@ def write_xdmf(path, xdmf_path=None) -> Path:
     path = Path(path)
     xdmf_path = Path(xdmf_path) if xdmf_path else path.with_suffix(".xdmf")
     h5 = path.name
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
-        T = _frame_count(f)
+    with _open(path, "write_xdmf") as f:
+        T = complete_frames(f)[0]
         _, Mx, _ = f["rod/X"].shape
         M = f["rod/D"].shape[1]
         closed = bool(f.attrs["rod.closed"])
@@ -375,7 +657,12 @@ def save_ensemble(path, trajectory: Trajectory, values: dict, attrs: dict | None
     `/t` (B, T), `/step` (B, T), `/rod/X` (B, T, Mx, 3), `/rod/D` (B, T, M, 3, 3), `/energy` (B, T), and
     `/batch/<name>` (B, ...) for each entry of `values` (the parameters that differ between members, or
     results per member such as growth rates). `attrs` become root attributes."""
-    path = Path(path)
+    path = _path(path, "save_ensemble")
+    _checks.instance("save_ensemble", "trajectory", trajectory, Trajectory, "jaxrod.Trajectory")
+    _checks.instance("save_ensemble", "values", values, dict, "dict of per-member arrays")
+    attrs = check_attrs(attrs, "save_ensemble")
+    if path.is_dir():
+        raise IsADirectoryError(f"save_ensemble: path = {path} is a directory; give a file name.")
     path.parent.mkdir(parents=True, exist_ok=True)
     with h5py.File(path, "w") as f:
         f["t"], f["step"] = np.asarray(trajectory.t), np.asarray(trajectory.step)
@@ -394,7 +681,9 @@ def save_ensemble(path, trajectory: Trajectory, values: dict, attrs: dict | None
 
 def load_ensemble(path) -> tuple[Trajectory, dict]:
     """`(trajectory, values)` of a file written by `save_ensemble`."""
-    with h5py.File(path, "r") as f:
+    with _open(path, "load_ensemble", jaxrod_file=False) as f:
+        if not all(k in f for k in ("t", "rod/X", "rod/D", "energy")) or "rod.ds" not in f.attrs:
+            raise FileFormatError(f"load_ensemble: {path} is not a file written by jaxrod.io.save_ensemble.")
         tr = Trajectory(
             t=f["t"][:],
             X=f["rod/X"][:],

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from . import analytic
+from . import _checks, analytic
 from .relax import relax
 from .rod import Moduli, Rod, ring
 from .tangent import gradient_and_hessian, has_spin_symmetry, symmetry_generators
@@ -89,6 +89,10 @@ def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stabilit
 
     **Returns:** a `Stability` with ascending `eigenvalues`, `modes` and `zero_modes`.
     """
+    _checks.instance("stability", "rod", rod, Rod, "jaxrod.Rod")
+    _checks.instance("stability", "moduli", moduli, Moduli, "jaxrod.Moduli")
+    if spin is not None:
+        spin = _checks.boolean("stability", "spin", spin)
     if spin is None:
         try:
             spin = has_spin_symmetry(moduli)
@@ -126,6 +130,8 @@ def fourier_mode(rod: Rod, dX: Float[Array, "M 3"], max_mode: int | None = None)
     amplitude |Σₖ δXₖ·e_z e^{−imθₖ}| of the out-of-plane displacement, θₖ the angle of the point
     `rod.X[k]` about the z axis (so the points need not be equally spaced). Modes m = 0 … `max_mode`
     (default M/2) are compared."""
+    _checks.instance("fourier_mode", "rod", rod, Rod, "jaxrod.Rod")
+    _checks.point_array("fourier_mode", "dX", dX, rod.X.shape[0])
     X = np.asarray(rod.X)
     theta = np.arctan2(X[:, 1], X[:, 0])
     z = np.asarray(dX)[:, 2]
@@ -160,7 +166,14 @@ def michell_scan(rod0: Rod, moduli: Moduli, kappa3: Float[Array, " B"], *, spin:
     """Lowest Hessian eigenvalue of the relaxed circular ring for each intrinsic twist in `kappa3`, in
     one jitted, vmapped call (compiled once per shape). `rod0` is the starting (flat, twisted) ring;
     `moduli.kappa[2]` is replaced by each entry of `kappa3`. Returns `(B,)`."""
-    return _scan(rod0, moduli, jnp.asarray(kappa3), bool(spin), float(tol))
+    _checks.instance("michell_scan", "rod0", rod0, Rod, "jaxrod.Rod")
+    _checks.instance("michell_scan", "moduli", moduli, Moduli, "jaxrod.Moduli")
+    kappa3 = _checks.float_array("michell_scan", "kappa3", kappa3, rod0.X.dtype)
+    if kappa3.ndim != 1:
+        raise ValueError(f"michell_scan: kappa3 must be 1-D (B,); got shape {kappa3.shape}.")
+    spin = _checks.boolean("michell_scan", "spin", spin)
+    tol = _checks.real("michell_scan", "tol", tol, positive=True)
+    return _scan(rod0, moduli, kappa3, spin, tol)
 
 
 def michell_threshold(
@@ -193,6 +206,20 @@ def michell_threshold(
 
     **Raises:** `RuntimeError` if no sign change is found after moving the window 8 times.
     """
+    where = "michell_threshold"
+    n = _checks.integer(where, "n (triads)", n, 3)
+    radius = _checks.real(where, "radius", radius, positive=True)
+    a, a3, b = (_checks.real(where, k, v, positive=True) for k, v in (("a", a), ("a3", a3), ("b", b)))
+    twist = _checks.integer(where, "twist", twist)
+    batch = _checks.integer(where, "batch", batch, 3)
+    rounds = _checks.integer(where, "rounds", rounds, 1)
+    width = _checks.real(where, "width", width, positive=True)
+    if width >= 1:
+        raise ValueError(
+            f"{where}: width (relative half-width of the first window) must be in (0, 1); got {width}."
+        )
+    if center is not None:
+        center = _checks.real(where, "center", center, positive=True)
     moduli = Moduli(a=(a, a, a3), b=b)
     rod0 = ring(n, radius, twist)
     spin = has_spin_symmetry(moduli)

@@ -15,6 +15,7 @@ from jaxtyping import Array, Float
 
 from .energy import (
     _require_single,
+    check_rod_moduli,
     link_curvatures,
     local_energy,
     local_inputs,
@@ -38,6 +39,7 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     them back to X and D. This is the chain rule of `jax.grad(energy)`, split so that the first part
     is elementwise on (nodes,) arrays.
     """
+    check_rod_moduli("energy_gradient", rod, moduli)
     _require_single(rod, "energy_gradient")
 
     def gather(X, D):
@@ -78,6 +80,7 @@ def rod_loads(rod: Rod, moduli: Moduli):
 
     **Returns:** `f` shaped like `rod.X` ((M, 3) closed, (M+1, 3) open) and `n` (M, 3).
     """
+    check_rod_moduli("rod_loads", rod, moduli)
     gX, gO = energy_gradient(rod, moduli)
     inv = 1.0 / rod.ds[..., None, None]
     return gX * inv, gO * inv
@@ -89,6 +92,7 @@ def link_frames(rod: Rod) -> Float[Array, "links 3 3"]:
     Eq. (79) says dKᵢ/dt = (Ω(s+Δs) − Ω(s))/Δs · D̃ⁱ, so D̃ⁱ = Δs ∂Kᵢ/∂θ where θ rotates the triad at
     s + Δs (δD = θ × D). This is computed with `jax.jacfwd` of `jaxrod.energy.link_curvatures`.
     """
+    check_rod_moduli("link_frames", rod)
     D0, D1 = rod.link_triads()
 
     def K_of_theta(theta, d0, d1):
@@ -111,6 +115,7 @@ def internal_loads(rod: Rod, moduli: Moduli):
     **Returns:** `F` (M, 3) and `N` (links, 3) in the lab frame: M links for a closed rod, M − 1 for an
     open rod (link k+½ joins triads k and k+1).
     """
+    check_rod_moduli("internal_loads", rod, moduli)
     _require_single(rod, "internal_loads")
     K, Gamma = strains(rod)
     gK, gG = jax.grad(strain_energy, argnums=(0, 1))(K, Gamma, moduli, rod.ds)

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
+from . import _checks
 from .rod import Rod
 from .scene import Scene
 
@@ -47,7 +49,9 @@ NAMES = (
 
 
 def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
-    """`ValueError` unless `name` names a parameter of this scene."""
+    """`ValueError` unless `name` names a parameter of this scene (`TypeError` unless it is a string)."""
+    if not isinstance(name, str):
+        raise TypeError(f"{where}: a parameter name must be a string; got {_checks.show(name)}.")
     if name not in NAMES:
         raise ValueError(f"{where}: unknown parameter {name!r}; accepted names: {', '.join(NAMES)}.")
     if name in _FLUID:
@@ -57,6 +61,57 @@ def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
                 f"{where}: parameter {name!r} belongs to {' or '.join(_FLUID[name])} scenes; this scene's "
                 f"fluid is {kind}."
             )
+
+
+def shape(scene: Scene, name: str) -> tuple:
+    """The shape of one (unbatched) value of parameter `name`: `(3,)` for a vector, `()` otherwise."""
+    return (3,) if name in _VECTORS else ()
+
+
+def accepted(name: str) -> str:
+    """What parameter `name` accepts, in words (for error messages)."""
+    what = "positive, finite" if is_positive(name) else "finite"
+    return f"a {what} {'vector (3 components, or one for all three)' if name in _VECTORS else 'scalar'}"
+
+
+def check_value(scene: Scene, name: str, value, *, where: str = "set_parameter", batched: bool = False):
+    """`value` as an array of the scene's dtype, checked for parameter `name`: its shape (`shape`, after a
+    leading batch axis when `batched`), finiteness and, for moduli and fluid coefficients, positivity.
+
+    Concrete values raise `ValueError` (`TypeError` for non-numbers) naming the parameter, the value and
+    what is accepted, and for a batch the first bad member; traced values are checked inside `jit` with
+    `eqx.error_if`."""
+    if name == "rod":
+        raise ValueError(f"{where}: 'rod' takes a jaxrod.Rod, not an array.")
+    dtype = scene.rod.X.dtype
+    v = _checks.float_array(where, name, value, dtype)
+    lead = v.shape[:1] if batched else ()
+    want = shape(scene, name)
+    ok = v.shape[len(lead) :] == want or (name in _VECTORS and v.shape[len(lead) :] in ((), (1,)))
+    if batched and v.ndim == 0:
+        raise ValueError(
+            f"{where}: batch[{name!r}] needs a leading batch axis; got the scalar {_checks.show(v)}."
+        )
+    if not ok:
+        per = "each member's value" if batched else "the value"
+        raise ValueError(
+            f"{where}: parameter {name!r} takes {accepted(name)}; {per} has shape "
+            f"{v.shape[len(lead) :]} (got {_checks.show(value)})."
+        )
+    positive = is_positive(name)
+    bad = ~jnp.isfinite(v) | ((v <= 0) if positive else False)
+    if _checks.is_traced(v):
+        return _checks.traced_check(v, jnp.any(bad), f"{where}: parameter {name!r} must be {accepted(name)}.")
+    bad = np.asarray(bad)
+    if np.any(bad):
+        if batched:
+            i = int(np.argwhere(bad)[0][0])
+            raise ValueError(
+                f"{where}: batch[{name!r}] member {i} is {_checks.show(np.asarray(v)[i])}; parameter "
+                f"{name!r} must be {accepted(name)}."
+            )
+        raise ValueError(f"{where}: parameter {name!r} must be {accepted(name)}; got {_checks.show(value)}.")
+    return v
 
 
 def is_positive(name: str) -> bool:
@@ -82,11 +137,31 @@ def get_parameter(scene: Scene, name: str):
 
 
 def set_parameter(scene: Scene, name: str, value) -> Scene:
-    """`scene` with parameter `name` replaced by `value` (same dtype as the scene's arrays)."""
+    """`scene` with parameter `name` replaced by `value` (converted to the scene's dtype).
+
+    The value goes through the checks of the constructors (`check_value`): a vector parameter takes 3
+    components or one for all three, a component a scalar; moduli a, b and the fluid coefficients must
+    be positive and finite, κ finite. Concrete values raise `ValueError` naming the parameter; traced
+    values (inside `jit`) are checked with `eqx.error_if`. `"rod"` takes a `jaxrod.Rod` of the scene's
+    rod's shape and kind."""
     check_name(scene, name, where="set_parameter")
     if name == "rod":
-        if not isinstance(value, Rod):
-            raise ValueError(f"set_parameter: 'rod' takes a jaxrod.Rod; got {type(value).__name__}.")
+        _checks.instance("set_parameter", "the value of 'rod'", value, Rod, "jaxrod.Rod")
+        old = scene.rod
+        if value.X.shape != old.X.shape or value.D.shape != old.D.shape or value.closed != old.closed:
+            kind = lambda r: "closed" if r.closed else "open"
+            raise ValueError(
+                f"set_parameter: the new rod must have the scene's layout ({kind(old)}, X {old.X.shape}, "
+                f"D {old.D.shape}); got {kind(value)}, X {value.X.shape}, D {value.D.shape}."
+            )
+        return _set(scene, name, value)
+    return _set(scene, name, check_value(scene, name, value))
+
+
+def _set(scene: Scene, name: str, value) -> Scene:
+    """`set_parameter` without the checks: for values already checked (`jaxrod.ensemble`'s batches) or
+    positive by construction (`jaxrod.fit`'s exp of log-parameters)."""
+    if name == "rod":
         return eqx.tree_at(lambda s: s.rod, scene, value)
     if name in _FLUID:
         old = getattr(scene.fluid, name)
@@ -95,7 +170,7 @@ def set_parameter(scene: Scene, name: str, value) -> Scene:
     old = getattr(scene.moduli, vec)
     value = jnp.asarray(value, old.dtype)
     if idx is None:
-        new = jnp.broadcast_to(value, old.shape) if value.ndim == 0 else value
+        new = jnp.broadcast_to(value, old.shape)
     elif isinstance(idx, tuple):
         new = old.at[..., 0].set(value).at[..., 1].set(value)
     else:

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from . import _checks
 from .energy import energy
 from .rod import Moduli, Rod
 from .tangent import gradient_and_hessian, perturb, spin_symmetry, split, symmetry_generators
@@ -77,10 +78,12 @@ def relax(
     **Raises:** `RuntimeError`/`EquinoxRuntimeError` "relax did not converge ..." when `throw` and the
     residual is still above `tol` after `max_steps` iterations.
     """
-    if not tol > 0:
-        raise ValueError(f"relax: tol must be positive; got {tol!r}.")
-    if int(max_steps) != max_steps or max_steps < 1:
-        raise ValueError(f"relax: max_steps must be a positive integer; got {max_steps!r}.")
+    _checks.instance("relax", "rod", rod, Rod, "jaxrod.Rod")
+    _checks.instance("relax", "moduli", moduli, Moduli, "jaxrod.Moduli")
+    tol = _checks.real("relax", "tol", tol, positive=True)
+    max_steps = _checks.integer("relax", "max_steps", max_steps, 1)
+    throw = _checks.boolean("relax", "throw", throw)
+    full_output = _checks.boolean("relax", "full_output", full_output)
     return _relax(rod, moduli, float(tol), int(max_steps), bool(throw), bool(full_output))
 
 

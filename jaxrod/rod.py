@@ -16,14 +16,13 @@ the positions X(s_k) of the triads (midpoints of their edges), where couples are
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _checks
 from .rotation import rotate_triads
 
 _ORTHO_TOL = 1e-8  # float64; lower precisions use 100 machine epsilons
@@ -67,11 +66,11 @@ class Rod(eqx.Module):
     closed: bool = eqx.field(static=True, default=True)
 
     def __init__(self, X, D, ds, closed: bool = True):
-        X = _float(X)
+        X = _checks.float_array("Rod", "X", X)
         self.X = X
-        self.D = _float(D, X.dtype)
-        self.ds = _float(ds, X.dtype)
-        self.closed = bool(closed)
+        self.D = _checks.float_array("Rod", "D", D, X.dtype)
+        self.ds = _checks.float_array("Rod", "ds", ds, X.dtype)
+        self.closed = _checks.boolean("Rod", "closed", closed)
 
     def __check_init__(self):
         X, D, ds = self.X, self.D, self.ds
@@ -93,8 +92,8 @@ class Rod(eqx.Module):
             return
         if np.any(~(np.asarray(ds) > 0)):
             raise ValueError(f"Rod: ds must be a positive spacing; got {np.asarray(ds)}.")
-        if not np.all(np.isfinite(np.asarray(X))):
-            raise ValueError("Rod: X contains non-finite values.")
+        _checks.finite_values("Rod", "X", X)
+        _checks.finite_values("Rod", "D", D)
         tol = _ortho_tol(D.dtype)
         Dn = np.asarray(D, dtype=np.float64).reshape(-1, 3, 3)
         gram = np.einsum("kij,klj->kil", Dn, Dn) - np.eye(3)
@@ -164,11 +163,12 @@ class Moduli(eqx.Module):
 
     def __init__(self, a, b, kappa=(0.0, 0.0, 0.0)):
         # Arrays passed in set the dtype; Python numbers and lists follow them.
-        typed = [v for v in (a, b, kappa) if hasattr(v, "dtype")]
+        args = (a, b, kappa)
+        a, b, kappa = (_checks.float_array("Moduli", n, v) for n, v in (("a", a), ("b", b), ("kappa", kappa)))
+        typed = [v for v, given in zip((a, b, kappa), args) if hasattr(given, "dtype")]
         dtype = jnp.result_type(*typed) if typed else jnp.result_type(float)
         if not jnp.issubdtype(dtype, jnp.floating):
             dtype = jnp.result_type(float)
-        a, b, kappa = (_float(v, dtype) for v in (a, b, kappa))
         out = []
         for name, v in (("a", a), ("b", b), ("kappa", kappa)):
             if v.ndim and v.shape[-1] not in (1, 3):
@@ -180,14 +180,9 @@ class Moduli(eqx.Module):
         for name, v in (("a", self.a), ("b", self.b), ("kappa", self.kappa)):
             if v.shape[-1:] != (3,):
                 raise ValueError(f"Moduli: {name} must have 3 components; got shape {v.shape}.")
-        for name, v in (("a", self.a), ("b", self.b)):
-            if _is_concrete(v) and not np.all(np.asarray(v) > 0):
-                raise ValueError(
-                    f"Moduli: every component of {name} must be positive (accepted range: (0, inf)); "
-                    f"got {name} = {np.asarray(v).tolist()}."
-                )
-        if _is_concrete(self.kappa) and not np.all(np.isfinite(np.asarray(self.kappa))):
-            raise ValueError(f"Moduli: kappa must be finite; got {np.asarray(self.kappa).tolist()}.")
+        _checks.finite_values("Moduli", "a", self.a, positive=True)
+        _checks.finite_values("Moduli", "b", self.b, positive=True)
+        _checks.finite_values("Moduli", "kappa", self.kappa)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -215,17 +210,21 @@ def _minimal_rotation(D, t_new):
     return rotate_triads(D, theta)
 
 
-def _check_int(name, value, minimum):
-    if isinstance(value, bool) or int(value) != value or value < minimum:
-        raise ValueError(f"{name} must be an integer ≥ {minimum}; got {value!r}.")
-    return int(value)
-
-
-def _check_pos(name, value):
-    v = float(value)
-    if not (v > 0 and math.isfinite(v)):
-        raise ValueError(f"{name} must be positive and finite; got {value!r}.")
-    return v
+def _perturbation_pairs(perturbation):
+    """`[(mode, amplitude), ...]` from one pair or a sequence of pairs."""
+    bad = TypeError(
+        f"ring: perturbation must be a (mode, amplitude) pair or a sequence of such pairs; got "
+        f"{_checks.show(perturbation)}."
+    )
+    try:
+        if len(perturbation) == 2 and np.ndim(perturbation[0]) == 0:
+            return [tuple(perturbation)]
+        pairs = [tuple(p) for p in perturbation]
+    except TypeError:
+        raise bad from None
+    if not pairs or any(len(p) != 2 for p in pairs):
+        raise bad
+    return pairs
 
 
 def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) -> Rod:
@@ -249,10 +248,16 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
 
     **Returns:** a closed `Rod`.
     """
-    n = _check_int("ring: n", n, 3)
-    R = _check_pos("ring: radius", radius)
-    twist = _check_int("ring: twist", twist, -(10**9))
-    dtype = dtype or jnp.result_type(float)
+    n = _checks.integer("ring", "n", n, 3)
+    R = _checks.real("ring", "radius", radius, positive=True)
+    twist = _checks.integer(
+        "ring",
+        "twist",
+        twist,
+        hint=" (Whole turns, so that the triads close; give a fractional excess as an intrinsic twist, "
+        "Moduli(kappa=(0, 0, κ₃)).)",
+    )
+    dtype = _checks.float_dtype("ring", dtype)
     k = np.arange(n)
     th_x = 2 * np.pi * (k + 0.5) / n
     th_d = 2 * np.pi * k / n
@@ -262,12 +267,12 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
     D = _frame_about(jnp.asarray(t, dtype), jnp.asarray(r, dtype), jnp.asarray(twist * th_d, dtype))
     X = jnp.asarray(X, dtype)
     if perturbation is not None:
-        pairs = [perturbation] if np.ndim(perturbation[0]) == 0 and len(perturbation) == 2 else perturbation
+        pairs = _perturbation_pairs(perturbation)
         z = np.zeros(n)
         dz = np.zeros(n)  # dz/dθ at the triads, for the tangent
         for mode, amp in pairs:
-            mode = _check_int("ring: perturbation mode", mode, 1)
-            amp = float(amp)
+            mode = _checks.integer("ring", "perturbation mode", mode, 1)
+            amp = _checks.real("ring", "perturbation amplitude", amp)
             z = z + amp * np.cos(mode * th_x)
             dz = dz - amp * mode * np.sin(mode * th_d)
         X = X.at[:, 2].set(jnp.asarray(z, dtype))
@@ -284,9 +289,10 @@ def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
     with D³ = e_z and D¹ = (cos ψ_k, sin ψ_k, 0), ψ_k = 2π·twist·(k + ½)/n
     (`twist` turns over the length, any real number for an open rod).
     """
-    n = _check_int("straight: n", n, 1)
-    Ln = _check_pos("straight: length", length)
-    dtype = dtype or jnp.result_type(float)
+    n = _checks.integer("straight", "n", n, 1)
+    Ln = _checks.real("straight", "length", length, positive=True)
+    twist = _checks.real("straight", "twist", twist)
+    dtype = _checks.float_dtype("straight", dtype)
     ds = Ln / n
     j = np.arange(n + 1)
     X = np.stack([np.zeros(n + 1), np.zeros(n + 1), j * ds], -1)
@@ -305,11 +311,11 @@ def helix(n: int, radius: float, pitch: float, length: float, *, dtype=None) -> 
     curvatures are K = (0, κ, τ) with κ = r/(r² + c²) and τ = c/(r² + c²)
     (`jaxrod.analytic.helix_curvatures`). A right-handed helix has pitch > 0.
     """
-    n = _check_int("helix: n", n, 1)
-    r = _check_pos("helix: radius", radius)
-    Ln = _check_pos("helix: length", length)
-    c = float(pitch) / (2 * np.pi)
-    dtype = dtype or jnp.result_type(float)
+    n = _checks.integer("helix", "n", n, 1)
+    r = _checks.real("helix", "radius", radius, positive=True)
+    Ln = _checks.real("helix", "length", length, positive=True)
+    c = _checks.real("helix", "pitch", pitch) / (2 * np.pi)
+    dtype = _checks.float_dtype("helix", dtype)
     ds = Ln / n
     w = np.sqrt(r * r + c * c)
     phi_x = np.arange(n + 1) * ds / w

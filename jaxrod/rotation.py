@@ -8,6 +8,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from . import _checks
+
 
 def hat(w: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
     """The cross-product matrix: `hat(w) @ v == cross(w, v)`."""
@@ -30,6 +32,10 @@ def expmap(theta: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
     so `jax.hessian` through it at θ = 0 is exact: this is what makes the Hessian in (δX, δΩ)
     coordinates of `jaxrod.stability` well defined.
     """
+    if getattr(theta, "shape", (0,))[-1:] != (3,):
+        raise ValueError(
+            f"expmap: theta must have shape (..., 3); got {_checks.show(getattr(theta, 'shape', theta))}."
+        )
     t2 = jnp.sum(theta * theta, axis=-1)
     small = t2 < 1e-8
     t2s = jnp.where(small, 1.0, t2)  # the double-where keeps gradients finite
@@ -43,4 +49,9 @@ def expmap(theta: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
 
 def rotate_triads(D: Float[Array, "M 3 3"], theta: Float[Array, "M 3"]) -> Float[Array, "M 3 3"]:
     """Rotate each triad `D[k]` by the finite rotation `exp(hat(θ_k))` (eq. 37: δDⁱ = δΩ × Dⁱ)."""
+    ds, ts = tuple(getattr(D, "shape", ())), tuple(getattr(theta, "shape", ()))
+    if len(ds) != 3 or ds[1:] != (3, 3) or ts != ds[:1] + (3,):
+        raise ValueError(
+            f"rotate_triads: needs D of shape (M, 3, 3) and theta of shape (M, 3); got {ds} and {ts}."
+        )
     return jnp.einsum("kij,kaj->kai", expmap(theta), D)

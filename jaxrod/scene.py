@@ -22,13 +22,15 @@ triads). The energy law keeps its sign: τ·Ω = −|τ|²/(8πμ a_r³) ≤ 0.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _checks
 from .delta import Delta
 from .grid import Grid
-from .rod import Moduli, Rod, _float, _is_concrete
+from .rod import Moduli, Rod, _is_concrete
 
 # a_r / c of the Peskin 4-point kernel for c/h = 1, 2, 3 (README, measured by
 # `jaxrod.hydrodynamic.rotational_radius`; sub-grid spread < 0.6%). Beyond c/h = 3 the 3h value is used.
@@ -52,9 +54,13 @@ class Stokes(AbstractFluid):
     delta: Delta
 
     def __init__(self, grid: Grid, mu, delta: Delta | None = None):
-        self.grid = grid
-        self.mu = _float(mu, grid.dtype)
-        self.delta = Delta(grid.h) if delta is None else delta
+        self.grid = _checks.instance("Stokes", "grid", grid, Grid, "jaxrod.Grid")
+        self.mu = _checks.float_array("Stokes", "mu", mu, grid.dtype)
+        self.delta = (
+            Delta(grid.h)
+            if delta is None
+            else _checks.instance("Stokes", "delta", delta, Delta, "jaxrod.Delta")
+        )
 
     def __check_init__(self):
         _check_grid_fluid(self)
@@ -74,18 +80,18 @@ class NavierStokes(AbstractFluid):
     advect: bool = eqx.field(static=True, default=True)
 
     def __init__(self, grid: Grid, rho, mu, delta: Delta | None = None, *, advect: bool = True):
-        self.grid = grid
-        self.rho = _float(rho, grid.dtype)
-        self.mu = _float(mu, grid.dtype)
-        self.delta = Delta(grid.h) if delta is None else delta
-        self.advect = bool(advect)
+        where = "NavierStokes"
+        self.grid = _checks.instance(where, "grid", grid, Grid, "jaxrod.Grid")
+        self.rho = _checks.float_array(where, "rho", rho, grid.dtype)
+        self.mu = _checks.float_array(where, "mu", mu, grid.dtype)
+        self.delta = (
+            Delta(grid.h) if delta is None else _checks.instance(where, "delta", delta, Delta, "jaxrod.Delta")
+        )
+        self.advect = _checks.boolean(where, "advect", advect)
 
     def __check_init__(self):
         _check_grid_fluid(self)
-        if _is_concrete(self.rho) and not np.all(np.asarray(self.rho) > 0):
-            raise ValueError(
-                f"NavierStokes: rho must be positive (range (0, inf)); got {np.asarray(self.rho)}."
-            )
+        _checks.finite_values("NavierStokes", "rho", self.rho, positive=True)
 
 
 class Dry(AbstractFluid):
@@ -98,20 +104,16 @@ class Dry(AbstractFluid):
     rotational_drag: Float[Array, ""]
 
     def __init__(self, drag=1.0, rotational_drag=1.0):
-        self.drag = _float(drag)
-        self.rotational_drag = _float(rotational_drag, self.drag.dtype)
+        self.drag = _checks.float_array("Dry", "drag", drag)
+        self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
 
     def __check_init__(self):
         for name in ("drag", "rotational_drag"):
-            v = getattr(self, name)
-            if _is_concrete(v) and not np.all(np.asarray(v) > 0):
-                raise ValueError(f"Dry: {name} must be positive (range (0, inf)); got {np.asarray(v)}.")
+            _checks.finite_values("Dry", name, getattr(self, name), positive=True)
 
 
 def _check_grid_fluid(fluid):
-    name = type(fluid).__name__
-    if _is_concrete(fluid.mu) and not np.all(np.asarray(fluid.mu) > 0):
-        raise ValueError(f"{name}: mu must be positive (range (0, inf)); got {np.asarray(fluid.mu)}.")
+    _checks.finite_values(type(fluid).__name__, "mu", fluid.mu, positive=True)
     fluid.delta.cells(fluid.grid)  # ValueError unless c/h is a positive integer
 
 
@@ -136,8 +138,12 @@ class Scene(eqx.Module):
     - `u`: the initial velocity `(3, n, n, n)` for `NavierStokes` (default: fluid at rest); must be
       discretely divergence-free (e.g. the output of `jaxrod.stokes_solve`).
 
-    **Raises:** `ValueError` naming the parameter for a rod outside the box [0, L)³, NaN or Inf in the
-    rod or in `u`, a `u` of the wrong shape, or a fluid model that is not one of the three.
+    **dtype.** A scene has one floating dtype, the rod's: the moduli and the fluid's coefficients are
+    converted to it. A grid of another dtype (`Grid(..., dtype=...)`) raises `TypeError` naming both.
+
+    **Raises:** `TypeError` for a rod, moduli or fluid of the wrong type, or a grid of another dtype than
+    the rod; `ValueError` naming the parameter for a rod outside the box [0, L)³, NaN or Inf in the
+    rod or in `u`, or a `u` of the wrong shape.
     """
 
     rod: Rod
@@ -147,13 +153,29 @@ class Scene(eqx.Module):
     couples: bool = eqx.field(static=True, default=True)
 
     def __init__(self, rod: Rod, moduli: Moduli, fluid: AbstractFluid, *, couples: bool = True, u=None):
-        if not isinstance(fluid, AbstractFluid):
-            raise ValueError(f"Scene: fluid must be Stokes, NavierStokes or Dry; got {type(fluid).__name__}.")
-        self.rod, self.moduli, self.fluid = rod, moduli, fluid
-        self.couples = bool(couples)
+        _checks.instance("Scene", "rod", rod, Rod, "jaxrod.Rod")
+        _checks.instance("Scene", "moduli", moduli, Moduli, "jaxrod.Moduli")
+        _checks.instance(
+            "Scene", "fluid", fluid, AbstractFluid, "fluid model (jaxrod.Stokes, NavierStokes or Dry)"
+        )
+        dtype = rod.X.dtype
+        grid = getattr(fluid, "grid", None)
+        if grid is not None and jnp.dtype(grid.dtype) != dtype:
+            raise TypeError(
+                f"Scene: the rod is {dtype} but the fluid's grid is {jnp.dtype(grid.dtype)}; a scene has one "
+                f"dtype. Build the grid with Grid(n, length, dtype=jnp.{dtype}) (or the rod in "
+                f"{jnp.dtype(grid.dtype)})."
+            )
+        # One dtype, the rod's: the moduli and the fluid's coefficients follow it (a float32 rod with
+        # moduli from Python floats under jax_enable_x64 is a float32 scene).
+        cast = lambda x: x.astype(dtype) if eqx.is_array(x) and jnp.issubdtype(x.dtype, jnp.floating) else x
+        self.rod, self.moduli, self.fluid = rod, jax.tree.map(cast, moduli), jax.tree.map(cast, fluid)
+        self.couples = _checks.boolean("Scene", "couples", couples)
         if isinstance(fluid, NavierStokes):
             n = fluid.grid.n
-            self.u = jnp.zeros((3, n, n, n), fluid.grid.dtype) if u is None else jnp.asarray(u)
+            self.u = (
+                jnp.zeros((3, n, n, n), dtype) if u is None else _checks.float_array("Scene", "u", u, dtype)
+            )
         else:
             if u is not None:
                 raise ValueError(
@@ -165,10 +187,8 @@ class Scene(eqx.Module):
         rod = self.rod
         if not _is_concrete(rod.X, rod.D):
             return
-        if not np.all(np.isfinite(np.asarray(rod.D))):
-            raise ValueError("Scene: rod.D contains NaN or Inf.")
-        if not np.all(np.isfinite(np.asarray(rod.X))):
-            raise ValueError("Scene: rod.X contains NaN or Inf.")
+        _checks.finite_values("Scene", "rod.X", rod.X)
+        _checks.finite_values("Scene", "rod.D", rod.D)
         fluid = self.fluid
         if isinstance(fluid, (Stokes, NavierStokes)):
             L = fluid.grid.length
@@ -182,8 +202,7 @@ class Scene(eqx.Module):
             n = fluid.grid.n
             if self.u.shape != (3, n, n, n):
                 raise ValueError(f"Scene: u must have shape (3, {n}, {n}, {n}); got {self.u.shape}.")
-            if _is_concrete(self.u) and not np.all(np.isfinite(np.asarray(self.u))):
-                raise ValueError("Scene: u contains NaN or Inf.")
+            _checks.finite_values("Scene", "u", self.u)
 
     @property
     def kind(self) -> str:

@@ -30,6 +30,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from . import _checks
 from .energy import energy
 from .fluid.navier_stokes import kinetic_energy, navier_stokes_step
 from .fluid.stokes import stokes_solve
@@ -92,8 +93,21 @@ def _rates_from(scene: Scene, rod: Rod, u, sX, sQ, tau):
     return U, W
 
 
+def _check_scene_state(where: str, scene, state):
+    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    _checks.instance(where, "state", state, State, "jaxrod.State")
+    r, r0 = state.rod, scene.rod
+    if r.X.shape != r0.X.shape or r.D.shape != r0.D.shape or r.closed != r0.closed:
+        raise ValueError(
+            f"{where}: state.rod must have the layout of scene.rod (X {r0.X.shape}, D {r0.D.shape}); got X "
+            f"{r.X.shape}, D {r.D.shape}."
+        )
+
+
 def rates(scene: Scene, rod: Rod):
     """(U, Ω) of the rod for the quasi-static models (`Stokes`, `Dry`): `(Mx, 3)`, `(M, 3)`."""
+    _checks.instance("rates", "scene", scene, Scene, "jaxrod.Scene")
+    _checks.instance("rates", "rod", rod, Rod, "jaxrod.Rod")
     fl = scene.fluid
     if isinstance(fl, Dry):
         gX, tau = energy_gradient(rod, scene.moduli)
@@ -108,6 +122,7 @@ def rates(scene: Scene, rod: Rod):
 def step(scene: Scene, state: State, dt) -> State:
     """One step Δt of the scheme of the module docstring: `State` → `State`. Pure and jittable; the
     scene supplies the parameters (its `rod` and `u` are not used)."""
+    _check_scene_state("step", scene, state)
     rod = state.rod
     if isinstance(scene.fluid, NavierStokes):
         fl = scene.fluid

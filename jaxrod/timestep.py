@@ -50,8 +50,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _checks
 from .rod import _is_concrete
-from .scene import Dry, NavierStokes, Stokes
+from .scene import Dry, NavierStokes, Scene, Stokes
 from .step import State, step
 
 # Fitted to scripts/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400,
@@ -88,6 +89,7 @@ def stable_dt(scene) -> float:
     Uses the largest of the moduli aᵢ and bᵢ and, for batched parameters, the most restrictive member.
     **Raises:** `ValueError` when the parameters are traced (inside `jit`/`grad`): call it outside.
     """
+    _checks.instance("stable_dt", "scene", scene, Scene, "jaxrod.Scene")
     if not _is_concrete(*_leaves(scene)):
         raise ValueError("stable_dt: needs concrete parameters; call it outside jit/grad/vmap.")
     fl = scene.fluid
@@ -131,8 +133,7 @@ def check_dt(scene, dt, check: str = "warn", where: str = "simulate", *, explici
     with the suggested Δt, by `check` ∈ {"warn", "raise", "off"}. `explicit=False` (an adaptive method)
     only validates `check`. Returns the estimate (None when skipped: `check="off"`, not explicit, or
     traced parameters)."""
-    if check not in CHECKS:
-        raise ValueError(f"{where}: check_dt must be one of {CHECKS}; got {check!r}.")
+    _checks.choice(where, "check_dt", check, CHECKS)
     if check == "off" or not explicit or not _is_concrete(*_leaves(scene)):
         return None
     est = stable_dt(scene)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
+from . import _checks
 from .rod import Rod
 
 __all__ = [
@@ -121,6 +122,8 @@ def linking_number(X: Float[Array, "P 3"], Y: Float[Array, "Q 3"]) -> Float[Arra
 
     **Returns:** the linking number, a scalar of the inputs' dtype (an integer-valued float).
     """
+    _checks.point_array("linking_number", "X", X)
+    _checks.point_array("linking_number", "Y", Y)
     eX = jnp.roll(X, -1, axis=-2) - X
     eY = jnp.roll(Y, -1, axis=-2) - Y
     valid = jnp.ones((X.shape[-2], Y.shape[-2]), dtype=bool)
@@ -147,6 +150,7 @@ def writhe(X: Float[Array, "M 3"]) -> Float[Array, ""]:
 
     **Returns:** the writhe, a scalar of the input's dtype.
     """
+    _checks.point_array("writhe", "X", X)
     M = X.shape[-2]
     e = jnp.roll(X, -1, axis=-2) - X
     i = jnp.arange(M)
@@ -202,6 +206,7 @@ def twist(rod: Rod) -> Float[Array, ""]:
 
     **Returns:** Tw in turns, a scalar of the rod's dtype.
     """
+    _checks.instance("twist", "rod", rod, Rod, "jaxrod.Rod")
     P = rod.triad_points()
     U = rod.D[..., 0, :]
     if rod.closed:
@@ -302,6 +307,7 @@ def mode_amplitudes(X: Float[Array, "M 3"], modes: Int[Array, " K"]) -> Float[Ar
 
     **Returns:** `(K,)` amplitudes Aₘ (length units), in the dtype of `X`.
     """
+    _checks.point_array("mode_amplitudes", "X", X)
     M = X.shape[-2]
     Y = X - jnp.mean(X, axis=-2)
     C = Y.T @ Y

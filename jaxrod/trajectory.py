@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import operator
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -9,6 +11,17 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .rod import Rod
+
+
+def _index(where: str, name: str, i, size: int) -> int:
+    """`i` as an index into `size` items (negative from the end), or `TypeError`/`IndexError`."""
+    try:
+        k = operator.index(i)
+    except TypeError:
+        raise TypeError(f"{where}: {name} must be an integer; got {i!r}.") from None
+    if isinstance(i, bool) or not -size <= k < size:
+        raise IndexError(f"{where}: {name} must be in [{-size}, {size - 1}]; got {k}.")
+    return k
 
 
 class Trajectory(eqx.Module):
@@ -35,10 +48,18 @@ class Trajectory(eqx.Module):
 
     def rod(self, i: int = -1) -> Rod:
         """The `jaxrod.Rod` of frame `i` (default: the last)."""
+        T = len(self)
+        if np.ndim(self.t) != 1:
+            raise ValueError("Trajectory.rod: an ensemble trajectory; take a member first (tr.member(i)).")
+        i = _index("Trajectory.rod", "frame index i", i, T)
         return Rod(jnp.asarray(self.X[i]), jnp.asarray(self.D[i]), self.ds, closed=self.closed)
 
     def member(self, i: int) -> Trajectory:
         """Member `i` of an ensemble trajectory (`jaxrod.ensemble`: every array has a leading batch axis)."""
+        if np.ndim(self.t) != 2:
+            raise ValueError("Trajectory.member: not an ensemble trajectory (t has no batch axis).")
+        B = int(np.shape(self.t)[0])
+        i = _index("Trajectory.member", "member index i", i, B)
         return jax.tree.map(lambda x: x[i], self)
 
     @property

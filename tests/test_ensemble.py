@@ -88,8 +88,13 @@ def test_ensemble_of_scene_list_hdf5_and_bad_input(tmp_path):
     with pytest.raises(ValueError, match="leading batch axis"):
         jaxrod.ensemble(sc, {"a3": 0.2}, T1, DT)
     # A member beyond the explicit step's stability limit (drag 0.05: Δt·b/(ζΔs²) ≈ 10) stops the run.
-    with pytest.raises(Exception, match="member's state turned non-finite"):
+    # The error names the member, its parameter value, the step of the first non-finite frame and the
+    # quantity; the stable member's frames are kept, finite.
+    with pytest.raises(
+        jaxrod.NonFiniteError, match=r"member 1 of 2 \(parameters drag = 0.05\).*step 50"
+    ) as info:
         jaxrod.ensemble(sc, {"drag": jnp.array([1.0, 0.05])}, 0.2, DT, save_every=50)
+    assert np.all(np.isfinite(info.value.trajectory.member(0).X))
     stokes = scene(FLUIDS["stokes"]())
     with pytest.raises(ValueError, match="differ in structure"):
         jaxrod.ensemble(sc, [sc, stokes], T1, DT)
@@ -118,6 +123,7 @@ SHARDED = textwrap.dedent(
 )
 
 
+@pytest.mark.slow  # a subprocess with two host devices (~45 s on 2 cores)
 def test_sharded_over_two_host_devices_equals_unsharded(tmp_path):
     """Under XLA_FLAGS=--xla_force_host_platform_device_count=2 (a fresh process: the flag must be set
     before JAX starts) the batch is laid over a 2-device mesh, and the result equals the one-device run

@@ -16,8 +16,8 @@ DT, STEPS = 0.004, 8
 
 
 def scene(model):
-    extra = {"drag": 1.0, "rotational_drag": 0.5} if model == "dry" else {}
-    cfg = presets.config("michell", model=model, n=16, nodes=24, twist=3, amplitude=0.1, kappa3=0.2, **extra)
+    extra = {"drag": 1.0, "rotational_drag": 0.5} if model == "dry" else {"n": 16}
+    cfg = presets.config("michell", model=model, nodes=24, twist=3, amplitude=0.1, kappa3=0.2, **extra)
     return presets.build(cfg)
 
 

@@ -94,5 +94,5 @@ def test_standalone_solver_matches_steps_and_vmaps_over_viscosity():
     for i, m in enumerate(mus):
         single = jaxrod.navier_stokes_solve(grid, u0, 1.0, m, 0.05, 5)[0]
         np.testing.assert_allclose(batched[i], single, atol=1e-13)
-    with pytest.raises(ValueError, match="steps must be a positive integer"):
+    with pytest.raises(ValueError, match="steps must be an integer ≥ 1; got 0"):
         jaxrod.navier_stokes_solve(grid, u0, 1.0, 0.05, 0.05, 0)

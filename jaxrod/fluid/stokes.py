@@ -5,6 +5,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from .. import _checks
 from ..grid import Grid, project_hat
 
 
@@ -28,6 +29,8 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     **Arguments:** `grid`, `f` the force density `(3, n, n, n)`, `mu` the viscosity (an array or float;
     differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
     """
+    _checks.grid_field("stokes_solve", "f", f, grid)
+    _checks.positive_scalar("stokes_solve", "mu", mu)
     n = grid.n
     _, _, inv_lap = grid.projection_factors()  # constants: n, L static
     fh = jnp.fft.rfftn(f, axes=(1, 2, 3))

@@ -1,0 +1,233 @@
+# ruff: noqa: E501  (one bad input per row: the table reads best unwrapped)
+"""Every public entry point refuses bad input with a clear error (issue 16's table).
+
+Each row is one bad input: the call, the exception type it must raise, and a pattern that the message
+must contain, naming the parameter (and where it helps, the value received or what is accepted). The
+message must come from jaxrod, not from JAX, NumPy or h5py internals: it starts with the name of the
+function or class that refused it. The command-line rows run `jaxrod.cli.main` and require status 2
+and one line on stderr that names the key, without a traceback.
+"""
+
+import re
+
+import h5py
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxrod
+from jaxrod.io import FileFormatError
+from jaxrod.scene import centered
+
+ROD = jaxrod.ring(16, 1.0, 1, perturbation=(2, 0.1))
+M = jaxrod.Moduli([1.0, 1.0, 0.8], 10.0)
+GRID = jaxrod.Grid(8, 4.0)
+DRY = jaxrod.Scene(ROD, M, jaxrod.Dry())
+STOKES = jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.Stokes(GRID, 1.0))
+OBS = {"t": [0.0, 0.01], "X": np.zeros((2, 16, 3))}
+TR = jaxrod.Trajectory(
+    t=np.arange(3.0), X=np.zeros((3, 16, 3)), D=np.zeros((3, 16, 3, 3)), energy=np.zeros(3),
+    kinetic_energy=np.zeros(3), step=np.arange(3), ds=ROD.ds, closed=False,
+)  # fmt: skip
+nan, inf = float("nan"), float("inf")
+
+# (id, call, exception, pattern in the message)
+API = [
+    # constructors
+    ("Rod X shape", lambda: jaxrod.Rod(np.zeros((5, 2)), ROD.D, 0.1), ValueError, r"Rod: X must have shape"),
+    ("Rod X str", lambda: jaxrod.Rod("x", ROD.D, 0.1), TypeError, r"Rod: X must be an array of real"),
+    ("Rod ds str", lambda: jaxrod.Rod(ROD.X, ROD.D, "x"), TypeError, r"Rod: ds must be an array"),
+    ("Rod ds nan", lambda: jaxrod.Rod(ROD.X, ROD.D, nan), ValueError, r"Rod: ds must be a positive spacing"),
+    ("Rod closed str", lambda: jaxrod.Rod(ROD.X, ROD.D, ROD.ds, closed="no"), TypeError, r"Rod: closed"),
+    ("Rod D not ortho", lambda: jaxrod.Rod(ROD.X, 2 * ROD.D, ROD.ds), ValueError, r"triad at node 0"),
+    ("Rod X nan", lambda: jaxrod.Rod(ROD.X.at[3, 0].set(nan), ROD.D, ROD.ds), ValueError, r"Rod: .*X.*finite"),
+    ("Moduli a 2 comps", lambda: jaxrod.Moduli([1.0, 1.0], 1.0), ValueError, r"Moduli: a must have 3"),
+    ("Moduli a nan", lambda: jaxrod.Moduli(nan, 1.0), ValueError, r"Moduli: .*a must be positive"),
+    ("Moduli a inf", lambda: jaxrod.Moduli(inf, 1.0), ValueError, r"Moduli: .*a must be positive and finite"),
+    ("Moduli b neg", lambda: jaxrod.Moduli(1.0, -2.0), ValueError, r"Moduli: .*b must be positive.*-2"),
+    ("Moduli a str", lambda: jaxrod.Moduli("x", 1.0), TypeError, r"Moduli: a must be an array of real"),
+    ("Moduli a complex", lambda: jaxrod.Moduli(1j, 1.0), TypeError, r"Moduli: a must be real"),
+    ("Moduli kappa nan", lambda: jaxrod.Moduli(1.0, 1.0, [0, 0, nan]), ValueError, r"Moduli: .*kappa must be finite"),
+    ("ring n str", lambda: jaxrod.ring("a", 1.0, 1), TypeError, r"ring: n must be an integer"),
+    ("ring n 2", lambda: jaxrod.ring(2, 1.0, 1), ValueError, r"ring: n must be an integer ≥ 3; got 2"),
+    ("ring radius", lambda: jaxrod.ring(16, -1.0, 1), ValueError, r"ring: radius must be positive.*-1"),
+    ("ring twist 1.5", lambda: jaxrod.ring(16, 1.0, 1.5), ValueError, r"ring: twist must be an integer.*1.5"),
+    ("ring mode 0", lambda: jaxrod.ring(16, 1.0, 1, perturbation=(0, 0.1)), ValueError, r"perturbation mode"),
+    ("ring amp nan", lambda: jaxrod.ring(16, 1.0, 1, perturbation=(2, nan)), ValueError, r"perturbation amplitude"),
+    ("ring pert shape", lambda: jaxrod.ring(16, 1.0, 1, perturbation=3), TypeError, r"ring: perturbation must"),
+    ("ring dtype", lambda: jaxrod.ring(16, 1.0, 1, dtype=jnp.int32), TypeError, r"ring: dtype must be a floating"),
+    ("straight length", lambda: jaxrod.straight(8, 0.0), ValueError, r"straight: length must be positive"),
+    ("helix pitch", lambda: jaxrod.helix(8, 1.0, "x", 2.0), TypeError, r"helix: pitch must be a real"),
+    ("Grid n odd", lambda: jaxrod.Grid(7, 1.0), ValueError, r"Grid: n must be an even integer ≥ 4; got 7"),
+    ("Grid n str", lambda: jaxrod.Grid("a", 1.0), TypeError, r"Grid: n must be an integer"),
+    ("Grid length", lambda: jaxrod.Grid(8, -1.0), ValueError, r"Grid: length must be positive"),
+    ("Delta kind", lambda: jaxrod.Delta(0.5, "gauss"), ValueError, r"Delta: kind must be one of .*'gauss'"),
+    ("Delta width", lambda: jaxrod.Delta(0.0), ValueError, r"Delta: width must be positive"),
+    ("Stokes mu str", lambda: jaxrod.Stokes(GRID, "x"), TypeError, r"Stokes: mu must be an array"),
+    ("Stokes mu nan", lambda: jaxrod.Stokes(GRID, nan), ValueError, r"Stokes: .*mu must be positive"),
+    ("Stokes mu inf", lambda: jaxrod.Stokes(GRID, inf), ValueError, r"Stokes: .*mu must be positive and finite"),
+    ("Stokes grid", lambda: jaxrod.Stokes(8, 1.0), TypeError, r"Stokes: grid must be a jaxrod.Grid"),
+    ("Stokes delta", lambda: jaxrod.Stokes(GRID, 1.0, 0.5), TypeError, r"Stokes: delta must be a jaxrod.Delta"),
+    ("Stokes delta width", lambda: jaxrod.Stokes(GRID, 1.0, jaxrod.Delta(0.3)), ValueError, r"width/h"),
+    ("NS rho", lambda: jaxrod.NavierStokes(GRID, 0.0, 1.0), ValueError, r"NavierStokes: .*rho must be positive"),
+    ("NS advect", lambda: jaxrod.NavierStokes(GRID, 1.0, 1.0, advect="yes"), TypeError, r"advect"),
+    ("Dry drag inf", lambda: jaxrod.Dry(inf), ValueError, r"Dry: .*drag must be positive and finite"),
+    ("Dry drag str", lambda: jaxrod.Dry("x"), TypeError, r"Dry: drag must be an array"),
+    ("Scene rod", lambda: jaxrod.Scene("x", M, jaxrod.Dry()), TypeError, r"Scene: rod must be a jaxrod.Rod"),
+    ("Scene moduli", lambda: jaxrod.Scene(ROD, 1.0, jaxrod.Dry()), TypeError, r"Scene: moduli must be"),
+    ("Scene fluid", lambda: jaxrod.Scene(ROD, M, "stokes"), TypeError, r"Scene: fluid must be"),
+    ("Scene outside box", lambda: jaxrod.Scene(ROD, M, jaxrod.Stokes(GRID, 1.0)), ValueError, r"inside the box"),
+    ("Scene couples", lambda: jaxrod.Scene(ROD, M, jaxrod.Dry(), couples="no"), TypeError, r"Scene: couples"),
+    ("Scene u for Stokes", lambda: jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.Stokes(GRID, 1.0), u=0), ValueError, r"Scene: u"),
+    ("Scene dtype mix", lambda: jaxrod.Scene(jaxrod.ring(16, 1.0, 1, dtype=jnp.float32), M, jaxrod.Stokes(GRID, 1.0)), TypeError, r"float32.*float64"),
+    # parameters
+    ("set a negative", lambda: jaxrod.set_parameter(DRY, "a", -1.0), ValueError, r"set_parameter: parameter 'a' must be a positive"),
+    ("set a 2 comps", lambda: jaxrod.set_parameter(DRY, "a", [1.0, 2.0]), ValueError, r"parameter 'a' takes .* shape \(2,\)"),
+    ("set a1 nan", lambda: jaxrod.set_parameter(DRY, "a1", nan), ValueError, r"parameter 'a1' must be a positive, finite scalar"),
+    ("set a1 vector", lambda: jaxrod.set_parameter(DRY, "a1", [1.0, 2.0, 3.0]), ValueError, r"parameter 'a1' takes"),
+    ("set kappa3 str", lambda: jaxrod.set_parameter(DRY, "kappa3", "x"), TypeError, r"set_parameter: kappa3"),
+    ("set kappa inf", lambda: jaxrod.set_parameter(DRY, "kappa", inf), ValueError, r"parameter 'kappa' must be a finite vector"),
+    ("set mu negative", lambda: jaxrod.set_parameter(STOKES, "mu", -1.0), ValueError, r"parameter 'mu' must be a positive"),
+    ("set mu on Dry", lambda: jaxrod.set_parameter(DRY, "mu", 1.0), ValueError, r"parameter 'mu' belongs to"),
+    ("set unknown", lambda: jaxrod.set_parameter(DRY, "a4", 1.0), ValueError, r"unknown parameter 'a4'"),
+    ("set rod wrong", lambda: jaxrod.set_parameter(DRY, "rod", jaxrod.ring(12, 1.0, 1)), ValueError, r"new rod must have"),
+    ("get name int", lambda: jaxrod.get_parameter(DRY, 3), TypeError, r"get_parameter: a parameter name must be a string"),
+    # integrators
+    ("solve scene", lambda: jaxrod.solve(ROD, 1.0, 0.1), TypeError, r"solve: scene must be a jaxrod.Scene"),
+    ("solve dt str", lambda: jaxrod.solve(DRY, 1.0, "x"), TypeError, r"solve: dt must be a real number"),
+    ("solve dt array", lambda: jaxrod.solve(DRY, 1.0, np.array([0.1, 0.2])), TypeError, r"solve: dt must be a real"),
+    ("solve dt 0", lambda: jaxrod.solve(DRY, 1.0, 0.0), ValueError, r"solve: dt must be positive"),
+    ("solve t1 neg", lambda: jaxrod.solve(DRY, -1.0, 0.1), ValueError, r"solve: t1 must be non-negative"),
+    ("solve t1/dt", lambda: jaxrod.solve(DRY, 1.0, 0.3), ValueError, r"t1/dt must be an integer"),
+    ("solve save_every", lambda: jaxrod.solve(DRY, 1.0, 0.1, save_every=1.5), ValueError, r"save_every"),
+    ("solve checkpoint", lambda: jaxrod.solve(DRY, 1.0, 0.1, checkpoint_every=0), ValueError, r"checkpoint_every"),
+    ("solve throw", lambda: jaxrod.solve(DRY, 0.1, 0.1, throw="yes"), TypeError, r"solve: throw"),
+    ("simulate method", lambda: jaxrod.simulate(DRY, 1.0, 0.1, method="euler", progress=False), ValueError, r"method must be one of .*'euler'"),
+    ("simulate tol", lambda: jaxrod.simulate(DRY, 0.01, 0.001, method="adaptive", tol=-1, progress=False), ValueError, r"simulate: tol"),
+    ("simulate chunk", lambda: jaxrod.simulate(DRY, 0.01, 0.001, frames_per_chunk=0, progress=False), ValueError, r"frames_per_chunk"),
+    ("simulate attrs", lambda: jaxrod.simulate(DRY, 0.01, 0.001, attrs={"x": object()}, progress=False), TypeError, r"attrs\['x'\]"),
+    ("simulate check_dt", lambda: jaxrod.simulate(DRY, 0.01, 0.001, check_dt="maybe", progress=False), ValueError, r"check_dt"),
+    ("simulate out dir", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out="/nonexistent/x.h5", progress=False), FileNotFoundError, r"folder of out"),
+    ("simulate out type", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=3, progress=False), TypeError, r"simulate: a file path"),
+    ("simulate resume missing", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume="/nonexistent.h5", progress=False), FileNotFoundError, r"resume: no such file"),
+    ("simulate NS rkc", lambda: jaxrod.simulate(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), 0.1, 0.01, method="rkc", progress=False), ValueError, r"method='rkc' is for Stokes and Dry"),
+    ("ensemble negative", lambda: jaxrod.ensemble(DRY, {"a1": jnp.array([1.0, -1.0])}, 0.01, 0.001), ValueError, r"batch\['a1'\] member 1 is -1.0"),
+    ("ensemble nan", lambda: jaxrod.ensemble(DRY, {"mu": jnp.array([1.0])}, 0.01, 0.001), ValueError, r"parameter 'mu' belongs to"),
+    ("ensemble comps", lambda: jaxrod.ensemble(DRY, {"a": jnp.ones((2, 2))}, 0.01, 0.001), ValueError, r"parameter 'a' takes .* shape \(2,\)"),
+    ("ensemble empty", lambda: jaxrod.ensemble(DRY, {"a1": jnp.array([])}, 0.01, 0.001), ValueError, r"0 members"),
+    ("ensemble scalar", lambda: jaxrod.ensemble(DRY, {"a1": 1.0}, 0.01, 0.001), ValueError, r"batch\['a1'\] needs a leading batch axis"),
+    ("ensemble sizes", lambda: jaxrod.ensemble(DRY, {"a1": jnp.ones(2), "a3": jnp.ones(3)}, 0.01, 0.001), ValueError, r"same leading size"),
+    ("ensemble batch type", lambda: jaxrod.ensemble(DRY, 3, 0.01, 0.001), TypeError, r"ensemble: batch must be"),
+    ("ensemble devices", lambda: jaxrod.ensemble(DRY, {"a1": jnp.ones(2)}, 0.01, 0.001, devices=[]), ValueError, r"ensemble: devices"),
+    ("ensemble batch_size", lambda: jaxrod.ensemble(DRY, {"a1": jnp.ones(2)}, 0.01, 0.001, batch_size=0), ValueError, r"batch_size"),
+    ("stack mixed", lambda: jaxrod.stack([DRY, STOKES]), ValueError, r"stack: the scenes differ"),
+    ("fit params", lambda: jaxrod.fit(DRY, OBS, ["zz"]), ValueError, r"fit: unknown parameter 'zz'"),
+    ("fit steps", lambda: jaxrod.fit(DRY, OBS, ["a1"], steps=-1), ValueError, r"fit: steps must be an integer ≥ 0"),
+    ("fit optimizer", lambda: jaxrod.fit(DRY, OBS, ["a1"], optimizer=3, dt=0.001), TypeError, r"fit: optimizer must be an optax"),
+    ("fit triad_weight", lambda: jaxrod.fit(DRY, OBS, ["a1"], triad_weight=-1.0, dt=0.001), ValueError, r"fit: triad_weight"),
+    ("fit observed nan", lambda: jaxrod.fit(DRY, {"t": [0, 0.01], "X": np.full((2, 16, 3), nan)}, ["a1"], dt=0.001), ValueError, r"observed 'X' must be finite; frame 0"),
+    ("fit observed type", lambda: jaxrod.fit(DRY, [1, 2], ["a1"]), TypeError, r"fit: observed must be"),
+    ("fit rod", lambda: jaxrod.fit(DRY, OBS, ["rod"], dt=0.001), ValueError, r"fit: the initial rod"),
+    ("relax rod", lambda: jaxrod.relax(DRY, M), TypeError, r"relax: rod must be a jaxrod.Rod"),
+    ("relax moduli", lambda: jaxrod.relax(ROD, 1.0), TypeError, r"relax: moduli must be"),
+    ("relax tol", lambda: jaxrod.relax(ROD, M, tol=-1), ValueError, r"relax: tol must be positive"),
+    ("relax max_steps", lambda: jaxrod.relax(ROD, M, max_steps=0.5), ValueError, r"relax: max_steps"),
+    ("stability rod", lambda: jaxrod.stability("x", M), TypeError, r"stability: rod must be"),
+    ("stability spin", lambda: jaxrod.stability(ROD, M, spin="yes"), TypeError, r"stability: spin"),
+    ("stable_dt scene", lambda: jaxrod.stable_dt(ROD), TypeError, r"stable_dt: scene must be"),
+    ("michell n", lambda: jaxrod.michell_threshold(2.5, 1.0, 0.3, 0.2, 54.0), ValueError, r"michell_threshold: n"),
+    ("michell a", lambda: jaxrod.michell_threshold(16, 1.0, -0.3, 0.2, 54.0), ValueError, r"michell_threshold: a must be positive"),
+    ("michell width", lambda: jaxrod.michell_threshold(16, 1.0, 0.3, 0.2, 54.0, width=2.0), ValueError, r"width"),
+    # the building blocks
+    ("stokes_solve shape", lambda: jaxrod.stokes_solve(GRID, jnp.zeros((3, 4, 4, 4)), 1.0), ValueError, r"stokes_solve: f must have shape \(3, 8, 8, 8\)"),
+    ("stokes_solve grid", lambda: jaxrod.stokes_solve(8, jnp.zeros((3, 8, 8, 8)), 1.0), TypeError, r"stokes_solve: grid must be a jaxrod.Grid"),
+    ("stokes_solve mu", lambda: jaxrod.stokes_solve(GRID, jnp.zeros((3, 8, 8, 8)), -1.0), ValueError, r"stokes_solve: .*mu must be positive"),
+    ("ns_step u shape", lambda: jaxrod.navier_stokes_step(GRID, jnp.zeros((3, 4, 4, 4)), 1.0, 1.0, 0.1), ValueError, r"navier_stokes_step: u must have shape"),
+    ("ns_step dt", lambda: jaxrod.navier_stokes_step(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, 1.0, 0.0), ValueError, r"navier_stokes_step: .*dt must be positive"),
+    ("ns_solve steps", lambda: jaxrod.navier_stokes_solve(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, 1.0, 0.1, -1), ValueError, r"navier_stokes_solve: steps"),
+    ("spread points", lambda: jaxrod.spread(GRID, jaxrod.Delta(GRID.h), jnp.zeros((5, 2)), jnp.zeros((5, 3))), ValueError, r"points must have shape \(P, 3\)"),
+    ("spread values", lambda: jaxrod.spread(GRID, jaxrod.Delta(GRID.h), jnp.ones((5, 3)), jnp.zeros((4, 3))), ValueError, r"spread: values must have shape \(5, 3\)"),
+    ("interpolate u", lambda: jaxrod.interpolate(GRID, jaxrod.Delta(GRID.h), jnp.zeros((3, 4, 4, 4)), jnp.ones((5, 3))), ValueError, r"interpolate: u must have shape"),
+    ("support delta", lambda: jaxrod.support(GRID, 0.5, jnp.ones((5, 3))), TypeError, r"support: delta must be a jaxrod.Delta"),
+    ("curl shape", lambda: jaxrod.curl(GRID, jnp.zeros((2, 8, 8, 8))), ValueError, r"curl: u must have shape"),
+    ("energy moduli", lambda: jaxrod.energy(ROD, 1.0), TypeError, r"energy: moduli must be a jaxrod.Moduli"),
+    ("rod_loads rod", lambda: jaxrod.rod_loads("x", M), TypeError, r"rod_loads: rod must be a jaxrod.Rod"),
+    ("rotate_triads", lambda: jaxrod.rotate_triads(ROD.D, jnp.zeros((3, 3))), ValueError, r"rotate_triads: needs D of shape"),
+    ("writhe shape", lambda: jaxrod.topology.writhe(jnp.zeros(2)), ValueError, r"writhe: X must have shape"),
+    ("fourier_mode", lambda: jaxrod.fourier_mode(ROD, jnp.zeros((3, 3))), ValueError, r"fourier_mode: dX must have shape \(16, 3\)"),
+    ("step scene", lambda: jaxrod.step(ROD, None, 0.1), TypeError, r"step: scene must be a jaxrod.Scene"),
+    ("step state", lambda: jaxrod.step(DRY, jaxrod.State(jaxrod.ring(12, 1.0, 1)), 0.1), ValueError, r"step: state.rod must have the layout"),
+    ("michell_scan kappa3", lambda: jaxrod.michell_scan(ROD, M, "x", spin=True), TypeError, r"michell_scan: kappa3"),
+    ("frame index", lambda: TR.rod(10), IndexError, r"Trajectory.rod: frame index i must be in \[-3, 2\]; got 10"),
+    # files and diagnostics
+    ("load missing", lambda: jaxrod.load("/nonexistent.h5"), FileNotFoundError, r"load: no such file"),
+    ("load text file", lambda: jaxrod.load(__file__), FileFormatError, r"load: .* is not a readable HDF5 file"),
+    ("growth_rate short", lambda: jaxrod.diagnostics.growth_rate([0, 1], [1, 2]), ValueError, r"growth_rate: fewer than 3"),
+    ("growth_rate negative", lambda: jaxrod.diagnostics.growth_rate(np.arange(10.0), -np.ones(10)), ValueError, r"growth_rate: amplitude must be positive"),
+    ("growth_rate lengths", lambda: jaxrod.diagnostics.growth_rate(np.arange(10.0), np.ones(9)), ValueError, r"growth_rate: t and amplitude"),
+    ("growth_rate skip", lambda: jaxrod.diagnostics.growth_rate(np.arange(10.0), np.ones(10), skip=1.0), ValueError, r"growth_rate: skip"),
+    ("mode_series mode 0", lambda: jaxrod.diagnostics.mode_series(np.zeros((2, 16, 3)), (0,)), ValueError, r"mode_series: modes"),
+    ("mode_series too high", lambda: jaxrod.diagnostics.mode_series(np.zeros((2, 16, 3)), (9,)), ValueError, r"modes must be < M/2"),
+    ("writhe open", lambda: jaxrod.diagnostics.writhe_series(TR), ValueError, r"writhe_series: needs a closed rod"),
+    ("twist type", lambda: jaxrod.diagnostics.twist_series(ROD), TypeError, r"twist_series: tr must be"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("call, exc, pattern", [r[1:] for r in API], ids=[r[0] for r in API])
+def test_api_bad_input(call, exc, pattern):
+    with pytest.raises(exc) as info:
+        call()
+    msg = str(info.value)
+    assert re.search(pattern, msg), msg
+    assert "\n" not in msg.strip(), msg  # one line
+    assert type(info.value).__module__.split(".")[0] in ("builtins", "jaxrod"), type(info.value)
+
+
+def _foreign_h5(tmp_path):
+    path = tmp_path / "other.h5"
+    with h5py.File(path, "w") as f:
+        f["x"] = np.zeros(3)
+    return path
+
+
+# (id, argv (with {tmp} for a temporary folder), a pattern the one stderr line must contain)
+CLI = [
+    ("twist 1.5", ["run", "relax", "--set", "twist=1.5", "--out", "{tmp}/a.h5"], r"twist.*integer.*1\.5"),
+    ("nodes 16.5", ["run", "relax", "--set", "nodes=16.5", "--out", "{tmp}/a.h5"], r"nodes.*integer.*16\.5"),
+    ("nodes abc", ["run", "relax", "--set", "nodes=abc", "--out", "{tmp}/a.h5"], r"nodes.*abc"),
+    ("couples maybe", ["run", "michell", "--set", "couples=maybe", "--out", "{tmp}/a.h5"], r"couples.*maybe"),
+    ("rho in stokes", ["run", "michell-stokes", "--set", "rho=2", "--out", "{tmp}/a.h5"], r"rho.*stokes"),
+    ("drag in NS", ["run", "michell", "--set", "drag=2", "--out", "{tmp}/a.h5"], r"drag"),
+    (
+        "unknown key",
+        ["run", "relax", "--set", "nodez=3", "--out", "{tmp}/a.h5"],
+        r"unknown config key 'nodez'",
+    ),
+    ("mu negative", ["run", "michell", "--set", "mu=-1", "--out", "{tmp}/a.h5"], r"mu.*-1"),
+    ("set no equals", ["run", "relax", "--set", "nodes", "--out", "{tmp}/a.h5"], r"(?i)--set.*key=value"),
+    ("unknown preset", ["run", "nosuch", "--out", "{tmp}/a.h5"], r"nosuch"),
+    ("out folder", ["run", "relax", "--out", "{tmp}/no/a.h5"], r"does not exist"),
+    ("info missing", ["info", "{tmp}/missing.h5"], r"missing\.h5"),
+    ("info text", ["info", __file__], r"not a readable HDF5 file"),
+    ("plot foreign", ["plot", "{foreign}"], r"not one written by jaxrod"),
+    ("plot frames", ["plot", "{foreign}", "--frames", "0"], r"--frames"),
+    ("resume foreign", ["resume", "{foreign}"], r"config|jaxrod"),
+]
+
+
+@pytest.mark.parametrize("argv, pattern", [r[1:] for r in CLI], ids=[r[0] for r in CLI])
+def test_cli_bad_input(argv, pattern, tmp_path, capsys):
+    from jaxrod.cli import main
+
+    foreign = _foreign_h5(tmp_path)
+    argv = [a.format(tmp=tmp_path, foreign=foreign) for a in argv]
+    try:
+        rc = main(argv)
+    except SystemExit as e:  # argparse's own usage errors exit 2 as well
+        rc = e.code
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, (rc, err)
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert re.search(pattern, lines[-1]), err
+    assert len(lines) == 1 or lines[0].startswith("usage:"), err  # one line (argparse adds its usage)
