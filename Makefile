@@ -27,7 +27,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check jaxrod tests scripts
 
 test: lint
-	$(VENV)/bin/pytest -q -n 2
+	$(VENV)/bin/pytest -q -n 2 --dist worksteal
 
 # Long studies (CI runs them when time allows).
 test-slow: $(STAMP)

@@ -90,13 +90,25 @@ def _range(minimum, maximum) -> str:
     return ""
 
 
-def real(where: str, name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """A finite real scalar (Python or NumPy number, or a 0-d array), positive or non-negative if asked."""
+def real(
+    where: str,
+    name: str,
+    value,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    below: float | None = None,
+) -> float:
+    """A finite real scalar (Python or NumPy number, or a 0-d array), positive or non-negative if asked,
+    and less than `below` if given."""
     if isinstance(value, (bool, np.bool_, str, bytes)) or not _real_scalar(value):
         raise TypeError(f"{where}: {name} must be a real number; got {type(value).__name__} {show(value)}.")
     v = float(value)
     accepted = "positive and finite" if positive else "non-negative and finite" if nonnegative else "finite"
-    if not math.isfinite(v) or (positive and not v > 0) or (nonnegative and not v >= 0):
+    if below is not None:
+        accepted = f"in {'(0' if positive else '[0' if nonnegative else '(-inf'}, {below:g})"
+    bad = (positive and not v > 0) or (nonnegative and not v >= 0) or (below is not None and not v < below)
+    if not math.isfinite(v) or bad:
         raise ValueError(f"{where}: {name} must be {accepted}; got {show(value)}.")
     return v
 

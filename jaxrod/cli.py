@@ -56,10 +56,23 @@ def _read_toml(path: Path) -> dict:
         raise ValueError(f"config file {path} is not valid TOML: {e}") from None
 
 
+def _key_value(name: str, read, origin: str):
+    """`read(KEYS[name])`, the value of a config key read from a file or `--set`; `ValueError` naming
+    `origin` for an unknown key or a value the key does not accept."""
+    from .presets import KEYS, ConfigError, _unknown
+
+    try:
+        if name not in KEYS:
+            raise _unknown(name)
+        return read(KEYS[name])
+    except ConfigError as e:
+        raise ValueError(f"{origin}: {e}") from None
+
+
 def load_config(source: str, sets: list[str]) -> dict:
     """The checked config of a preset name or TOML file, with `--set key=value` overrides (read with each
     key's type). **Raises:** `ValueError` (one line, naming the file or the `--set` item), `OSError`."""
-    from .presets import KEYS, PRESETS, ConfigError, _unknown, check_run, config
+    from .presets import PRESETS, ConfigError, check_run, config
 
     file_values, origin = {}, {}
     if source in PRESETS:
@@ -75,12 +88,7 @@ def load_config(source: str, sets: list[str]) -> dict:
                 raise ValueError(
                     f"{path}: [{k}] is a table; a config is one flat table of keys (see jaxrod presets)"
                 )
-            try:
-                if k not in KEYS:
-                    raise _unknown(k)
-                file_values[k] = KEYS[k].check(v)
-            except ConfigError as e:
-                raise ValueError(f"{path}: {e}") from None
+            file_values[k] = _key_value(k, lambda key: key.check(v), f"{path}")
             origin[k] = f"{path}"
     else:
         raise ValueError(f"{source!r} is neither a preset ({', '.join(PRESETS)}) nor a .toml file")
@@ -90,12 +98,7 @@ def load_config(source: str, sets: list[str]) -> dict:
         k = k.strip()
         if not eq or not k:
             raise ValueError(f"--set {item}: expected KEY=VALUE")
-        try:
-            if k not in KEYS:
-                raise _unknown(k)
-            overrides[k] = KEYS[k].parse(text)
-        except ConfigError as e:
-            raise ValueError(f"--set {item}: {e}") from None
+        overrides[k] = _key_value(k, lambda key: key.parse(text), f"--set {item}")
         origin[k] = f"--set {item}"
     try:
         cfg = config(preset, **overrides)

@@ -100,11 +100,9 @@ def growth_rate(t, amplitude, *, upto=None, skip=0.2) -> float:
         raise ValueError(f"{where}: t and amplitude must be 1-D of one length; got {t.shape} and {A.shape}.")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise ValueError(f"{where}: t must be finite and increasing.")
-    skip = _checks.real(where, "skip", skip, nonnegative=True)
-    if skip >= 1:
-        raise ValueError(
-            f"{where}: skip (the fraction of frames left out first) must be in [0, 1); got {skip}."
-        )
+    skip = _checks.real(
+        where, "skip (the fraction of frames left out first)", skip, nonnegative=True, below=1
+    )
     if upto is not None:
         upto = _checks.real(where, "upto", upto, positive=True)
     end = len(A)

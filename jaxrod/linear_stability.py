@@ -213,11 +213,9 @@ def michell_threshold(
     twist = _checks.integer(where, "twist", twist)
     batch = _checks.integer(where, "batch", batch, 3)
     rounds = _checks.integer(where, "rounds", rounds, 1)
-    width = _checks.real(where, "width", width, positive=True)
-    if width >= 1:
-        raise ValueError(
-            f"{where}: width (relative half-width of the first window) must be in (0, 1); got {width}."
-        )
+    width = _checks.real(
+        where, "width (relative half-width of the first window)", width, positive=True, below=1
+    )
     if center is not None:
         center = _checks.real(where, "center", center, positive=True)
     moduli = Moduli(a=(a, a, a3), b=b)

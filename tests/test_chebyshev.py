@@ -75,6 +75,7 @@ def mode2(tr):
     return jaxrod.diagnostics.growth_rate(np.asarray(tr.t), A, upto=0.3, skip=0.3)
 
 
+@pytest.mark.slow  # a 4000-step explicit reference run (~40 s on 2 cores)
 def test_michell_growth_at_fifty_times_the_explicit_limit():
     """The Stokes Michell ring (n = 16, 48 nodes, ex4 moduli): RKC at Δt = 0.4, 54x `stable_dt`, gives
     the mode-2 growth rate of the explicit midpoint run at 0.5x `stable_dt` to 1% (the accuracy the issue
@@ -91,6 +92,7 @@ def test_michell_growth_at_fifty_times_the_explicit_limit():
     assert np.max(np.abs(np.einsum("kij,klj->kil", D, D) - np.eye(3))) < 1e-12
 
 
+@pytest.mark.slow  # a convergence study over step sizes (~40 s on 2 cores)
 def test_dry_relaxation_converges_at_second_order():
     """A perturbed, twisted Dry ring relaxing, from a state whose stiff (stretch/shear) components have
     already relaxed (2000 midpoint steps): X at T = 3200 `stable_dt` from RKC steps of 320x, 160x, 80x and
@@ -113,6 +115,7 @@ def test_dry_relaxation_converges_at_second_order():
     assert 1.8 <= slope <= 2.2, (err, slope)
 
 
+@pytest.mark.slow  # compiles a Stokes RKC step to hit the stage limit (~25 s on 2 cores)
 def test_rkc_refuses_navier_stokes_and_too_many_stages():
     g = jaxrod.Grid(16, 10.0)
     rod = centered(jaxrod.ring(48, 2.5, 5), 10.0)

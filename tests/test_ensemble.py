@@ -37,7 +37,10 @@ FLUIDS = {
 }
 
 
-@pytest.mark.parametrize("model", list(FLUIDS))
+# The Stokes case (~35 s on 2 cores) runs with the slow studies; NS and Dry in the default set.
+@pytest.mark.parametrize(
+    "model", [pytest.param(m, marks=pytest.mark.slow) if m == "stokes" else m for m in FLUIDS]
+)
 def test_ensemble_equals_a_loop_of_single_runs(model):
     """Members that differ in excess twist (κ₃), bend modulus, perturbation amplitude and viscosity (drag):
     the vmapped batch equals `solve` member by member to 1e-12 (the same operations in the same order;

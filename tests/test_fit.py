@@ -53,6 +53,7 @@ def test_fit_recovers_ex4_moduli_from_50_percent_off(observed):
     assert res.trajectory.X.shape == observed.X.shape
 
 
+@pytest.mark.slow  # L-BFGS and line-search fits (~1–1.5 min on 2 cores)
 def test_fit_accepts_a_mapping_and_line_search_optimizers(observed):
     """L-BFGS (optax.lbfgs, which needs the loss itself for its line search) on (t, X, D) data with dt."""
     # The first 11 frames (t ≤ 0.1), to keep the quick suite quick.

@@ -40,7 +40,10 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("model", list(CASES))
+# The Stokes case (~40 s on 2 cores) runs with the slow studies; NS and Dry in the default set.
+@pytest.mark.parametrize(
+    "model", [pytest.param(m, marks=pytest.mark.slow) if m == "stokes" else m for m in CASES]
+)
 def test_gradient_matches_finite_differences(model):
     sc = scene(model)
     names = CASES[model]

@@ -166,6 +166,7 @@ def test_relax_reports_failure():
         jaxrod.relax(rod, moduli, max_steps=0)
 
 
+@pytest.mark.slow  # vmapped relaxations (~35 s on 2 cores)
 def test_relax_keeps_triads_orthonormal_and_vmaps():
     rod = jaxrod.ring(30, R, 2, perturbation=(2, 0.05))
     bs = jnp.array([20.0, 54.0, 200.0])

@@ -33,6 +33,7 @@ def fluid(kind, n=N):
     return jaxrod.Dry(1.0, 1.0)
 
 
+@pytest.mark.slow  # ~35 s on 2 cores; both couple forms are also checked in tests/test_reference_ib.py
 def test_couple_support_equals_curl_then_interpolate():
     """The gradient-of-delta couple terms equal eqs. (95) and (98) as written (curl on the grid) to
     round-off: they are the same sums rearranged by summation by parts (eq. 97)."""
@@ -70,7 +71,8 @@ def test_stokes_power_balance(couples):
     assert abs(power + dissipation) <= 1e-11 * abs(power)  # identities of the discrete operators
 
 
-@pytest.mark.parametrize("kind", ["stokes", "ns", "dry"])
+# The Stokes case (~30 s on 2 cores) runs with the slow studies; NS and Dry in the default set.
+@pytest.mark.parametrize("kind", [pytest.param("stokes", marks=pytest.mark.slow), "ns", "dry"])
 def test_second_order_in_time(kind):
     """Self-convergence of the centerline and the triads at a fixed time over four step sizes: the
     fitted order of ‖X_Δt − X_Δt/2‖ lies in [1.8, 2.2] (formally second-order schemes, `jaxrod.step`)."""
@@ -105,6 +107,7 @@ def test_energy_non_increasing(kind):
     assert E[-1] < E[0] - 1e-4 * E[0]  # and it does dissipate
 
 
+@pytest.mark.slow  # relaxations and Stokes and NS runs (~40 s on 2 cores)
 def test_rest_state_stays_at_rest():
     """A ring at its discrete dry equilibrium (`jaxrod.relax`) stays at rest in Stokes and NS fluid: the
     velocities are at round-off scale, 1e-9 of those of the unrelaxed ring."""

@@ -68,6 +68,7 @@ def test_twist_beyond_michell_is_unstable_in_mode_two(rings):
     assert fourier_mode(rings[3], dX) == 2
 
 
+@pytest.mark.slow  # vmapped scans against single calls (~45 s on 2 cores)
 def test_michell_scan_vmaps_and_matches_single_calls():
     rod0 = jaxrod.ring(24, R, 3)
     k3 = jnp.array([0.0, 0.1, 0.2])
@@ -81,6 +82,7 @@ def test_michell_scan_vmaps_and_matches_single_calls():
         jax.jit(lambda r, m: jaxrod.stability(r, m).eigenvalues)(rod0, MOD)
 
 
+@pytest.mark.slow  # a convergence study in n and b (~70 s on 2 cores)
 def test_michell_threshold_approaches_analytic_as_n_and_b_grow():
     exact = analytic.michell_twist(A, A3, 2)
     thr = {
