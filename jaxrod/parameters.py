@@ -63,7 +63,7 @@ def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
             )
 
 
-def shape(scene: Scene, name: str) -> tuple:
+def shape(name: str) -> tuple:
     """The shape of one (unbatched) value of parameter `name`: `(3,)` for a vector, `()` otherwise."""
     return (3,) if name in _VECTORS else ()
 
@@ -86,7 +86,7 @@ def check_value(scene: Scene, name: str, value, *, where: str = "set_parameter",
     dtype = scene.rod.X.dtype
     v = _checks.float_array(where, name, value, dtype)
     lead = v.shape[:1] if batched else ()
-    want = shape(scene, name)
+    want = shape(name)
     ok = v.shape[len(lead) :] == want or (name in _VECTORS and v.shape[len(lead) :] in ((), (1,)))
     if batched and v.ndim == 0:
         raise ValueError(

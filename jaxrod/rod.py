@@ -17,7 +17,6 @@ the positions X(s_k) of the triads (midpoints of their edges), where couples are
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -33,14 +32,7 @@ def _ortho_tol(dtype) -> float:
 
 
 def _is_concrete(*xs) -> bool:
-    return not any(isinstance(x, jax.core.Tracer) for x in xs)
-
-
-def _float(x, dtype=None):
-    x = jnp.asarray(x, dtype=dtype)
-    if not jnp.issubdtype(x.dtype, jnp.floating):
-        x = x.astype(jnp.result_type(float))
-    return x
+    return not _checks.is_traced(*xs)
 
 
 class Rod(eqx.Module):
