@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo ring-demo test test-slow lint bench notebooks clean
+.PHONY: demo ring-demo test test-slow lint bench docs notebooks clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,11 +16,11 @@ $(STAMP): pyproject.toml
 .venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m jaxrod.demo --out demo
+	$(PY) -m jaxrod.frontends.demo --out demo
 
 # The rod-mechanics demo of the first release (relaxation and Michell threshold of the dry ring).
 ring-demo: $(STAMP)
-	$(PY) -m jaxrod.ring_demo --out demo
+	$(PY) -m jaxrod.frontends.ring_demo --out demo
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check jaxrod tests scripts notebooks
@@ -33,8 +33,18 @@ test: lint
 test-slow: $(STAMP)
 	$(VENV)/bin/pytest -q -n 2 -m slow; rc=$$?; [ $$rc -eq 0 ] || [ $$rc -eq 5 ]
 
+# The documentation site (mkdocs + mkdocs-material + mkdocstrings), strict: a broken reference or an
+# exported name without an API entry fails the build. Output in site/.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
+# Re-execute the example notebooks in place; they are committed with their outputs (the docs render
+# them without executing).
+notebooks: $(STAMP)
+	$(PY) scripts/run_notebooks.py
+
 bench: $(STAMP)
 	$(PY) scripts/bench_rod_loads.py
 
 clean:
-	rm -rf $(VENV) demo .pytest_cache
+	rm -rf $(VENV) demo site .pytest_cache

@@ -196,7 +196,7 @@ def float_dtype(where: str, dtype):
 def grid_field(where: str, name: str, u, grid, *, vector: bool = True):
     """`TypeError`/`ValueError` unless `grid` is a `jaxrod.Grid` and `u` an array of shape `(3, n, n, n)`
     (`vector`) or `(n, n, n)` on it (shapes are static: the check costs nothing inside `jit`)."""
-    from .grid import Grid
+    from .fluid.grid import Grid
 
     instance(where, "grid", grid, Grid, "jaxrod.Grid")
     n = grid.n

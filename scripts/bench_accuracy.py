@@ -46,7 +46,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod import presets  # noqa: E402
-from jaxrod.integrate import _default_checkpoint, _solve  # noqa: E402
+from jaxrod.integrate.drivers import _default_checkpoint, _solve  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # (sizes, reference size, run length, time of the centerline comparison). Stokes grows 2-6x faster than

@@ -59,8 +59,8 @@ from bench_fluid import paired, timeit_many  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
+from jaxrod.integrate.step import State, step  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
-from jaxrod.step import State, step  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the NumPy implementation lives with the tests that check it

@@ -38,7 +38,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod import chebyshev, presets  # noqa: E402
-from jaxrod.step import State, step  # noqa: E402
+from jaxrod.integrate.step import State, step  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 T_END, T_FIT = 100.0, 16.0

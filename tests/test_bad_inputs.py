@@ -4,7 +4,7 @@
 Each row is one bad input: the call, the exception type it must raise, and a pattern that the message
 must contain, naming the parameter (and where it helps, the value received or what is accepted). The
 message must come from jaxrod, not from JAX, NumPy or h5py internals: it starts with the name of the
-function or class that refused it. The command-line rows run `jaxrod.cli.main` and require status 2
+function or class that refused it. The command-line rows run `jaxrod.frontends.cli.main` and require status 2
 and one line on stderr that names the key, without a traceback.
 """
 
@@ -14,9 +14,9 @@ import h5py
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from jaxrod.io import FileFormatError
 
 import jaxrod
-from jaxrod.io import FileFormatError
 from jaxrod.scene import centered
 
 ROD = jaxrod.ring(16, 1.0, 1, perturbation=(2, 0.1))
@@ -217,7 +217,7 @@ CLI = [
 
 @pytest.mark.parametrize("argv, pattern", [r[1:] for r in CLI], ids=[r[0] for r in CLI])
 def test_cli_bad_input(argv, pattern, tmp_path, capsys):
-    from jaxrod.cli import main
+    from jaxrod.frontends.cli import main
 
     foreign = _foreign_h5(tmp_path)
     argv = [a.format(tmp=tmp_path, foreign=foreign) for a in argv]

@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxrod
+from jaxrod.integrate.step import State, elastic_energy, step
 from jaxrod.scene import centered
-from jaxrod.step import State, elastic_energy, step
 
 L, N, M, STEPS, DT = 10.0, 16, 48, 20, 0.01
 A, B = [0.3, 0.3, 0.2], 54.0

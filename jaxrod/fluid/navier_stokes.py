@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .. import _checks
-from ..grid import Grid, project_hat
+from .grid import Grid, project_hat
 
 
 def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:

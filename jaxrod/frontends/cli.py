@@ -1,0 +1,440 @@
+"""The `jaxrod` command line: `jaxrod run`, `resume`, `plot`, `info`, `presets`.
+
+    jaxrod run PRESET|FILE.toml [--set key=value ...] --out FILE.h5 [--force] [--float32] [--no-progress]
+    jaxrod resume FILE.h5 [--t1 T] [--no-progress]
+    jaxrod plot FILE.h5 [--out DIR] [--gif] [--frames 6]
+    jaxrod info FILE.h5
+    jaxrod presets [NAME]
+    jaxrod --version
+
+Presets: `michell` (IBAMR ex4's twisted ring in Navier–Stokes), `michell-stokes`, `relax`, `helix`; the
+keys are those of `jaxrod.presets.KEYS` (`jaxrod presets` lists them with type, default, range and
+meaning). A TOML file is a flat table of them, optionally with `preset = "..."` as its base; `--set`
+values are read with the key's type and checked (`twist=1.5` is an error, not 1).
+
+**Errors.** A user error (a bad value, key, file or option) prints one line, `jaxrod COMMAND: message`,
+to stderr and exits with status 2; a run whose state turned non-finite (`jaxrod.NonFiniteError`) prints
+one line naming the step and exits with 1, its frames up to then kept; Ctrl-C prints where the frames
+written so far are and exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one line
+`internal error: ...` and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised
+with its traceback instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shlex
+import sys
+import time
+import tomllib
+import warnings
+from pathlib import Path
+
+EXIT_USAGE, EXIT_FAILED, EXIT_INTERRUPTED = 2, 1, 130
+
+# The errors that are the user's: bad values, keys, files. ResumeError and ConfigError are ValueErrors;
+# tomllib.TOMLDecodeError and UnicodeDecodeError too.
+USER_ERRORS = (ValueError, TypeError, OSError, KeyError)
+
+
+def _read_toml(path: Path) -> dict:
+    """The table of a TOML config file, or one-line errors naming the file."""
+    if not path.exists():
+        raise FileNotFoundError(f"config file {path} does not exist")
+    if path.is_dir():
+        raise IsADirectoryError(f"config file {path} is a directory")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"config file {path} is not UTF-8 text ({e.reason} at byte {e.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"config file {path} is not valid TOML: {e}") from None
+
+
+def _key_value(name: str, read, origin: str):
+    """`read(KEYS[name])`, the value of a config key read from a file or `--set`; `ValueError` naming
+    `origin` for an unknown key or a value the key does not accept."""
+    from .presets import KEYS, ConfigError, _unknown
+
+    try:
+        if name not in KEYS:
+            raise _unknown(name)
+        return read(KEYS[name])
+    except ConfigError as e:
+        raise ValueError(f"{origin}: {e}") from None
+
+
+def load_config(source: str, sets: list[str]) -> dict:
+    """The checked config of a preset name or TOML file, with `--set key=value` overrides (read with each
+    key's type). **Raises:** `ValueError` (one line, naming the file or the `--set` item), `OSError`."""
+    from .presets import PRESETS, ConfigError, check_run, config
+
+    file_values, origin = {}, {}
+    if source in PRESETS:
+        preset = source
+    elif source.endswith(".toml") or Path(source).is_file():
+        path = Path(source)
+        table = _read_toml(path)
+        preset = table.pop("preset", "michell")
+        if not (isinstance(preset, str) and preset in PRESETS):
+            raise ValueError(f"{path}: preset must be one of {', '.join(PRESETS)} (got {preset!r})")
+        for k, v in table.items():
+            if isinstance(v, dict):
+                raise ValueError(
+                    f"{path}: [{k}] is a table; a config is one flat table of keys (see jaxrod presets)"
+                )
+            file_values[k] = _key_value(k, lambda key: key.check(v), f"{path}")
+            origin[k] = f"{path}"
+    else:
+        raise ValueError(f"{source!r} is neither a preset ({', '.join(PRESETS)}) nor a .toml file")
+    overrides = dict(file_values)
+    for item in sets:
+        k, eq, text = item.partition("=")
+        k = k.strip()
+        if not eq or not k:
+            raise ValueError(f"--set {item}: expected KEY=VALUE")
+        overrides[k] = _key_value(k, lambda key: key.parse(text), f"--set {item}")
+        origin[k] = f"--set {item}"
+    try:
+        cfg = config(preset, **overrides)
+        check_run(cfg, given=origin)
+    except ConfigError as e:
+        where = origin.get(e.key, f"preset {preset}")
+        raise ValueError(f"{where}: {e}") from None
+    return cfg
+
+
+def _check_file(path) -> Path:
+    """An existing file, or `FileNotFoundError` / `IsADirectoryError` naming it (`jaxrod.io` then says
+    whether it is a jaxrod HDF5 file)."""
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"{p} does not exist")
+    if p.is_dir():
+        raise IsADirectoryError(f"{p} is a directory, not an HDF5 file")
+    return p
+
+
+def _check_out(out: str, force: bool) -> Path:
+    """`--out` checked before anything is built: its directory exists, it is not a directory, and it does
+    not exist unless `--force` (`simulate` checks it again)."""
+    p = Path(out)
+    if p.is_dir():
+        raise IsADirectoryError(f"--out {p} is a directory; give a file name such as run.h5")
+    if not p.parent.is_dir():
+        raise FileNotFoundError(f"--out {p}: the directory {p.parent} does not exist")
+    if p.exists() and not force:
+        raise FileExistsError(f"--out {p} exists; --force overwrites it (jaxrod resume {p} continues it)")
+    return p
+
+
+def _set_x64(args, on: bool):
+    """Enable or disable float64 in JAX for this command (`main` restores the previous setting)."""
+    import jax
+
+    if not hasattr(args, "restore_x64"):
+        args.restore_x64 = bool(jax.config.jax_enable_x64)
+    jax.config.update("jax_enable_x64", on)
+
+
+def run(args) -> int:
+    from .presets import run as run_config
+
+    cfg = load_config(args.source, args.set)
+    out = _check_out(args.out, args.force)
+    args.frames_file = out
+    _set_x64(args, not args.float32)
+    t0 = time.perf_counter()
+    command = shlex.join(["jaxrod", *args.argv])
+    tr = run_config(
+        cfg,
+        out,
+        progress=not args.no_progress,
+        command=command,
+        overwrite=args.force,
+        dtype="float32" if args.float32 else "float64",
+    )
+    print(
+        f"jaxrod run: {len(tr)} frames to t = {float(tr.t[-1]):g} in {time.perf_counter() - t0:.1f} s "
+        f"-> {out}"
+    )
+    return 0
+
+
+def resume(args) -> int:
+    from ..integrate.drivers import simulate
+    from ..output import io
+    from .presets import ConfigError, build, check_run, resolve
+
+    path = _check_file(args.file)
+    attrs = io.attributes(path)
+    if "config" not in attrs:
+        raise ValueError(
+            f"{path} has no 'config' attribute: `jaxrod resume` needs a file written by `jaxrod run`; for a "
+            "file written from Python use jaxrod.simulate(scene, t1, dt, ..., resume=path)"
+        )
+    try:
+        stored = json.loads(attrs["config"])
+        if not isinstance(stored, dict):
+            raise ValueError(f"a JSON {type(stored).__name__}, not an object")
+        cfg = resolve(stored, {})
+    except ValueError as e:  # also ConfigError, json.JSONDecodeError
+        raise ValueError(f"{path}: its 'config' attribute is not a valid config: {e}") from None
+    dtype = str(attrs.get("dtype", "float64"))
+    if dtype not in ("float32", "float64"):
+        raise ValueError(f"{path}: dtype attribute must be float32 or float64 (got {dtype!r})")
+    # the time of the last complete frame, where the run continues
+    t_done = io.read_restart(path, "resume")[4]
+    half = 0.5 * cfg["dt"]
+    if args.t1 is None:
+        t1 = float(attrs.get("run.t1", cfg["t1"]))
+        if t1 - t_done < half:
+            print(f"jaxrod resume: {path} is complete (t = {t_done:g}); nothing to run (--t1 T extends it)")
+            return 0
+    else:
+        t1 = args.t1
+        if t1 < t_done - half:
+            raise ValueError(f"--t1 {t1:g}: must be ≥ the time of the file's last frame, t = {t_done:g}")
+    try:
+        cfg = resolve(cfg, {"t1": t1})
+        check_run(cfg, given=("t1",))
+    except ConfigError as e:
+        raise ValueError(f"--t1 {t1:g}: {e}") from None
+    args.frames_file = path
+    _set_x64(args, dtype == "float64")
+    t0 = time.perf_counter()
+    tr = simulate(
+        build(cfg, dtype),
+        cfg["t1"],
+        cfg["dt"],
+        save_every=cfg["save_every"],
+        method=cfg["method"],
+        resume=path,
+        progress=not args.no_progress,
+    )
+    print(
+        f"jaxrod resume: {len(tr)} frames to t = {float(tr.t[-1]):g} in {time.perf_counter() - t0:.1f} s "
+        f"-> {path}"
+    )
+    return 0
+
+
+def info(args) -> int:
+    from ..output.io import attributes, datasets
+
+    path = _check_file(args.file)
+    for k, v in sorted(attributes(path).items()):
+        print(f"{k:24s} {v}")
+    for k, (shape, dtype) in sorted(datasets(path).items()):
+        print(f"/{k:23s} {shape} {dtype}")
+    return 0
+
+
+def plot(args) -> int:
+    from ..analysis.diagnostics import plot_file
+    from ..output.io import load
+
+    path = _check_file(args.file)
+    load(path)  # a jaxrod file, before plot_file makes the output folder
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise NotADirectoryError(f"--out {args.out} is a file, not a directory")
+    for p in plot_file(path, args.out, frames=args.frames, gif=args.gif):
+        print(p)
+    return 0
+
+
+def presets_command(args) -> int:
+    from .presets import DESCRIPTIONS, PRESETS, as_toml, config, key_table
+
+    if args.name is not None:
+        print(f"# jaxrod preset {args.name}: {DESCRIPTIONS[args.name]}")
+        print(as_toml(config(args.name)), end="")
+        return 0
+    print("Presets (jaxrod run PRESET; jaxrod presets NAME prints one as a TOML file):\n")
+    width = max(map(len, PRESETS))
+    for name in PRESETS:
+        print(f"  {name:{width}s}  {DESCRIPTIONS[name]}")
+    print("\nConfig keys (--set KEY=VALUE, or KEY = VALUE in a TOML file):\n")
+    print(key_table())
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})")
+    return v
+
+
+def _time(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite time ≥ 0 (got {text!r})")
+    return v
+
+
+RUN_EPILOG = """\
+A TOML file is a flat table of the keys below, optionally with preset = "NAME" as its base; --set values
+override it (and the preset), each read with its key's type. Keys that do not apply to the chosen model
+or shape are errors. Examples:
+
+  jaxrod run relax --set nodes=32 --set t1=4 --out relax.h5
+  jaxrod run michell --set model=stokes --set n=32 --set method=rkc --set dt=0.1 --out ring.h5
+
+Keys:
+
+"""
+
+MAIN_EPILOG = """\
+Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run whose state turned non-finite
+(its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE continues).
+JAXROD_DEBUG=1 shows tracebacks."""
+
+
+def parser() -> argparse.ArgumentParser:
+    from .. import __version__
+    from .presets import PRESETS, key_table
+
+    raw = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(
+        prog="jaxrod",
+        description="Kirchhoff rods with twist and bend in fluid.",
+        epilog=MAIN_EPILOG,
+        formatter_class=raw,
+    )
+    p.add_argument("--version", action="version", version=f"jaxrod {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser(
+        "run",
+        help="run a preset or a TOML config to an HDF5 file",
+        description="Run a preset or a TOML config to an HDF5 file.",
+        epilog=RUN_EPILOG + key_table(),
+        formatter_class=raw,
+    )
+    r.add_argument("source", help=f"preset name ({', '.join(PRESETS)}) or FILE.toml")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
+    r.add_argument(
+        "--out", required=True, metavar="FILE.h5", help="output HDF5 file (its directory must exist)"
+    )
+    r.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    r.add_argument("--float32", action="store_true", help="run in float32 (default float64)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=run)
+    s = sub.add_parser(
+        "resume",
+        help="continue a run of `jaxrod run` (killed, or to a later --t1)",
+        description="Continue a run written by `jaxrod run` from its last complete frame, with the config "
+        "stored in the file (attribute 'config'), to its t1 or to a later --t1.",
+    )
+    s.add_argument("file", help="HDF5 file written by jaxrod run")
+    s.add_argument("--t1", type=_time, default=None, metavar="T", help="final time (default: the run's t1)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(func=resume)
+    q = sub.add_parser("plot", help="PNG snapshots and time series of an HDF5 file")
+    q.add_argument("file")
+    q.add_argument("--out", default=None, metavar="DIR", help="output folder (default: next to the file)")
+    q.add_argument(
+        "--frames", type=_positive_int, default=6, metavar="N", help="number of 3D snapshots (≥ 1)"
+    )
+    q.add_argument("--gif", action="store_true", help="also write an animation")
+    q.set_defaults(func=plot)
+    i = sub.add_parser("info", help="attributes and datasets of an HDF5 file")
+    i.add_argument("file")
+    i.set_defaults(func=info)
+    k = sub.add_parser("presets", help="the presets and every config key (type, default, range, meaning)")
+    k.add_argument("name", nargs="?", choices=list(PRESETS), help="print this preset's config as TOML")
+    k.set_defaults(func=presets_command)
+    return p
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _message(e: BaseException) -> str:
+    if isinstance(e, OSError) and e.strerror and e.filename is not None:
+        return _one_line(f"{e.filename}: {e.strerror}")
+    if isinstance(e, KeyError) and len(e.args) == 1:
+        return _one_line(e.args[0] if isinstance(e.args[0], str) else f"missing key {e.args[0]!r}")
+    return _one_line(str(e) or type(e).__name__)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status (see the module
+    docstring): 0, 1 (a non-finite run, an internal error), 2 (a usage or input error), 130 (Ctrl-C)."""
+    from ..integrate.drivers import NonFiniteError
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as e:  # --help, --version, usage errors (argparse prints them)
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
+    args.argv = argv
+    name = f"jaxrod {args.command}"
+    debug = os.environ.get("JAXROD_DEBUG", "") not in ("", "0")
+
+    def say(text):
+        for where in (args.command, "attributes", "datasets", "load"):  # jaxrod.io's "load: ..."
+            text = text.removeprefix(f"{where}: ")
+        print(f"{name}: {text}", file=sys.stderr)
+
+    def show_warning(message, category, filename, lineno, file=None, line=None):
+        say(f"warning: {_one_line(message)}")
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show_warning
+        try:
+            return args.func(args)
+        except KeyboardInterrupt:
+            if debug:
+                raise
+            out = getattr(args, "frames_file", None)
+            if out is not None and Path(out).exists():
+                say(f"interrupted; the frames written so far are in {out} (jaxrod resume {out} continues)")
+            else:
+                say("interrupted")
+            return EXIT_INTERRUPTED
+        except NonFiniteError as e:
+            if debug:
+                raise
+            say(_message(e))
+            return EXIT_FAILED
+        except BrokenPipeError:  # e.g. `jaxrod presets | head`
+            try:
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            except (OSError, ValueError):
+                pass
+            return EXIT_FAILED
+        except USER_ERRORS as e:
+            if debug:
+                raise
+            say(_message(e))
+            return EXIT_USAGE
+        except Exception as e:
+            if debug:
+                raise
+            say(
+                f"internal error: {type(e).__name__}: {_message(e)} (please report it; JAXROD_DEBUG=1 "
+                "shows the traceback)"
+            )
+            return EXIT_FAILED
+        finally:
+            if hasattr(args, "restore_x64"):
+                import jax
+
+                jax.config.update("jax_enable_x64", args.restore_x64)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

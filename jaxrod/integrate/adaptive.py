@@ -1,0 +1,98 @@
+"""Adaptive time integration of `Stokes` and `Dry` scenes with diffrax: the `Adaptive` stepper
+(`simulate(method="adaptive")` is its alias).
+
+Over each interval [tⁿ, tⁿ + Δt] the rod is written as X(t) and Dⁱ(t) = exp(θ(t)×) Dⁱ(tⁿ), θ(tⁿ) = 0, so
+the unknowns (X, θ) live in a vector space and the triads stay exactly orthonormal. With the spatial
+angular velocity Ω of eq. (94), Ḋⁱ = Ω × Dⁱ, the rotation vector obeys
+
+    θ̇ = dexp⁻¹_θ(Ω) = Ω − ½ θ × Ω + c(|θ|) θ × (θ × Ω),   c(x) = (1 − (x/2) cot(x/2)) / x²
+
+(Iserles, Munthe-Kaas, Nørsett & Zanna, Acta Numerica 9:215, 2000, §2.4; c(x) → 1/12 as x → 0). diffrax
+integrates (Ẋ, θ̇) = (U, dexp⁻¹_θ Ω) with the Bogacki–Shampine 3(2) pair (`diffrax.Bosh3`) and a PID
+step-size controller; θ is reset at the end of every interval.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+
+from .. import _checks
+from ..rod.rotation import rotate_triads
+from ..scene.state import State
+from .step import rates
+from .steppers import AbstractQuasiStaticStepper
+
+
+def dexpinv(theta, w):
+    """dexp⁻¹_θ(w) for rotation vectors θ, w `(..., 3)` (see the module docstring)."""
+    x2 = jnp.sum(theta * theta, axis=-1, keepdims=True)
+    small = x2 < 1e-6
+    xs = jnp.sqrt(jnp.where(small, 1.0, x2))
+    c_big = (1.0 - 0.5 * xs / jnp.tan(0.5 * xs)) / jnp.where(small, 1.0, x2)
+    c = jnp.where(small, 1.0 / 12.0 + x2 / 720.0, c_big)
+    tw = jnp.cross(theta, w)
+    return w - 0.5 * tw + c * jnp.cross(theta, tw)
+
+
+def rotation_rates(scene, rod0):
+    """The rates in the vector-space unknowns of the module docstring: `(F, rod_at, y0)` with
+    F(X, θ) = (U, dexp⁻¹_θ Ω) of the rod Dⁱ = exp(θ×) Dⁱ₀, `rod_at(y)` that rod, and the base point
+    y₀ = (X₀, 0). Shared by the adaptive solver and the RKC steps (`jaxrod.chebyshev`)."""
+
+    def rod_at(y):
+        return eqx.tree_at(lambda r: (r.X, r.D), rod0, (y[0], rotate_triads(rod0.D, y[1])))
+
+    def F(y):
+        U, W = rates(scene, rod_at(y))
+        return U, dexpinv(y[1], W)
+
+    return F, rod_at, (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
+
+
+def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096, *, atol=None) -> State:
+    """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring
+    (relative tolerance `tol`, absolute tolerance `atol`, default `tol`)."""
+    F, rod_at, y0 = rotation_rates(scene, state.rod)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: F(y)),
+        diffrax.Bosh3(),
+        t0=0.0,
+        t1=dt,
+        dt0=dt,
+        y0=y0,
+        stepsize_controller=diffrax.PIDController(rtol=tol, atol=tol if atol is None else atol),
+        max_steps=max_steps,
+        saveat=diffrax.SaveAt(t1=True),
+    )
+    y1 = (sol.ys[0][-1], sol.ys[1][-1])
+    return State(rod_at(y1), None)
+
+
+class Adaptive(AbstractQuasiStaticStepper):
+    """Adaptive steps inside every interval Δt of a `Stokes` or `Dry` scene (module docstring): diffrax's
+    Bogacki–Shampine 3(2) pair with a PID step-size controller, the rod on the rotation group.
+
+    **Arguments** (static settings): `rtol`, `atol` the controller's relative and absolute tolerances
+    (> 0; default 10⁻⁸); `max_steps` the most internal steps per interval (default 4096).
+
+    Δt is then only the interval between saved states, not a stability bound. Differentiable in reverse
+    mode (diffrax's checkpointed adjoint)."""
+
+    rtol: float = eqx.field(static=True)
+    atol: float = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+
+    name: ClassVar[str] = "adaptive"
+    explicit: ClassVar[bool] = False
+
+    def __init__(self, rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 4096):
+        self.rtol = _checks.real("Adaptive", "rtol", rtol, positive=True)
+        self.atol = _checks.real("Adaptive", "atol", atol, positive=True)
+        self.max_steps = _checks.integer("Adaptive", "max_steps", max_steps, 1)
+
+    def step(self, scene, state: State, dt, carry):
+        return adaptive_interval(scene, state, dt, self.rtol, self.max_steps, atol=self.atol), carry

@@ -1,0 +1,509 @@
+"""Time integration of a `Scene`: `solve` (pure, differentiable, vmappable) and `simulate` (host I/O).
+
+`solve` is one jitted `lax.scan` over the steps of `jaxrod.step.step` that returns the saved frames as a
+`Trajectory`; `jax.grad` through it is memory-bounded by checkpointing (see `solve`). `jaxrod.fit` and
+`jaxrod.ensemble` are built on it.
+
+Both run a stepper (`jaxrod.Midpoint`, `jaxrod.RKC`, `jaxrod.Adaptive` or your own
+`jaxrod.AbstractStepper`) and know nothing of the fluid model or the method: the stepper takes the step,
+the scene's fluid model owns its part of it.
+
+`simulate` integrates in chunks for long runs: the jitted chunk advances `frames_per_chunk × save_every`
+steps of the stepper and returns the saved frames; nothing inside it calls the host. Between chunks the
+host appends the frames to the HDF5 file (`jaxrod.io`), flushes, and advances a tqdm progress bar. The
+chunk is compiled once per scene structure and stepper: parameters are array leaves.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import _checks
+from ..output.trajectory import Trajectory, concatenate
+from ..scene import Scene
+from ..scene.state import State
+from . import timestep
+from .step import QUANTITIES, elastic_energy, fluid_energy, initial_state, nonfinite_code
+from .steppers import AbstractStepper, stepper_for
+
+
+class NonFiniteError(FloatingPointError):
+    """Raised by `simulate`, `solve` and `ensemble` when the state turns non-finite. The message names
+    the step, the time and the first non-finite quantity (and for `ensemble` the member and its
+    parameters); the frames are kept in the exception's `trajectory` (for `simulate` those before the
+    failure, which are also in the HDF5 file)."""
+
+    def __init__(self, message, trajectory=None):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+def _frame(scene: Scene, state: State, k, dt, t0):
+    return {"t": t0 + k * dt, "step": k, **_frame_out(scene, state)}
+
+
+@eqx.filter_jit
+def _chunk(
+    stepper: AbstractStepper, scene: Scene, state: State, v, k0, k_stop, dt, t0, frames: int, save_every: int
+):
+    """Up to `frames` frames of `save_every` steps from step `k0`; steps from `k_stop` on are skipped (a
+    traced bound: the host runs fewer frames per call without recompiling). `v` is the stepper's carry
+    (RKC's power-iteration vector), carried from call to call so that the result does not depend on
+    where the calls split the run. Returns (state, v, k, first bad step or −1, its quantity code,
+    frames)."""
+
+    def one(carry, _):
+        state, v, k, bad, code = carry
+        active = k < k_stop
+        new, v = jax.lax.cond(
+            active, lambda s, v: stepper.step(scene, s, dt, v), lambda s, v: (s, v), state, v
+        )
+        k1 = k + active.astype(k.dtype)
+        c = nonfinite_code(new)
+        first = (bad < 0) & (c > 0)
+        return (new, v, k1, jnp.where(first, k1, bad), jnp.where(first, c, code)), None
+
+    def frame(carry, _):
+        carry, _ = jax.lax.scan(one, carry, None, length=save_every)
+        state, k = carry[0], carry[2]
+        return carry, _frame(scene, state, k, dt, t0)
+
+    init = (state, v, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
+    (state, v, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
+    return state, v, k, bad, code, out
+
+
+@eqx.filter_jit
+def _init(stepper: AbstractStepper, scene: Scene, state: State):
+    """The stepper's carry from the first state (RKC: the warmed-up power-iteration vector)."""
+    return stepper.init(scene, state)
+
+
+METHODS = ("midpoint", "adaptive", "rkc")
+
+
+def _check(scene, t1, dt, save_every, stepper: AbstractStepper, where="simulate"):
+    """The checks of every integrator's arguments; returns the number of steps t1/dt."""
+    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    if _checks.is_traced(t1, dt):
+        raise TypeError(
+            f"{where}: t1 and dt must be concrete numbers (they fix the number of steps); got traced values. "
+            "Differentiate with respect to the scene's parameters instead (jaxrod.solve, jaxrod.fit)."
+        )
+    dt = _checks.real(where, "dt", dt, positive=True)
+    t1 = _checks.real(where, "t1", t1, nonnegative=True)
+    steps = t1 / dt
+    n = round(steps)
+    if abs(steps - n) > 1e-6 * max(1.0, steps):
+        raise ValueError(
+            f"{where}: t1/dt must be an integer number of steps; got t1 = {t1!r}, dt = {dt!r}, "
+            f"t1/dt = {steps!r}."
+        )
+    _checks.integer(where, "save_every (steps between saved frames)", save_every, 1)
+    stepper.check(scene, where)
+    return int(n)
+
+
+def _frame_out(scene: Scene, state: State):
+    return {
+        "X": state.rod.X,
+        "D": state.rod.D,
+        "energy": elastic_energy(scene, state),
+        "kinetic_energy": fluid_energy(scene, state),
+    }
+
+
+def nonfinite_report(tr) -> str:
+    """Where the saved frames of `tr` (a `Trajectory` of host or device arrays) first turn non-finite:
+    the step and time of the first non-finite frame, the quantity, and the last finite frame before it."""
+    fields = (("X", "rod.X (centerline)"), ("D", "rod.D (triads)"), ("energy", "the elastic energy"))
+    T = len(tr.t)
+    bad = {k: ~np.all(np.isfinite(np.asarray(getattr(tr, k)).reshape(T, -1)), axis=1) for k, _ in fields}
+    any_bad = np.logical_or.reduce(list(bad.values()))
+    if not any_bad.any():
+        return "every saved frame is finite"
+    i = int(np.flatnonzero(any_bad)[0])
+    what = next(label for k, label in fields if bad[k][i])
+    step, t = int(np.asarray(tr.step)[i]), float(np.asarray(tr.t)[i])
+    before = (
+        f"; the frame at step {int(np.asarray(tr.step)[i - 1])} was finite" if i else " (the initial state)"
+    )
+    return f"first non-finite saved frame at step {step} (t = {t:.6g}), quantity {what}{before}"
+
+
+def _nonfinite(X, D):
+    """Whether any saved centerline point or triad is non-finite (the check of `solve` and `ensemble`)."""
+    return ~(jnp.all(jnp.isfinite(X)) & jnp.all(jnp.isfinite(D)))
+
+
+def _steps(stepper, scene: Scene, state, dt, n: int, K: int):
+    """`n` steps (static) of `(state, carry)` as `jax.checkpoint`ed segments of at most `K` steps:
+    reverse-mode AD stores the state at segment boundaries and recomputes each segment's steps once."""
+
+    def segment(m):
+        one = lambda sc, _: (stepper.step(scene, sc[0], dt, sc[1]), None)
+        run = lambda sc: jax.lax.scan(one, sc, None, length=m)[0]
+        return jax.checkpoint(run, prevent_cse=False)
+
+    if n // K:
+        state = jax.lax.scan(lambda s, _: (segment(K)(s), None), state, None, length=n // K)[0]
+    if n % K:
+        state = segment(n % K)(state)
+    return state
+
+
+def _frames(stepper, scene: Scene, state, dt, F: int, S: int, K: int):
+    """`F` frames of `S` steps each of `(state, carry)`; checkpoint segments of `K` steps (K < S: within
+    a frame; K ≥ S: groups of K // S frames)."""
+
+    def frame(s, _):
+        s = _steps(stepper, scene, s, dt, S, min(K, S))
+        return s, _frame_out(scene, s[0])
+
+    if F == 0:
+        return state, None
+    if S >= K:
+        return jax.lax.scan(frame, state, None, length=F)
+
+    def group(G):
+        return jax.checkpoint(lambda s: jax.lax.scan(frame, s, None, length=G), prevent_cse=False)
+
+    G = K // S
+    parts = []
+    if F // G:
+        state, out = jax.lax.scan(lambda s, _: group(G)(s), state, None, length=F // G)
+        parts.append(jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), out))
+    if F % G:
+        state, out = group(F % G)(state)
+        parts.append(out)
+    return state, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+
+
+def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, stepper: AbstractStepper):
+    state = initial_state(scene)
+    F, r = divmod(steps, save_every)
+    first = jax.tree.map(lambda x: x[None], _frame_out(scene, state))
+    sc = (state, stepper.init(scene, state))
+    sc, out = _frames(stepper, scene, sc, dt, F, save_every, K)
+    parts = [first] + ([out] if out is not None else [])
+    k = [jnp.zeros(1, jnp.int32), save_every * jnp.arange(1, F + 1, dtype=jnp.int32)]
+    if r:
+        sc = _steps(stepper, scene, sc, dt, r, K)
+        parts.append(jax.tree.map(lambda x: x[None], _frame_out(scene, sc[0])))
+        k.append(jnp.asarray([steps], jnp.int32))
+    state = sc[0]
+    fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+    k = jnp.concatenate(k)
+    return Trajectory(
+        t=k.astype(dt.dtype) * dt,
+        X=fr["X"],
+        D=fr["D"],
+        energy=fr["energy"],
+        kinetic_energy=fr["kinetic_energy"],
+        step=k,
+        ds=scene.rod.ds,
+        u=state.u,
+        closed=scene.rod.closed,
+    )
+
+
+_solve = eqx.filter_jit(_solve_impl)
+
+
+def _default_checkpoint(scene: Scene, K, where: str) -> int:
+    """`checkpoint_every`: the fluid model's default, `scene.fluid.checkpoint_every`: 4 for `Stokes` and
+    `Dry` (their state is the rod alone, so checkpoints are cheap, while a segment's intermediates hold
+    grid fields: `scripts/bench_grad.py`) and 16 for `NavierStokes` (its state holds the velocity field,
+    so fewer checkpoints)."""
+    if K is None:
+        return int(scene.fluid.checkpoint_every)
+    if isinstance(K, bool) or int(K) != K or K < 1:
+        raise ValueError(f"{where}: checkpoint_every must be a positive integer (steps); got {K!r}.")
+    return int(K)
+
+
+def solve(
+    scene: Scene,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    checkpoint_every: int | None = None,
+    throw: bool = True,
+    stepper: AbstractStepper | None = None,
+) -> Trajectory:
+    """Integrate `scene` from t = 0 to `t1` with step `dt` and return the saved frames: the pure,
+    differentiable counterpart of `simulate` (no files, no progress bar).
+
+    One jitted `lax.scan` over the steps of `stepper` (default `jaxrod.Midpoint()`: `jaxrod.step`). It can be
+    differentiated with `jax.grad` / `eqx.filter_grad` with respect to every array leaf of the scene: the
+    moduli a, b, κ, the fluid parameters μ, ρ (or the `Dry` drags) and the initial rod `scene.rod`; and
+    it can be `vmap`ped over them (`jaxrod.ensemble`).
+
+    **Memory of the gradient.** The steps run in `jax.checkpoint`ed segments of `checkpoint_every` steps:
+    reverse mode stores the state at the segment boundaries (N/K states for N steps) and, while going
+    back, recomputes one segment at a time storing its K steps' intermediates. Memory is
+    ~ (N/K)·|state| + K·|step intermediates| + the saved frames, instead of N·|step intermediates|; the
+    price is one extra forward pass. The forward run is unaffected. `scripts/bench_grad.py` measures it.
+
+    **Arguments:**
+
+    - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (Python numbers: they fix
+      the number of steps).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
+    - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 4 for `Stokes`
+      and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u).
+    - `throw`: raise when a saved frame is non-finite: `NonFiniteError` naming the step, the time and the
+      quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
+      `jit`/`grad` (traced values) through `eqx.error_if`.
+    - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper` (default `jaxrod.Midpoint()`) or
+      its method string. `jaxrod.Adaptive` and `jaxrod.RKC(stages=s)` are reverse-mode differentiable
+      too; `jaxrod.RKC()` (stages from the stiffness, a traced count) runs forward and under `vmap`.
+
+    **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
+    """
+    stepper = stepper_for("solve", stepper)
+    steps = _check(scene, t1, dt, save_every, stepper, "solve")
+    K = _default_checkpoint(scene, checkpoint_every, "solve")
+    throw = _checks.boolean("solve", "throw", throw)
+    dtype = scene.rod.X.dtype
+    tr = _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), K, stepper)
+    if not throw:
+        return tr
+    if _checks.is_traced(tr.X):  # inside the caller's jit/grad/vmap: the check runs in the graph
+        msg = (
+            "solve: the state turned non-finite (rerun outside jit, or with jaxrod.simulate, to find the "
+            "step and quantity; or reduce dt)."
+        )
+        return eqx.tree_at(lambda t: t.X, tr, eqx.error_if(tr.X, _nonfinite(tr.X, tr.D), msg))
+    if bool(_nonfinite(tr.X, tr.D)):
+        raise NonFiniteError(
+            f"solve: the state turned non-finite: {nonfinite_report(tr)}. Reduce dt (jaxrod.stable_dt "
+            "estimates the explicit limit), or rerun with jaxrod.simulate to find the exact step.",
+            tr,
+        )
+    return tr
+
+
+FLUSH_SECONDS = 10.0
+"""Wall time between flushes of `simulate`'s frames to the file (and progress-bar updates), about."""
+
+
+def simulate(
+    scene: Scene,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    out=None,
+    resume=None,
+    progress: bool = True,
+    frames_per_chunk: int | None = None,
+    save_fluid: bool = False,
+    method: str = "midpoint",
+    tol: float = 1e-8,
+    attrs: dict | None = None,
+    check_dt: str = "warn",
+    overwrite: bool = False,
+    stepper: AbstractStepper | None = None,
+) -> Trajectory:
+    """Integrate `scene` from t = 0 to `t1` with step `dt`, saving every `save_every` steps.
+
+    **Arguments:**
+
+    - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (the number of steps).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1).
+    - `out`: HDF5 path; frames are appended and flushed as they come (`jaxrod.io`), with an XDMF
+      sidecar at the end. Its folder must exist, and an existing file is an error unless `overwrite`.
+    - `resume`: path of a file written by an earlier (possibly killed) run of the same scene and run
+      settings: continue from its last complete frame, appending to it. `t1` is the final time of the
+      whole run (it may be later than the earlier run's, to extend it). The file is checked first (see
+      **Resume**).
+    - `progress`: tqdm progress bar (steps).
+    - `frames_per_chunk`: frames per call of the jitted chunk. Default: as many as take about
+      `FLUSH_SECONDS` (10 s) of wall time, measured as the run goes (at most about 2000 steps), so a
+      killed run keeps its progress and the progress bar moves. The results do not depend on it.
+    - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
+    - `method`, `tol`: the string aliases of the steppers: `"midpoint"` (`Midpoint()`), `"rkc"`
+      (`RKC()`) or `"adaptive"` (`Adaptive(rtol=tol, atol=tol)`, `tol` > 0); superseded by `stepper`
+      (a `method` other than the stepper's own is an error).
+    - `attrs`: extra HDF5 attributes (the CLI stores its command line here): numbers, strings, booleans.
+    - `check_dt`: `"warn"` (default), `"raise"` or `"off"`: compare `dt` of the explicit schemes with the
+      estimated stability limit `jaxrod.stable_dt(scene)` and warn (`jaxrod.StabilityWarning`) or raise
+      `ValueError` with a suggested Δt when it is above (see `jaxrod.timestep`; not for `"adaptive"`).
+    - `overwrite`: replace an existing `out` file (default `False`: `FileExistsError`).
+    - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper`: `jaxrod.Midpoint()` (the explicit
+      second-order step of each fluid model, `jaxrod.step`), `jaxrod.RKC(...)` (Stokes and Dry:
+      second-order Runge–Kutta–Chebyshev steps of any dt, as many stages per step as the stiffness
+      needs; for stiff b it reaches a given time in far fewer rate evaluations than the explicit step at
+      its limit) or `jaxrod.Adaptive(rtol, atol)` (Stokes and Dry: diffrax, Bogacki–Shampine 3(2) with a
+      PID step-size controller on every interval dt). Default: from `method`.
+
+    **Resume.** The file must have been written by the same scene and run: the run's dt, save_every,
+    stepper and the stepper's settings; the node count, closedness and Δs; the moduli a, b and κ; the
+    fluid model, its parameters, the grid and the delta; the couples switch; the dtype; and the same
+    initial rod. Each difference is named, with both values, in one `jaxrod.ResumeError`; so is a `t1`
+    before the file's last frame. A damaged file (a frame not completely written) continues from the last
+    complete frame before the damage (`jaxrod.io.DamagedFileWarning`). Once the check passes, the final
+    state is that of an uninterrupted run.
+
+    **Returns:** a `jaxrod.Trajectory` (with `out` or `resume`, every frame of the file).
+
+    **Raises:** `TypeError`/`ValueError` for bad arguments, before any computing; `FileExistsError`,
+    `FileNotFoundError` for the output path; `jaxrod.ResumeError`, `jaxrod.io.FileFormatError` for a
+    file that cannot be resumed; `NonFiniteError` naming the step, the time and the first non-finite
+    quantity when the state turns non-finite (the frames before it are written). `simulate` runs on the
+    host (files, progress bar): under `jax.grad`/`jit`/`vmap` it raises `TypeError`; differentiate
+    `jaxrod.solve` instead.
+    """
+    from ..output import io
+
+    where = "simulate"
+    if _checks.is_traced(scene):
+        raise TypeError(
+            "simulate: the scene holds traced values (simulate was called inside jax.grad, jit or vmap). "
+            "simulate writes files and drives a progress bar on the host; for gradients and batches use "
+            "jaxrod.solve (pure and differentiable), jaxrod.fit or jaxrod.ensemble."
+        )
+    tol = _checks.real(where, "tol", tol, positive=True)
+    stepper = stepper_for(where, stepper, method, tol)
+    steps = _check(scene, t1, dt, save_every, stepper)
+    progress = _checks.boolean(where, "progress", progress)
+    save_fluid = _checks.boolean(where, "save_fluid", save_fluid)
+    if frames_per_chunk is not None:
+        frames_per_chunk = _checks.integer(where, "frames_per_chunk", frames_per_chunk, 1)
+    attrs = io.check_attrs(attrs)
+    timestep.check_dt(scene, float(dt), check_dt, where, explicit=stepper.explicit)
+    t1, dt, save_every = float(t1), float(dt), int(save_every)
+    run = _run_attrs(t1, dt, save_every, stepper)
+    if resume is not None and out is not None and Path(resume) != Path(out):
+        raise ValueError(
+            f"simulate: pass out= (a new file) or resume= (continue a file), not both; got out = {out!r}, "
+            f"resume = {resume!r}."
+        )
+    dtype = scene.rod.X.dtype
+    state = initial_state(scene)
+    k_done, parts = 0, []
+    path, writer = None, None
+    if resume is not None:
+        path = io._path(resume, where)
+        T, X, D, k_done, _, u = io.check_resume(path, scene, run)
+        io.truncate(path, T)
+        # The saved frame as it is (no constructor checks: the triads of a long float32 run have drifted
+        # from orthonormality by round-off, as they have in the uninterrupted run).
+        rod = eqx.tree_at(lambda r: (r.X, r.D), scene.rod, (jnp.asarray(X, dtype), jnp.asarray(D, dtype)))
+        state = State(rod, None if u is None else jnp.asarray(u, dtype))
+        writer = io.Writer(path, scene, _extended(io.attributes(path), t1), resume=True)
+    elif out is not None:
+        path = io.check_output(out, overwrite)
+        writer = io.Writer(path, scene, {**run, **attrs}, fluid_snapshots=save_fluid)
+    if resume is None:
+        first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
+        _emit(writer, parts, {k: np.asarray(v)[None] for k, v in first.items()})
+        _checkpoint(writer, state, 0.0, save_fluid)
+
+    remaining = steps - k_done
+    n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
+    # The chunk's static capacity (one compilation); each call runs `count` ≤ capacity frames.
+    capacity = frames_per_chunk or max(1, min(n_frames, 2000 // save_every or 1))
+    count = capacity if frames_per_chunk else 1
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, initial=k_done, unit="step", desc=f"jaxrod {scene.kind}")
+    idt = jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
+    k = jnp.asarray(k_done, idt)
+    dt_arr, t0 = jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
+    v = _init(stepper, scene, state) if n_frames else None
+    try:
+        done = 0
+        while done < n_frames:
+            nf = min(count, n_frames - done)
+            k_stop = jnp.asarray(min(steps, k_done + (done + nf) * save_every), idt)
+            start = time.perf_counter()
+            state, v, k, bad, code, frames = _chunk(
+                stepper, scene, state, v, k, k_stop, dt_arr, t0, capacity, save_every
+            )
+            frames = jax.device_get(frames)
+            frames = {key: np.asarray(val)[:nf] for key, val in frames.items()}
+            bad = int(bad)
+            if bad >= 0:
+                good = {key: val[frames["step"] < bad] for key, val in frames.items()}
+                _emit(writer, parts, good)
+                if writer is not None:
+                    writer.close()
+                kept = f"; the frames before it are in {path}" if path else ""
+                tr = io.load(path) if path else concatenate(parts, scene.rod.ds, scene.rod.closed)
+                raise NonFiniteError(
+                    f"simulate: the state turned non-finite at step {bad} (t = {bad * dt:.6g}): first "
+                    f"non-finite quantity {QUANTITIES[int(code)]}{kept}. Try a smaller dt.",
+                    tr,
+                )
+            _emit(writer, parts, frames)
+            done += nf
+            _checkpoint(writer, state, float(frames["t"][-1]), save_fluid)
+            if bar is not None:
+                bar.update(int(frames["step"][-1]) - bar.n)
+            if not frames_per_chunk:  # about FLUSH_SECONDS per call, from the rate of this one
+                per_frame = (time.perf_counter() - start) / nf
+                count = max(1, min(capacity, int(FLUSH_SECONDS / max(per_frame, 1e-9))))
+    finally:
+        if bar is not None:
+            bar.close()
+        if writer is not None:
+            writer.close()
+    if path is not None:
+        io.write_xdmf(path)
+        return io.load(path)
+    return concatenate(parts, scene.rod.ds, scene.rod.closed, u=state.u)
+
+
+def _extended(file_attrs: dict, t1: float) -> dict:
+    """The attributes a resumed run updates: `run.t1` (and the CLI's stored config) when it extends the
+    earlier run."""
+    if t1 <= float(file_attrs.get("run.t1", -np.inf)):
+        return {}
+    new = {"run.t1": t1}
+    if "config" in file_attrs:
+        import json
+
+        try:
+            cfg = json.loads(file_attrs["config"])
+            new["config"] = json.dumps({**cfg, "t1": t1})
+        except (TypeError, ValueError):
+            pass
+    return new
+
+
+def _emit(writer, parts, frames):
+    if writer is not None:
+        writer.append(frames)
+    else:
+        parts.append(frames)
+
+
+def _checkpoint(writer, state: State, t: float, save_fluid: bool):
+    """After frames are written: the NS restart state for them, and the optional velocity snapshot."""
+    if writer is None:
+        return
+    if writer.ns:
+        writer.write_state(state.u, writer.frames)
+    if save_fluid and state.u is not None:
+        writer.snapshot(t, state.u)
+
+
+def _run_attrs(t1, dt, save_every, stepper: AbstractStepper):
+    return {
+        "run.t1": float(t1),
+        "run.dt": float(dt),
+        "run.save_every": int(save_every),
+        **stepper.attributes(),
+    }

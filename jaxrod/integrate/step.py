@@ -1,0 +1,77 @@
+"""One coupled time step of a `Scene`, rod ↔ fluid through eqs. (93)–(98), and what the drivers read
+off a state.
+
+`step(scene, state, dt)` is the explicit second-order step of the scene's fluid model (the schemes are
+in `jaxrod.scene.fluids`: the midpoint rule on the rod and the rotation group for `Stokes` and `Dry`, the
+Lai–Peskin IB step for `NavierStokes`); `jaxrod.Midpoint` is the stepper that takes it. `rates` are the
+velocities of the quasi-static models that `jaxrod.RKC` and `jaxrod.Adaptive` integrate.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .. import _checks
+from ..loads.energy import energy
+from ..rod.rod import Rod
+from ..scene import Scene
+from ..scene.state import State, advance
+
+__all__ = ["QUANTITIES", "State", "advance", "rates", "step"]
+
+
+def initial_state(scene: Scene) -> State:
+    """`State(scene.rod, scene.u)`."""
+    return State(scene.rod, scene.u)
+
+
+def _check_scene_state(where: str, scene, state):
+    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    _checks.instance(where, "state", state, State, "jaxrod.State")
+    r, r0 = state.rod, scene.rod
+    if r.X.shape != r0.X.shape or r.D.shape != r0.D.shape or r.closed != r0.closed:
+        raise ValueError(
+            f"{where}: state.rod must have the layout of scene.rod (X {r0.X.shape}, D {r0.D.shape}); got X "
+            f"{r.X.shape}, D {r.D.shape}."
+        )
+
+
+def rates(scene: Scene, rod: Rod):
+    """(U, Ω) of the rod for the quasi-static models (`Stokes`, `Dry`): `(Mx, 3)`, `(M, 3)`
+    (`scene.fluid.rates`)."""
+    _checks.instance("rates", "scene", scene, Scene, "jaxrod.Scene")
+    _checks.instance("rates", "rod", rod, Rod, "jaxrod.Rod")
+    return scene.fluid.rates(scene, rod)
+
+
+def step(scene: Scene, state: State, dt) -> State:
+    """One explicit second-order step Δt of the scene's fluid model (`scene.fluid.step`; the schemes
+    are in `jaxrod.scene.fluids`): `State` → `State`. Pure and jittable; the scene supplies the
+    parameters (its `rod` and `u` are not used)."""
+    _check_scene_state("step", scene, state)
+    return scene.fluid.step(scene, state, dt)
+
+
+def elastic_energy(scene: Scene, state: State) -> Float[Array, ""]:
+    """E of eq. (70) (with κ) of the state's rod."""
+    return energy(state.rod, scene.moduli)
+
+
+def fluid_energy(scene: Scene, state: State) -> Float[Array, ""]:
+    """The fluid's kinetic energy, ½ρ Σ|u|² h³ for `NavierStokes`, 0 for the quasi-static models."""
+    return scene.fluid.kinetic_energy(state)
+
+
+def nonfinite_code(state: State):
+    """0 if the state is finite, else the code of the first non-finite quantity (see `QUANTITIES`)."""
+    checks = [jnp.all(jnp.isfinite(state.rod.X)), jnp.all(jnp.isfinite(state.rod.D))]
+    if state.u is not None:
+        checks.append(jnp.all(jnp.isfinite(state.u)))
+    code = jnp.int32(0)
+    for i, ok in reversed(list(enumerate(checks))):
+        code = jnp.where(ok, code, jnp.int32(i + 1))
+    return code
+
+
+QUANTITIES = {1: "rod.X (centerline)", 2: "rod.D (triads)", 3: "u (fluid velocity)"}

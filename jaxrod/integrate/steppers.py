@@ -1,0 +1,131 @@
+"""Steppers: the time-stepping methods as objects behind one interface (`AbstractStepper`).
+
+| stepper | what | fluid models | Δt bound by `stable_dt` | reverse AD |
+|---|---|---|---|---|
+| `Midpoint()` | each model's explicit second-order step (`jaxrod.step`) | all | yes | yes |
+| `RKC(...)` | Runge–Kutta–Chebyshev (`jaxrod.chebyshev`) | quasi-static | no | fixed `stages` |
+| `Adaptive(...)` | diffrax Bogacki–Shampine 3(2), PID control | quasi-static | no | yes |
+
+`jaxrod.solve`, `jaxrod.simulate`, `jaxrod.ensemble` and `jaxrod.fit` take one as `stepper=`; the
+method strings `"midpoint"`, `"rkc"` and `"adaptive"` of `simulate(method=...)` are aliases of the
+defaults.
+
+**The interface.** A stepper is an `eqx.Module` whose settings are static fields. The drivers call
+
+- `check(scene, where)` once, on the host: raise `ValueError` if the stepper does not apply to the scene;
+- `init(scene, state)` once, inside `jit`: the data the stepper carries from step to step (`None` by
+  default; RKC's power-iteration vector);
+- `step(scene, state, dt, carry)` for every step, inside `jit`: `(state, carry)` after one step Δt;
+
+and read the class attributes `name` (the method string written to files) and `explicit` (Δt is bound
+by the explicit stability limit, so `check_dt` compares it with `jaxrod.stable_dt`); `attributes()` are
+the settings written to files and compared on resume. A new method is one subclass
+(see the documentation's *Extending jaxrod* page).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import equinox as eqx
+
+from .. import _checks
+from ..scene import Scene
+from ..scene.state import State
+
+
+class AbstractStepper(eqx.Module):
+    """The interface of a time-stepping method (module docstring)."""
+
+    name: ClassVar[str] = "stepper"
+    explicit: ClassVar[bool] = False
+
+    @property
+    def differentiable(self) -> bool:
+        """Whether reverse-mode AD (`jax.grad`, `jaxrod.fit`) can go through the step."""
+        return True
+
+    def check(self, scene: Scene, where: str) -> None:
+        """Raise `ValueError` unless the stepper applies to `scene` (called once, on the host)."""
+
+    def init(self, scene: Scene, state: State):
+        """The data carried from step to step, from the initial state (`None`: nothing)."""
+        return None
+
+    def step(self, scene: Scene, state: State, dt, carry):
+        """One step Δt: `(state, carry)` → `(state, carry)`. Pure and jittable."""
+        raise NotImplementedError(f"{type(self).__name__} defines no step")
+
+    def attributes(self) -> dict:
+        """`run.method` and the settings, as flat file attributes (`jaxrod.io`)."""
+        out = {"run.method": self.name}
+        for field in dataclasses.fields(self):
+            v = getattr(self, field.name)
+            out[f"run.{self.name}.{field.name}"] = -1 if v is None else v
+        return out
+
+
+class AbstractQuasiStaticStepper(AbstractStepper):
+    """A stepper that integrates the rates (U, Ω) = −M ∂E of a quasi-static model (`Stokes`, `Dry`)."""
+
+    def check(self, scene: Scene, where: str) -> None:
+        if not scene.fluid.quasi_static:
+            raise ValueError(
+                f"{where}: the {type(self).__name__} stepper integrates the rates of a quasi-static scene "
+                f"(Stokes, Dry); a {type(scene.fluid).__name__} scene has a fluid state: use "
+                "jaxrod.Midpoint()."
+            )
+
+
+class Midpoint(AbstractStepper):
+    """The explicit second-order step of each fluid model, `scene.fluid.step` (`jaxrod.step`): the
+    midpoint rule on the rod and the rotation group for `Stokes` and `Dry`, the Lai–Peskin IB step for
+    `NavierStokes` (`jaxrod.scene.fluids`). Δt is bound by `jaxrod.stable_dt`. No settings."""
+
+    name: ClassVar[str] = "midpoint"
+    explicit: ClassVar[bool] = True
+
+    def step(self, scene: Scene, state: State, dt, carry):
+        return scene.fluid.step(scene, state, dt), carry
+
+
+# The method strings of `simulate(method=...)` and the CLI's `method` key: each names the default
+# stepper of its class (`tol` is the adaptive tolerance).
+ALIASES = {
+    "midpoint": lambda tol: Midpoint(),
+    "rkc": lambda tol: _rkc()(),
+    "adaptive": lambda tol: _adaptive()(rtol=tol, atol=tol),
+}
+
+
+def _rkc():
+    from .chebyshev import RKC
+
+    return RKC
+
+
+def _adaptive():
+    from .adaptive import Adaptive
+
+    return Adaptive
+
+
+def stepper_for(where: str, stepper=None, method: str | None = None, tol: float = 1e-8) -> AbstractStepper:
+    """The stepper of a driver call: `stepper` (an `AbstractStepper`, or a method string), else the
+    alias `method` (a key of `ALIASES`: `"midpoint"`, `"rkc"`, `"adaptive"`; `tol` the adaptive
+    tolerance), else `Midpoint()`. With both, `method` must be the stepper's own name or the default
+    `"midpoint"`. **Raises:** `TypeError`/`ValueError` naming the argument."""
+    if isinstance(stepper, str):
+        stepper, method = None, stepper
+    if method is not None:
+        _checks.choice(where, "method", method, tuple(ALIASES))
+    if stepper is None:
+        return ALIASES[method or Midpoint.name](tol)
+    kinds = "jaxrod.AbstractStepper (jaxrod.Midpoint(), RKC(...), Adaptive(...))"
+    _checks.instance(where, "stepper", stepper, AbstractStepper, kinds)
+    if method not in (None, Midpoint.name, stepper.name):
+        raise ValueError(
+            f"{where}: pass stepper= or method=, not both; got stepper = {stepper!r}, method = {method!r}."
+        )
+    return stepper

@@ -1,0 +1,248 @@
+"""`ensemble`: many scenes that differ in parameters, simulated in one jitted, vmapped call, with the
+batch axis sharded across devices.
+
+**One device or many.** `ensemble` lays the batch axis over a 1-D `jax.sharding.Mesh` of the available
+devices (axis name `"batch"`, `NamedSharding(mesh, PartitionSpec("batch"))`): each device integrates its
+share of the members, with no communication (members are independent). The batch is padded to a multiple
+of the device count by repeating its last member, and the padding is dropped from the result. On a CPU,
+`XLA_FLAGS=--xla_force_host_platform_device_count=N` (set before JAX starts) splits the host into N
+devices, which is how the tests check that sharded and unsharded results agree.
+
+**Several hosts.** Start every process with `jax.distributed.initialize(coordinator_address=...,
+num_processes=..., process_id=...)` (on SLURM or TPU pods the arguments are found automatically), then
+call `ensemble(..., devices=jax.devices())`: `jax.devices()` then lists the devices of all processes, the
+mesh spans them, and each process computes the members on its own devices. Every process must call
+`ensemble` with the same arguments (the same batch); results are global arrays whose shards live on
+their devices (gather with `jax.experimental.multihost_utils.process_allgather` to write them from one
+process).
+
+**A single scene too big for one device** (e.g. n = 512 NS) is a different problem: the fluid field must
+be split across devices, and the FFT with it. The path is a distributed (pencil-decomposed) 3-D FFT such
+as jaxDecomp's `pfft3d`/`ipfft3d`, which transposes the pencils with all-to-all collectives. What would
+change here: the fluid fields `(3, n, n, n)` would be sharded on two grid axes; `jaxrod.fluid` would call
+the distributed FFT in place of `jnp.fft.rfftn`/`irfftn` (the Fourier symbols being sharded the same way);
+and `jaxrod.ib.scatter`/`interpolate`, which address the field by global flat indices, would have to
+run under `shard_map` with each device handling the points in its slab plus a halo of 2c. The rod itself
+(a few thousand nodes) would stay replicated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from .. import _checks
+from ..integrate.drivers import _check, _default_checkpoint, _nonfinite, _solve_impl, nonfinite_report
+from ..integrate.steppers import AbstractStepper, stepper_for
+from ..output.trajectory import Trajectory
+from ..rod.rod import Rod
+from ..scene import Scene
+from .parameters import _set, check_name, check_value
+
+
+def _batch_size(batch: Mapping) -> int:
+    sizes = {}
+    for name, v in batch.items():
+        leaves = jax.tree.leaves(v) if isinstance(v, Rod) else [v]
+        for leaf in leaves:
+            shape = np.shape(leaf)
+            if not shape:
+                raise ValueError(f"ensemble: batch[{name!r}] needs a leading batch axis; got a scalar.")
+            sizes[name] = shape[0]
+    if len(set(sizes.values())) != 1:
+        raise ValueError(f"ensemble: every batch entry needs the same leading size; got {sizes}.")
+    B = next(iter(sizes.values()))
+    if B == 0:
+        raise ValueError("ensemble: the batch has 0 members; every entry needs a leading axis of size ≥ 1.")
+    return B
+
+
+def _batch_rods(scene: Scene, rods) -> Rod:
+    """A batched `Rod` for batch["rod"], checked against the scene's rod (layout, finite, orthonormal)."""
+    _checks.instance("ensemble", "batch['rod']", rods, Rod, "batched jaxrod.Rod")
+    old = scene.rod
+    if rods.closed != old.closed or rods.X.shape[1:] != old.X.shape or rods.D.shape[1:] != old.D.shape:
+        raise ValueError(
+            f"ensemble: batch['rod'] must be the scene's rod layout with a leading batch axis: "
+            f"{'closed' if old.closed else 'open'}, X (B, *{old.X.shape}), D (B, *{old.D.shape}); got "
+            f"{'closed' if rods.closed else 'open'}, X {rods.X.shape}, D {rods.D.shape}."
+        )
+    if np.ndim(rods.ds) != 1:
+        raise ValueError(
+            f"ensemble: batch['rod'].ds needs the batch axis (shape (B,)); got {np.shape(rods.ds)}."
+        )
+    return rods
+
+
+def stack(scenes: Sequence[Scene]) -> Scene:
+    """Scenes of one structure (same grid, fluid model, node count, switches) stacked into one scene
+    whose array leaves have a leading batch axis."""
+    scenes = list(scenes)
+    if not scenes:
+        raise ValueError("stack: need at least one scene.")
+    structs = {jax.tree.structure(eqx.filter(s, eqx.is_array)) for s in scenes}
+    statics = [eqx.partition(s, eqx.is_array)[1] for s in scenes]
+    if len(structs) != 1 or any(not eqx.tree_equal(statics[0], s) for s in statics[1:]):
+        raise ValueError("stack: the scenes differ in structure (grid, fluid model, switches or sizes).")
+    arrays = [eqx.filter(s, eqx.is_array) for s in scenes]
+    return eqx.combine(jax.tree.map(lambda *xs: jnp.stack(xs), *arrays), statics[0])
+
+
+def _members(scene: Scene, batch):
+    """`(template, names, values)`: the scene every member starts from, the names of the parameters that
+    differ (`None` for a list of scenes, whose stacked array leaves are then the values) and the values
+    with their leading batch axis."""
+    if isinstance(batch, Mapping):
+        if not batch:
+            raise ValueError("ensemble: the batch is empty.")
+        for name in batch:
+            check_name(scene, name, where="ensemble")
+        _batch_size(batch)
+        names = tuple(batch)
+        values = tuple(
+            _batch_rods(scene, batch[n])
+            if n == "rod"
+            else check_value(scene, n, batch[n], where="ensemble", batched=True)
+            for n in names
+        )
+        return scene, names, values
+    if isinstance(batch, Sequence) and batch and all(isinstance(s, Scene) for s in batch):
+        stacked = stack(batch)
+        return batch[0], None, eqx.filter(stacked, eqx.is_array)
+    raise TypeError(
+        "ensemble: batch must be a mapping of parameter name -> values with a leading batch axis, or a "
+        f"non-empty list of Scenes; got {type(batch).__name__} {_checks.show(batch)}."
+    )
+
+
+def _member(scene: Scene, names, values) -> Scene:
+    """One member: `scene` with the named parameters set (or, for `names=None`, its array leaves)."""
+    if names is None:
+        return eqx.combine(values, eqx.partition(scene, eqx.is_array)[1])
+    for n, v in zip(names, values):
+        scene = _set(scene, n, v)
+    return scene
+
+
+def ensemble(
+    scene: Scene,
+    batch,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    checkpoint_every: int | None = None,
+    devices=None,
+    batch_size: int | None = None,
+    throw: bool = True,
+    stepper: AbstractStepper | None = None,
+) -> Trajectory:
+    """Simulate a batch of scenes in one jitted call of `jaxrod.solve` vmapped over the members, the
+    batch sharded over `devices`.
+
+    **Arguments:**
+
+    - `scene`: the template `jaxrod.Scene`.
+    - `batch`: what differs between members: a mapping parameter name → values with a leading axis of
+      size B (e.g. `{"kappa3": k3}` for excess twist through κ₃, `{"a": a_values}` with `(B, 3)` values,
+      `{"mu": mus}`, `{"rod": rods}` with a batched `Rod` for the perturbation amplitude — see
+      `jaxrod.parameters`), or a list of B scenes of the same structure.
+    - `t1`, `dt`, `save_every`, `checkpoint_every`, `throw`, `stepper`: as in `jaxrod.solve` (default
+      stepper `jaxrod.Midpoint()`; e.g. `jaxrod.RKC()` for an ensemble of stiff Stokes rods).
+    - `devices`: the devices to shard the batch over (default `jax.devices()`: all of them).
+    - `batch_size`: members vectorized together (`jax.vmap`) on each device; a device runs its members
+      in groups of `batch_size` one after the other (`jax.lax.map`). Default: all of a device's members
+      at once on accelerators, and 1 on CPUs, where one member's grid fields fit in cache and a
+      vectorized batch is slower (`scripts/bench_ensemble.py` measures both).
+
+    **Returns:** a `Trajectory` whose arrays carry a leading batch axis (`t` `(B, T)`, `X` `(B, T, Mx, 3)`,
+    …), equal to a Python loop of `jaxrod.solve` over the members.
+    """
+    template, names, values = _members(scene, batch)
+    first = _member(template, names, jax.tree.map(lambda x: x[0], values))
+    stepper = stepper_for("ensemble", stepper)
+    steps = _check(first, t1, dt, save_every, stepper, "ensemble")
+    K = _default_checkpoint(first, checkpoint_every, "ensemble")
+    B = int(jax.tree.leaves(values)[0].shape[0])
+    devices = list(jax.devices() if devices is None else devices)
+    if not devices or not all(isinstance(d, jax.Device) for d in devices):
+        raise ValueError(
+            f"ensemble: devices must be a non-empty list of jax devices; got {_checks.show(devices)}."
+        )
+    if batch_size is None:
+        batch_size = 1 if devices[0].platform == "cpu" else B
+    if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
+        raise ValueError(f"ensemble: batch_size must be a positive integer; got {batch_size!r}.")
+    pad = (-B) % len(devices)
+    if pad:
+        values = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), values)
+    mesh = None
+    if len(devices) > 1:
+        mesh = Mesh(np.asarray(devices), ("batch",))
+        values = jax.device_put(values, NamedSharding(mesh, PartitionSpec("batch")))
+    dt_arr = jnp.asarray(dt, template.rod.X.dtype)
+    throw = _checks.boolean("ensemble", "throw", throw)
+    # Traced inputs (ensemble inside the caller's jit or grad): the check runs in the graph. Otherwise
+    # the host finds the member, the frame and the quantity after the run.
+    in_graph = throw and _checks.is_traced(values, template)
+    run = (steps, int(save_every), K, int(batch_size), mesh, in_graph, stepper)
+    out = _run(template, names, values, dt_arr, *run)
+    if pad:
+        out = jax.tree.map(lambda x: x[:B], out)
+    if throw and not in_graph:
+        _raise_nonfinite_member(out, names, values, B)
+    return out
+
+
+def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
+    """`NonFiniteError` naming the first member whose saved frames turn non-finite, its parameter values,
+    the step of the first non-finite frame and the quantity (`jaxrod.integrate.nonfinite_report`)."""
+    bad = np.asarray(jax.vmap(_nonfinite)(out.X, out.D))
+    if not bad.any():
+        return
+    from ..integrate.drivers import NonFiniteError
+
+    i = int(np.flatnonzero(bad)[0])
+    member = out.member(i)
+    if names is None:
+        params = f"its scene is batch[{i}]"
+    else:
+        shown = {
+            n: ("a batched Rod" if n == "rod" else np.asarray(v[i]).tolist()) for n, v in zip(names, values)
+        }
+        params = "parameters " + ", ".join(f"{n} = {v}" for n, v in shown.items())
+    where = nonfinite_report(member)
+    raise NonFiniteError(
+        f"ensemble: member {i} of {B} ({params}) turned non-finite: {where}. {int(bad.sum())} member(s) "
+        "failed; reduce dt, or rerun the member with jaxrod.simulate to find the exact step.",
+        out,
+    )
+
+
+@eqx.filter_jit
+def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, throw, stepper):
+    # Every member's full scene, built inside the compiled call (no eager per-member work).
+    arrays = jax.vmap(lambda v: eqx.filter(_member(template, names, v), eqx.is_array))(values)
+    static = eqx.partition(template, eqx.is_array)[1]
+
+    def local(arrays):  # the members on one device
+        one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, stepper)
+        return jax.lax.map(one, arrays, batch_size=batch_size)
+
+    if mesh is not None:
+        spec = PartitionSpec("batch")
+        local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec)
+    out = local(arrays)
+    if throw:
+        # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
+        # would gather them); adding the zero it returns ties the outputs to it without moving them.
+        bad = _nonfinite(out.X, out.D)
+        msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
+        zero = eqx.error_if(jnp.zeros((), out.X.dtype), bad, msg)
+        out = eqx.tree_at(lambda t: t.X, out, out.X + zero)
+    return out

@@ -1,0 +1,84 @@
+"""`Trajectory`: the saved frames of a simulation."""
+
+from __future__ import annotations
+
+import operator
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ..rod.rod import Rod
+
+
+def _index(where: str, name: str, i, size: int) -> int:
+    """`i` as an index into `size` items (negative from the end), or `TypeError`/`IndexError`."""
+    try:
+        k = operator.index(i)
+    except TypeError:
+        raise TypeError(f"{where}: {name} must be an integer; got {i!r}.") from None
+    if isinstance(i, bool) or not -size <= k < size:
+        raise IndexError(f"{where}: {name} must be in [{-size}, {size - 1}]; got {k}.")
+    return k
+
+
+class Trajectory(eqx.Module):
+    """Saved frames of `jaxrod.simulate` (or `jaxrod.load`).
+
+    **Fields:** `t` `(T,)`; `X` `(T, Mx, 3)` centerline points; `D` `(T, M, 3, 3)` triads; `energy` `(T,)`
+    the elastic energy of eq. (70); `kinetic_energy` `(T,)` the fluid's ½ρΣ|u|²h³ (zeros for `Stokes`
+    and `Dry`); `step` `(T,)` the step index of each frame; `u` the final fluid velocity `(3, n, n, n)`
+    (`NavierStokes`; `None` otherwise); `ds` and `closed` of the rod.
+    """
+
+    t: Float[Array, " T"]
+    X: Float[Array, "T Mx 3"]
+    D: Float[Array, "T M 3 3"]
+    energy: Float[Array, " T"]
+    kinetic_energy: Float[Array, " T"]
+    step: Array
+    ds: Float[Array, ""]
+    u: Float[Array, "3 n n n"] | None = None
+    closed: bool = eqx.field(static=True, default=True)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def rod(self, i: int = -1) -> Rod:
+        """The `jaxrod.Rod` of frame `i` (default: the last)."""
+        T = len(self)
+        if np.ndim(self.t) != 1:
+            raise ValueError("Trajectory.rod: an ensemble trajectory; take a member first (tr.member(i)).")
+        i = _index("Trajectory.rod", "frame index i", i, T)
+        return Rod(jnp.asarray(self.X[i]), jnp.asarray(self.D[i]), self.ds, closed=self.closed)
+
+    def member(self, i: int) -> Trajectory:
+        """Member `i` of an ensemble trajectory (`jaxrod.ensemble`: every array has a leading batch axis)."""
+        if np.ndim(self.t) != 2:
+            raise ValueError("Trajectory.member: not an ensemble trajectory (t has no batch axis).")
+        B = int(np.shape(self.t)[0])
+        i = _index("Trajectory.member", "member index i", i, B)
+        return jax.tree.map(lambda x: x[i], self)
+
+    @property
+    def total_energy(self) -> Float[Array, " T"]:
+        """Elastic plus fluid kinetic energy."""
+        return self.energy + self.kinetic_energy
+
+
+def concatenate(parts: list[dict], ds, closed: bool, u=None) -> Trajectory:
+    """A `Trajectory` from host chunks (dicts of NumPy arrays with the field names)."""
+    cat = lambda k: np.concatenate([p[k] for p in parts]) if parts else np.zeros((0,))
+    return Trajectory(
+        t=cat("t"),
+        X=cat("X"),
+        D=cat("D"),
+        energy=cat("energy"),
+        kinetic_energy=cat("kinetic_energy"),
+        step=cat("step"),
+        ds=ds,
+        u=u,
+        closed=closed,
+    )

@@ -1,0 +1,318 @@
+"""The fluid models of a `Scene`, each the owner of its part of the time step.
+
+| model | state | one stage | explicit step (`step`) |
+|---|---|---|---|
+| `Stokes(grid, mu, delta)` | the rod | spread → `jaxrod.stokes_solve` → interpolate | midpoint (2 solves) |
+| `NavierStokes(grid, rho, mu, delta)` | the rod and u | spread → `jaxrod.navier_stokes_step` | Lai–Peskin |
+| `Dry(drag, rotational_drag)` | the rod | local drag, no grid | midpoint |
+
+A model is an `eqx.Module` whose physical parameters are array leaves. Besides them it provides what
+the steppers and drivers ask of it, so that adding a model means adding one class:
+
+- `quasi_static` (class attribute): the state is the rod alone and `rates(scene, rod)` gives its
+  velocities, (U, Ω) = −M ∂E; the steppers that need only rates (`jaxrod.RKC`, `jaxrod.Adaptive`)
+  accept exactly these models;
+- `initial_velocity(u, dtype)`: the fluid part of the initial state (`None` for the quasi-static models);
+- `step(scene, state, dt)`: the model's explicit second-order step (`jaxrod.Midpoint`);
+- `stable_dt(scene)`: the estimated stability limit of that step (derived in `jaxrod.timestep`);
+- `kind`, `attributes()`: the name and the parameters written to files (and compared on resume);
+- `checkpoint_every`: the default checkpoint segment of `jaxrod.solve`'s gradient;
+- `check_rod(rod)`: what the model requires of the rod (inside the periodic box for the grid models).
+
+**Schemes** (all formally second order in Δt):
+
+- `Stokes`, `Dry`: the explicit midpoint rule on the rod, with the triads on the rotation group (the
+  second-order Runge–Kutta–Munthe-Kaas method, Munthe-Kaas, BIT 38:92, 1998; Iserles et al., Acta Numerica
+  9, 2000): rates (U⁰, Ω⁰) at (Xⁿ, Dⁿ); X* = Xⁿ + ½Δt U⁰, D* = exp(½Δt Ω⁰)Dⁿ; rates (U*, Ω*) at (X*, D*);
+  Xⁿ⁺¹ = Xⁿ + Δt U*, Dⁿ⁺¹ = exp(Δt Ω*)Dⁿ. Two Stokes solves per step.
+- `NavierStokes`: the formally second-order IB scheme of Lai & Peskin (J. Comput. Phys. 160:705, 2000)
+  and Peskin (Acta Numerica 11:479, 2002), in this variant: the rod to the midpoint with the velocity of
+  uⁿ (X^{n+½} = Xⁿ + ½Δt U(uⁿ, Xⁿ), D^{n+½} likewise); forces and couples at the midpoint configuration;
+  the fluid by `jaxrod.navier_stokes_step` (Crank–Nicolson viscosity, midpoint advection) with that
+  force; then Xⁿ⁺¹ = Xⁿ + Δt U(½(uⁿ + uⁿ⁺¹), X^{n+½}), Dⁿ⁺¹ = exp(Δt Ω(½(uⁿ + uⁿ⁺¹), X^{n+½}))Dⁿ.
+
+Forces and couples come from the energy by automatic differentiation (`jaxrod.energy_gradient`); the
+fluid receives −∂E/∂X at the centerline points and −τ at the triad points, spread with δ_c (eq. 98,
+`jaxrod.coupling.exchange`); the centerline moves with the interpolated velocity (eq. 93) and the triads
+turn with the interpolated ½∇_h × u (eqs. 94–95) by exact rotations, so they stay orthonormal to
+round-off. The schemes are explicit in the elastic forces, so Δt is limited by the stiffest rod mode.
+
+With `Scene(..., couples=False)` the fluid receives the forces only and each triad turns at the local
+rotational drag response Ω = −τ/(8πμ a_r³) of its own couple, with a_r the rotational radius of the
+delta measured in `jaxrod.coupling.hydrodynamic` (`ROTATIONAL_RADIUS`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .. import _checks
+from ..coupling.delta import Delta
+from ..coupling.exchange import forcing, rod_velocities
+from ..coupling.ib import couple_interpolate, couple_support, interpolate, support
+from ..fluid.grid import Grid
+from ..fluid.navier_stokes import kinetic_energy, navier_stokes_step
+from ..fluid.stokes import stokes_solve
+from ..loads.loads import energy_gradient
+from ..rod.rod import Rod
+from .state import State, advance
+
+# a_r / c of the 4-point kernels for c/h = 1, 2, 3, measured by
+# `jaxrod.coupling.hydrodynamic.rotational_radius` for the Peskin kernel ("peskin4"; sub-grid spread
+# < 0.6 %) and used for the cosine kernel too. Beyond c/h = 3 the 3h value is used.
+ROTATIONAL_RADIUS = {"peskin4": (1.848, 1.704, 1.677), "cosine": (1.848, 1.704, 1.677)}
+
+# The stability constants of the explicit steps (derivation in `jaxrod.timestep`), fitted to
+# scripts/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400, a from 0.3 to
+# 3, Δs/h from 0.26 to 1.05, μ 0.01 and 0.1; see scripts/results/stability_limits.json). Measured limit /
+# estimate over those cases: Stokes 1.00-1.13 (the limit falls as c^2.1 from n = 16 to 32 at c = h, so
+# far finer grids may sit a few per cent below the estimate), NS 1.01-1.05, Dry (derived, not fitted)
+# 0.99-1.01.
+STOKES_CB = 0.0196
+NS_C = 10.0
+
+
+def _max(x) -> float:
+    return float(np.max(np.asarray(x)))
+
+
+def _min(x) -> float:
+    return float(np.min(np.asarray(x)))
+
+
+class AbstractFluid(eqx.Module):
+    """The fluid model of a `Scene`: `Stokes`, `NavierStokes`, `Dry`, or a subclass of your own (see the
+    module docstring for what a model provides)."""
+
+    quasi_static: ClassVar[bool] = False
+    checkpoint_every: ClassVar[int] = 4
+
+    @property
+    def kind(self) -> str:
+        """The model's name in files and messages."""
+        return type(self).__name__.lower()
+
+    def initial_velocity(self, u, dtype):
+        """The fluid part of the initial state from `Scene(..., u=u)`: `None` here (no fluid state)."""
+        if u is not None:
+            raise ValueError(
+                f"Scene: u is the initial velocity of a NavierStokes scene; got {type(self).__name__}."
+            )
+        return None
+
+    def check_rod(self, rod: Rod) -> None:
+        """Raise `ValueError` if the model cannot hold `rod` (called with concrete values)."""
+
+    def rates(self, scene, rod: Rod):
+        """(U, Ω) of `rod`, `(Mx, 3)` and `(M, 3)`: defined by the quasi-static models."""
+        raise TypeError(
+            f"rates: defined for the quasi-static models (Stokes, Dry); got {type(self).__name__}."
+        )
+
+    def step(self, scene, state: State, dt) -> State:
+        """One explicit second-order step Δt of `state` (module docstring)."""
+        raise NotImplementedError(f"{type(self).__name__} defines no step")
+
+    def stable_dt(self, scene) -> float:
+        """The estimated stability limit of `step` (concrete parameters; `jaxrod.timestep`)."""
+        raise NotImplementedError(f"{type(self).__name__} defines no stability estimate")
+
+    def kinetic_energy(self, state: State) -> Float[Array, ""]:
+        """The fluid's kinetic energy in `state`: 0 without a fluid state."""
+        return jnp.zeros((), state.rod.X.dtype)
+
+    def attributes(self) -> dict:
+        """The model's parameters as flat `fluid.*` file attributes (`jaxrod.io`)."""
+        return {}
+
+
+class AbstractQuasiStatic(AbstractFluid):
+    """A model whose state is the rod alone: its velocities follow from the rod by `rates`, and its
+    explicit step is the midpoint rule on the rod and the rotation group (module docstring)."""
+
+    quasi_static: ClassVar[bool] = True
+
+    def step(self, scene, state: State, dt) -> State:
+        rod = state.rod
+        U0, W0 = self.rates(scene, rod)
+        U, W = self.rates(scene, advance(rod, U0, W0, 0.5 * dt))
+        return State(advance(rod, U, W, dt), None)
+
+
+def _grid_fluid_init(self, where, grid, mu, delta):
+    self.grid = _checks.instance(where, "grid", grid, Grid, "jaxrod.Grid")
+    self.mu = _checks.float_array(where, "mu", mu, grid.dtype)
+    self.delta = (
+        Delta(grid.h) if delta is None else _checks.instance(where, "delta", delta, Delta, "jaxrod.Delta")
+    )
+
+
+def _check_grid_fluid(fluid):
+    _checks.finite_values(type(fluid).__name__, "mu", fluid.mu, positive=True)
+    fluid.delta.cells(fluid.grid)  # ValueError unless c/h is a positive integer
+
+
+def _check_in_box(fluid, rod):
+    L = fluid.grid.length
+    X = np.asarray(rod.X)
+    if X.min() < 0 or X.max() >= L:
+        raise ValueError(
+            f"Scene: the rod must lie inside the box [0, {L:g})³; its points span "
+            f"[{X.min():.4g}, {X.max():.4g}]."
+        )
+
+
+def _grid_attributes(fluid) -> dict:
+    return {
+        "fluid.n": fluid.grid.n,
+        "fluid.length": fluid.grid.length,
+        "fluid.mu": float(fluid.mu),
+        "fluid.delta.width": fluid.delta.width,
+        "fluid.delta.kind": fluid.delta.kind,
+    }
+
+
+def rotational_drag(fluid) -> Float[Array, ""]:
+    """ζ_r = 8πμ a_r³, the local rotational drag of one triad used when couples are not exchanged."""
+    r = fluid.delta.cells(fluid.grid)
+    table = ROTATIONAL_RADIUS[fluid.delta.kind]
+    a_r = table[min(r, len(table)) - 1] * fluid.delta.width
+    return 8 * jnp.pi * fluid.mu * a_r**3
+
+
+class Stokes(AbstractQuasiStatic):
+    """Quasi-static Stokes flow, Re = 0 (eqs. 99–100 without inertia): the state is the rod alone and the
+    velocity comes from one `jaxrod.stokes_solve` per stage.
+
+    **Arguments:** `grid` (`jaxrod.Grid`), `mu` the viscosity (> 0; an array leaf), `delta` the
+    regularized delta (`jaxrod.Delta`; its width c must be an integer multiple of h).
+    """
+
+    grid: Grid
+    mu: Float[Array, ""]
+    delta: Delta
+
+    def __init__(self, grid: Grid, mu, delta: Delta | None = None):
+        _grid_fluid_init(self, "Stokes", grid, mu, delta)
+
+    def __check_init__(self):
+        _check_grid_fluid(self)
+
+    def rates(self, scene, rod: Rod):
+        """(U, Ω) of `rod`: spread its loads, one `jaxrod.stokes_solve`, interpolate (eqs. 93–98)."""
+        f, sX, sQ, tau = forcing(self.grid, self.delta, rod, scene.moduli, scene.couples)
+        u = stokes_solve(self.grid, f, self.mu)
+        return rod_velocities(self.grid, self.delta, u, rod, sX, sQ, tau, rotational_drag(self))
+
+    def stable_dt(self, scene) -> float:
+        """Δt* = 2μc²/(C_b b) (`jaxrod.timestep`)."""
+        return 2.0 * _min(self.mu) * self.delta.width**2 / (STOKES_CB * _max(scene.moduli.b))
+
+    def check_rod(self, rod):
+        _check_in_box(self, rod)
+
+    def attributes(self) -> dict:
+        return _grid_attributes(self)
+
+
+class NavierStokes(AbstractFluid):
+    """Incompressible Navier–Stokes flow (eqs. 99–101): the state includes the velocity u.
+
+    **Arguments:** `grid`, `rho` the density (> 0), `mu` the viscosity (> 0), `delta`, and `advect`
+    (static; `False` drops S_h(u)u: unsteady Stokes).
+    """
+
+    grid: Grid
+    rho: Float[Array, ""]
+    mu: Float[Array, ""]
+    delta: Delta
+    advect: bool = eqx.field(static=True, default=True)
+
+    # The state holds the velocity field, so fewer, larger checkpoint segments (`jaxrod.solve`).
+    checkpoint_every: ClassVar[int] = 16
+
+    def __init__(self, grid: Grid, rho, mu, delta: Delta | None = None, *, advect: bool = True):
+        _grid_fluid_init(self, "NavierStokes", grid, mu, delta)
+        self.rho = _checks.float_array("NavierStokes", "rho", rho, grid.dtype)
+        self.advect = _checks.boolean("NavierStokes", "advect", advect)
+
+    def __check_init__(self):
+        _check_grid_fluid(self)
+        _checks.finite_values("NavierStokes", "rho", self.rho, positive=True)
+
+    @property
+    def kind(self) -> str:
+        return "navier-stokes" if self.advect else "unsteady-stokes"
+
+    def initial_velocity(self, u, dtype):
+        """u at rest (zeros `(3, n, n, n)`) unless given."""
+        n = self.grid.n
+        return jnp.zeros((3, n, n, n), dtype) if u is None else _checks.float_array("Scene", "u", u, dtype)
+
+    def step(self, scene, state: State, dt) -> State:
+        """The Lai–Peskin step of the module docstring: the rod to the midpoint with uⁿ, one
+        `jaxrod.navier_stokes_step` with the midpoint loads, the rod with ½(uⁿ + uⁿ⁺¹)."""
+        grid, delta, u, rod = self.grid, self.delta, state.u, state.rod
+        sX0 = support(grid, delta, rod.X)
+        U0 = interpolate(grid, delta, u, rod.X, supp=sX0)
+        if scene.couples:
+            W0 = couple_interpolate(grid, u, couple_support(grid, delta, rod.triad_points()))
+        else:
+            W0 = -energy_gradient(rod, scene.moduli)[1] / rotational_drag(self)
+        half = advance(rod, U0, W0, 0.5 * dt)
+        f, sX, sQ, tau = forcing(grid, delta, half, scene.moduli, scene.couples)
+        u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect)
+        U, W = rod_velocities(grid, delta, 0.5 * (u + u1), half, sX, sQ, tau, rotational_drag(self))
+        return State(advance(rod, U, W, dt), u1)
+
+    def stable_dt(self, scene) -> float:
+        """Δt* = C_ns c² √(ρ/b) (`jaxrod.timestep`)."""
+        return NS_C * self.delta.width**2 * math.sqrt(_min(self.rho) / _max(scene.moduli.b))
+
+    def kinetic_energy(self, state: State) -> Float[Array, ""]:
+        """½ρ Σ|u|² h³."""
+        return kinetic_energy(self.grid, state.u, self.rho)
+
+    def check_rod(self, rod):
+        _check_in_box(self, rod)
+
+    def attributes(self) -> dict:
+        return {**_grid_attributes(self), "fluid.rho": float(self.rho), "fluid.advect": self.advect}
+
+
+class Dry(AbstractQuasiStatic):
+    """No fluid: local isotropic drag. A node moves at U = −(∂E/∂X)/(ζ Δs) and a triad turns at
+    Ω = −τ/(ζ_r Δs), ζ = `drag` (force per length per velocity) and ζ_r = `rotational_drag` (torque per
+    length per angular velocity). Gradient flow of the energy: for fast relaxation and fitting.
+    """
+
+    drag: Float[Array, ""]
+    rotational_drag: Float[Array, ""]
+
+    def __init__(self, drag=1.0, rotational_drag=1.0):
+        self.drag = _checks.float_array("Dry", "drag", drag)
+        self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
+
+    def __check_init__(self):
+        for name in ("drag", "rotational_drag"):
+            _checks.finite_values("Dry", name, getattr(self, name), positive=True)
+
+    def rates(self, scene, rod: Rod):
+        """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs)."""
+        gX, tau = energy_gradient(rod, scene.moduli)
+        return -gX / (self.drag * rod.ds), -tau / (self.rotational_drag * rod.ds)
+
+    def stable_dt(self, scene) -> float:
+        """Δt* = 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_r Δs²)) (`jaxrod.timestep`)."""
+        a, b = _max(scene.moduli.a), _max(scene.moduli.b)
+        ds, zeta, zeta_r = _min(scene.rod.ds), _min(self.drag), _min(self.rotational_drag)
+        return 2.0 / max(4 * b / (zeta * ds**2) + b / zeta_r, 4 * a / (zeta_r * ds**2))
+
+    def attributes(self) -> dict:
+        return {"fluid.drag": float(self.drag), "fluid.rotational_drag": float(self.rotational_drag)}
