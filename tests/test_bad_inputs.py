@@ -110,7 +110,7 @@ API = [
     ("simulate out dir", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out="/nonexistent/x.h5", progress=False), FileNotFoundError, r"folder of out"),
     ("simulate out type", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=3, progress=False), TypeError, r"simulate: a file path"),
     ("simulate resume missing", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume="/nonexistent.h5", progress=False), FileNotFoundError, r"resume: no such file"),
-    ("simulate NS rkc", lambda: jaxrod.simulate(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), 0.1, 0.01, method="rkc", progress=False), ValueError, r"method='rkc' is for Stokes and Dry"),
+    ("simulate NS rkc", lambda: jaxrod.simulate(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), 0.1, 0.01, method="rkc", progress=False), ValueError, r"the RKC stepper integrates the rates of a quasi-static scene \(Stokes, Dry\); a NavierStokes scene"),
     ("ensemble negative", lambda: jaxrod.ensemble(DRY, {"a1": jnp.array([1.0, -1.0])}, 0.01, 0.001), ValueError, r"batch\['a1'\] member 1 is -1.0"),
     ("ensemble nan", lambda: jaxrod.ensemble(DRY, {"mu": jnp.array([1.0])}, 0.01, 0.001), ValueError, r"parameter 'mu' belongs to"),
     ("ensemble comps", lambda: jaxrod.ensemble(DRY, {"a": jnp.ones((2, 2))}, 0.01, 0.001), ValueError, r"parameter 'a' takes .* shape \(2,\)"),
