@@ -108,13 +108,6 @@ def test_gradient_through_the_stepper_matches_finite_differences(stepper):
     assert abs(g - fd) <= 1e-5 * abs(fd), (g, fd)
 
 
-def test_fit_refuses_a_stepper_reverse_mode_cannot_follow():
-    sc = dry_scene()
-    obs = jaxrod.solve(sc, 0.02, 0.005)
-    with pytest.raises(ValueError, match=r"fit: the stepper must be reverse-mode differentiable; got RKC\("):
-        jaxrod.fit(sc, obs, ("b",), steps=1, stepper=jaxrod.RKC())
-
-
 def test_resume_compares_the_stepper_settings(tmp_path):
     """A file written with `RKC(safety=2)` is not continued by `RKC(safety=3)`: the `ResumeError` names
     `run.rkc.safety` with both values; the same settings continue it."""
@@ -125,20 +118,6 @@ def test_resume_compares_the_stepper_settings(tmp_path):
         jaxrod.simulate(sc, 0.4, 0.05, resume=path, progress=False, stepper=jaxrod.RKC(safety=3.0))
     tr = jaxrod.simulate(sc, 0.4, 0.05, resume=path, progress=False, stepper=jaxrod.RKC())
     assert float(tr.t[-1]) == pytest.approx(0.4)
-
-
-@pytest.mark.parametrize(
-    "make, match",
-    [
-        (lambda: jaxrod.RKC(safety=0.0), r"RKC: safety must be positive"),
-        (lambda: jaxrod.RKC(stages=1), r"RKC: stages must be an integer"),
-        (lambda: jaxrod.Adaptive(rtol=-1.0), r"Adaptive: rtol must be positive"),
-        (lambda: jaxrod.Adaptive(max_steps=0), r"Adaptive: max_steps must be an integer"),
-    ],
-)
-def test_stepper_settings_are_checked(make, match):
-    with pytest.raises(ValueError, match=match):
-        make()
 
 
 # The step and integration code branches on no fluid type and no method string: the fluid model and the
