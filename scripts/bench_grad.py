@@ -1,7 +1,8 @@
 """Memory and time of the gradient through `jaxrod.solve`, against the forward run, in one run.
 
-The scene is the `michell-stokes` preset (quasi-static Stokes, n = 32, 96-node twisted ring, ex4's moduli,
-Δt = 0.002), integrated for 400 and 4 000 steps with a frame every 10 steps. The loss is the mean squared
+The scene is the `michell-stokes` preset (quasi-static Stokes, n = 32, 96-node twisted ring, ex4's moduli)
+with the explicit step at Δt = 0.0015 = 0.81 `stable_dt` (the preset's own stepper is RKC), integrated
+for 400 and 4 000 steps with a frame every 10 steps. The loss is the mean squared
 centerline displacement over the saved frames plus the final elastic energy; the gradient is taken with
 respect to the whole scene (moduli, μ, the initial rod) by `eqx.filter_grad`.
 
@@ -42,7 +43,7 @@ import jaxrod  # noqa: E402
 from jaxrod import presets  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DT, SAVE_EVERY = 0.002, 10
+DT, SAVE_EVERY = 0.0015, 10
 
 
 def scene():

@@ -86,9 +86,6 @@ def _init(stepper: AbstractStepper, scene: Scene, state: State):
     return stepper.init(scene, state)
 
 
-METHODS = ("midpoint", "adaptive", "rkc")
-
-
 def _check(scene, t1, dt, save_every, stepper: AbstractStepper, where="simulate"):
     """The checks of every integrator's arguments; returns the number of steps t1/dt."""
     _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")

@@ -49,7 +49,6 @@ import warnings
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .. import _checks
 from ..rod.rod import _is_concrete
@@ -64,14 +63,6 @@ from .step import step
 
 class StabilityWarning(UserWarning):
     """Δt above the estimated stability limit of the explicit scheme (`jaxrod.stable_dt`)."""
-
-
-def _max(x) -> float:
-    return float(np.max(np.asarray(x)))
-
-
-def _min(x) -> float:
-    return float(np.min(np.asarray(x)))
 
 
 def _leaves(scene):
