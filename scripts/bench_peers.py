@@ -3,7 +3,7 @@ step, and jaxrod's dry rod mechanics next to PyElastica, in one run.
 
 **1. NumPy, same method.** `NumpyStokesIB` (`tests/reference_ib.py`: the independent implementation
 that `tests/test_reference_ib.py` checks the coupled step against) is a from-scratch NumPy
-implementation of `jaxrod.step.step` for a `Stokes` scene, here with `couples=True`: the explicit
+implementation of `jaxrod.step` for a `Stokes` scene, here with `couples=True`: the explicit
 midpoint rule with the triads turned by exact rotations (Rodrigues); the forces ∂E/∂X and couples
 τ = Σᵢ Dⁱ × ∂E/∂Dⁱ of the energy of eq. (70), written analytically from eqs. (84)–(89) (F of eq. 86 at
 the triads, N of eqs. 87–89 on the links: ∂E/∂X[k] = F_k − F_{k+1}, τ_k = F_k × e_k + N_{k−½} − N_{k+½})
@@ -18,7 +18,7 @@ Scene: IBAMR ex4's ring (as `scripts/bench_scenes.py`): `Grid(n, 10)`, `Stokes(g
 ring of radius 2.5 with 5 turns of twist and a mode-2 out-of-plane perturbation of 0.01, centred in the
 box, `Moduli([0.3, 0.3, 0.2], 54)`, Δt = 0.0002 (64/n)² (`stokes_dt`: the explicit step needs Δt ∝ h²;
 at 0.002 this ring blows up within 20 steps at n = 64). jaxrod: a jitted `lax.fori_loop` of `--steps`
-steps of `jaxrod.step.step`, timed after compilation; NumPy: the same steps in a Python loop.
+steps of `jaxrod.step`, timed after compilation; NumPy: the same steps in a Python loop.
 
 **2. PyElastica (optional, `pip install -e .[bench]`).** The same ring (centerline and twisted triads of
 `jaxrod.ring`, each triad turned by the smallest rotation that puts D³ on its chord, as PyElastica's
@@ -314,7 +314,7 @@ def main():
         ),
         "numpy_vs_jaxrod": {
             "what": (
-                "jaxrod.step.step (Stokes, couples=True; jitted lax.fori_loop) against a from-scratch NumPy "
+                "jaxrod.step (Stokes, couples=True; jitted lax.fori_loop) against a from-scratch NumPy "
                 "implementation of the same method (analytic eqs. 84-89 loads, Peskin 4-point delta c = h, "
                 "gradient-of-delta couples, numpy.fft Stokes solve, explicit midpoint with Rodrigues "
                 "rotations)"

@@ -1,7 +1,7 @@
 """Largest stable Δt of the explicit schemes, by bisection, against `jaxrod.stable_dt` (issue 6 §2).
 
 For each case (a ring of radius 2.5 in a box L = 10, ex4's moduli a = 0.3, a₃ = 0.2, b = 54, μ = 0.01,
-ρ = 1 unless varied; `Dry` with ζ = ζ_r = 1): two runs of 400 steps of `jaxrod.step.step` from the ring
+ρ = 1 unless varied; `Dry` with ζ = ζ_r = 1): two runs of 400 steps of `jaxrod.step` from the ring
 and from the ring plus a random perturbation of 10⁻⁷Δs; Δt is *stable* when the difference grows by less
 than 10³ (i.e. the amplification per step is below 1.017) and stays finite. The ring carries no twist and
 a mode-2 perturbation of amplitude 0.01: all its physical modes decay, so growth is numerical (a twisted

@@ -56,7 +56,8 @@ import numpy as np  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
-from jaxrod import diagnostics, presets, tangent  # noqa: E402
+from jaxrod import diagnostics, presets  # noqa: E402
+from jaxrod.rod import tangent  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""An independent NumPy implementation of the coupled immersed-boundary step of `jaxrod.step.step`, for
+"""An independent NumPy implementation of the coupled immersed-boundary step of `jaxrod.step`, for
 Stokes and Navier–Stokes scenes (issue 16: the suite checks the coupled step against it).
 
 Nothing here comes from jaxrod: the reference is written from the notes
@@ -380,7 +380,7 @@ class ReferenceIB:
 
 
 class StokesIB(ReferenceIB):
-    """`jaxrod.step.step` for a `Stokes(grid, mu)` scene: `StokesIB(n, length, mu, a, b, kappa, ds,
+    """`jaxrod.step` for a `Stokes(grid, mu)` scene: `StokesIB(n, length, mu, a, b, kappa, ds,
     cells=1, *, closed, couples, rotational_radius, couple_form)`."""
 
     def __init__(self, n, length, mu, a, b, kappa, ds, cells=1, **kw):
@@ -405,7 +405,7 @@ class StokesIB(ReferenceIB):
 
 
 class NavierStokesIB(ReferenceIB):
-    """`jaxrod.step.step` for a `NavierStokes(grid, rho, mu, advect=advect)` scene:
+    """`jaxrod.step` for a `NavierStokes(grid, rho, mu, advect=advect)` scene:
     `NavierStokesIB(n, length, rho, mu, a, b, kappa, ds, cells=1, *, advect, closed, couples,
     rotational_radius, couple_form)`."""
 

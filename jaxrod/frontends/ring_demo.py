@@ -5,7 +5,7 @@ discrete ring.
 Run as `python -m jaxrod.frontends.ring_demo --out demo` (`--help` for the options). It prints a table of the
 discrete equilibrium against `jaxrod.analytic.twisted_ring`, the Newton steps and residual of
 `jaxrod.relax`, the Michell threshold of the discrete ring (`jaxrod.michell_threshold`) against
-`jaxrod.analytic.michell_twist`, and writes `OUT/ring.png` (`jaxrod.plot.plot_rod`) and
+`jaxrod.analytic.michell_twist`, and writes `OUT/ring.png` (`jaxrod.output.plot.plot_rod`) and
 `OUT/summary.json` (every printed number). The defaults (n = 100, twist = 2, the moduli of IBAMR's
 twisted-ring example ex4) take about a minute on 2 CPU cores, most of it XLA compilation and the
 eight vmapped relaxations + eigenvalue problems per round of the threshold scan.
@@ -29,7 +29,8 @@ import numpy as np  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod import analytic  # noqa: E402
-from jaxrod.plot import plot_rod  # noqa: E402
+
+from ..output.plot import plot_rod  # noqa: E402
 
 # The moduli of IBAMR's twisted-ring example ex4: R, a₁ = a₂, a₃, b₁ = b₂ = b₃.
 EX4 = {"R": 2.5, "a": 0.3, "a3": 0.2, "b": 54.0}

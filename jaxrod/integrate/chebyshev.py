@@ -23,7 +23,7 @@ For y′ = λy one step multiplies y by R_s(z) = a_s + b_s T_s(w₀ + w₁z), z 
 1 + z + z²/2 + O(z³) (second order) and has |R_s| ≤ 1 on [−β(s), 0] with
 β(s) ≈ (2/3)(s² − 1)(1 − 2ε/15) (0.65 s² for the default ε = 2/13).
 
-**On the rod.** As in `jaxrod.adaptive`, each step writes Dⁱ = exp(θ×) Dⁱ(tⁿ) with θ(tⁿ) = 0 and
+**On the rod.** As in `jaxrod.integrate.adaptive`, each step writes Dⁱ = exp(θ×) Dⁱ(tⁿ) with θ(tⁿ) = 0 and
 integrates (Ẋ, θ̇) = (U, dexp⁻¹_θ Ω) in that vector space, so the stages' linear combinations are
 legitimate and the triads stay exactly orthonormal.
 

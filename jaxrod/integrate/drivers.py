@@ -1,6 +1,6 @@
 """Time integration of a `Scene`: `solve` (pure, differentiable, vmappable) and `simulate` (host I/O).
 
-`solve` is one jitted `lax.scan` over the steps of `jaxrod.step.step` that returns the saved frames as a
+`solve` is one jitted `lax.scan` over the steps of `jaxrod.step` that returns the saved frames as a
 `Trajectory`; `jax.grad` through it is memory-bounded by checkpointing (see `solve`). `jaxrod.fit` and
 `jaxrod.ensemble` are built on it.
 

@@ -21,7 +21,7 @@ be split across devices, and the FFT with it. The path is a distributed (pencil-
 as jaxDecomp's `pfft3d`/`ipfft3d`, which transposes the pencils with all-to-all collectives. What would
 change here: the fluid fields `(3, n, n, n)` would be sharded on two grid axes; `jaxrod.fluid` would call
 the distributed FFT in place of `jnp.fft.rfftn`/`irfftn` (the Fourier symbols being sharded the same way);
-and `jaxrod.ib.scatter`/`interpolate`, which address the field by global flat indices, would have to
+and `jaxrod.coupling.ib.scatter`/`interpolate`, which address the field by global flat indices, would have to
 run under `shard_map` with each device handling the points in its slab plus a halo of 2c. The rod itself
 (a few thousand nodes) would stay replicated.
 """
@@ -201,7 +201,7 @@ def ensemble(
 
 def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
     """`NonFiniteError` naming the first member whose saved frames turn non-finite, its parameter values,
-    the step of the first non-finite frame and the quantity (`jaxrod.integrate.nonfinite_report`)."""
+    the step of the first non-finite frame and the quantity (`jaxrod.integrate.drivers.nonfinite_report`)."""
     bad = np.asarray(jax.vmap(_nonfinite)(out.X, out.D))
     if not bad.any():
         return

@@ -2,7 +2,7 @@
 
 Only NumPy is imported at module level; matplotlib is imported inside the functions, and figures are
 drawn on an Agg canvas (no interactive backend is selected, global pyplot state is not touched), so
-`import jaxrod` and `import jaxrod.plot` stay light and work on headless machines.
+`import jaxrod` and `import jaxrod.output.plot` stay light and work on headless machines.
 """
 
 from __future__ import annotations

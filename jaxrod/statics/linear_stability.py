@@ -78,7 +78,7 @@ def stability(rod: Rod, moduli: Moduli, *, spin: bool | None = None) -> Stabilit
     """Linear stability of an equilibrium `rod` (e.g. from `jaxrod.relax`).
 
     The Hessian of E(X + δX, exp(δΩ×)D) at 0 (autodiff, dense `(N, N)`) is projected onto the orthogonal
-    complement of the energy's symmetry generators (`jaxrod.tangent.symmetry_generators`: three
+    complement of the energy's symmetry generators (`jaxrod.rod.tangent.symmetry_generators`: three
     translations, three rotations and, if `spin`, the spin of the triads about D³), and diagonalized.
 
     **Arguments:**

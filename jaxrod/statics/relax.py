@@ -50,7 +50,7 @@ def relax(
 
     Damped Newton (Levenberg–Marquardt) on E(X + δX, exp(δΩ×)D): each step solves
     (H + σ ZZᵀ + μ σ I) v = −g with the autodiff gradient g and Hessian H in (δX, δΩ) coordinates
-    (`jaxrod.tangent.gradient_and_hessian`), Z the orthonormalized rigid-body generators and, when it
+    (`jaxrod.rod.tangent.gradient_and_hessian`), Z the orthonormalized rigid-body generators and, when it
     is a symmetry, the spin of the triads about D³ (this makes the solve non-singular without changing
     the step in the other directions), σ the mean Hessian
     diagonal and μ ≥ 0 adapted: a step is accepted when it lowers the energy (or, at round-off level,

@@ -120,7 +120,7 @@ def test_rkc_refuses_navier_stokes_and_too_many_stages():
     g = jaxrod.Grid(16, 10.0)
     rod = centered(jaxrod.ring(48, 2.5, 5), 10.0)
     ns = jaxrod.Scene(rod, jaxrod.Moduli([0.3, 0.3, 0.2], 54.0), jaxrod.NavierStokes(g, 1.0, 0.01))
-    with pytest.raises(ValueError, match="rkc"):
+    with pytest.raises(ValueError, match="the RKC stepper integrates the rates of a quasi-static scene"):
         jaxrod.simulate(ns, 0.1, 0.01, method="rkc", progress=False)
     sc = stokes_michell()
     st = initial_state(sc)

@@ -1,4 +1,4 @@
-"""The coupled step against an independent implementation (issue 16): `jaxrod.step.step` for Stokes
+"""The coupled step against an independent implementation (issue 16): `jaxrod.step` for Stokes
 and Navier–Stokes scenes, with and without couple exchange, agrees to round-off with the NumPy
 reference of `tests/reference_ib.py`, which is written from the notes (loads of eqs. 84–89 by hand,
 the interaction of eqs. 93–98, the fluid of eqs. 99–101 with `numpy.fft`) and shares no code with jaxrod.
