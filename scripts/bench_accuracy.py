@@ -95,7 +95,8 @@ def run(model, n, t_end, width=None, every_t=0.5):
     steps = round(t_end / dt / every) * every
     t1 = steps * dt
     # `jaxrod.solve`'s compiled program, compiled ahead of the timed call (compilation excluded)
-    args = (scene, jnp.asarray(dt), steps, every, _default_checkpoint(scene, None, "solve"), True)
+    K = _default_checkpoint(scene, None, "solve")
+    args = (scene, jnp.asarray(dt), steps, every, K, jaxrod.Midpoint())
     compiled = _solve.lower(*args).compile()
     t0 = time.perf_counter()
     tr = jax.block_until_ready(compiled(*args))
