@@ -19,7 +19,7 @@ orders: slope of log error against log n. Writes
 radius (1.25c) shrinks with h, and a slender rod's mobility grows like ln(R/c), so the growth rate has
 no finite-thickness limit to converge to. `--fixed-width 0.625` keeps the physical c (c/h = 1, 2, 3, 4,
 6 at n = 16, 32, 48, 64, 96), 48 nodes and one Δt, so the grid error alone is measured against an
-n = 96 reference (written to `bench_accuracy_fixed_width.json/.png`; about 20 min on 2 CPUs: at fixed
+n = 96 reference (written to `bench_accuracy_fixed_width.json/.png`; about 14 min on 2 CPUs: at fixed
 c the explicit Stokes Δt does not shrink with h).
 
 **Limits of this run.** With the default c = h the reference is n = 64 for NS and n = 48 for Stokes (a
