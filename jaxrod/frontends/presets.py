@@ -40,7 +40,7 @@ import numpy as np
 
 from ..coupling.delta import KINDS, Delta
 from ..fluid.grid import Grid
-from ..integrate.steppers import ALIASES
+from ..integrate.drivers import ALIASES
 from ..rod.rod import Moduli, ring, straight
 from ..scene import Dry, NavierStokes, Scene, Stokes, centered
 
@@ -48,7 +48,7 @@ MODELS = ("navier-stokes", "unsteady-stokes", "stokes", "dry")
 GRID_MODELS = ("navier-stokes", "unsteady-stokes", "stokes")
 INERTIAL_MODELS = ("navier-stokes", "unsteady-stokes")
 SHAPES = ("ring", "straight")
-METHODS = tuple(ALIASES)  # the method strings: aliases of the steppers (jaxrod.integrate.steppers)
+METHODS = tuple(ALIASES)  # the method strings: aliases of the steppers (jaxrod.integrate.drivers)
 _TRUE, _FALSE = ("true", "yes", "1"), ("false", "no", "0")
 
 

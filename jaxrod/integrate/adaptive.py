@@ -53,9 +53,9 @@ def rotation_rates(scene, rod0):
     return F, rod_at, (rod0.X, jnp.zeros(rod0.D.shape[:-1], rod0.X.dtype))
 
 
-def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096, *, atol=None) -> State:
+def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int) -> State:
     """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring
-    (relative tolerance `tol`, absolute tolerance `atol`, default `tol`)."""
+    (the controller's relative and absolute tolerances `rtol`, `atol`; at most `max_steps` steps)."""
     F, rod_at, y0 = rotation_rates(scene, state.rod)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: F(y)),
@@ -64,7 +64,7 @@ def adaptive_interval(scene, state: State, dt, tol, max_steps: int = 4096, *, at
         t1=dt,
         dt0=dt,
         y0=y0,
-        stepsize_controller=diffrax.PIDController(rtol=tol, atol=tol if atol is None else atol),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         max_steps=max_steps,
         saveat=diffrax.SaveAt(t1=True),
     )
@@ -95,4 +95,4 @@ class Adaptive(AbstractQuasiStaticStepper):
         self.max_steps = _checks.integer("Adaptive", "max_steps", max_steps, 1)
 
     def step(self, scene, state: State, dt, carry):
-        return adaptive_interval(scene, state, dt, self.rtol, self.max_steps, atol=self.atol), carry
+        return adaptive_interval(scene, state, dt, self.rtol, self.atol, self.max_steps), carry

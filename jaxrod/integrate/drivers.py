@@ -30,8 +30,38 @@ from ..output.trajectory import Trajectory, concatenate
 from ..scene import Scene
 from ..scene.state import State
 from . import timestep
+from .adaptive import Adaptive
+from .chebyshev import RKC
 from .step import QUANTITIES, elastic_energy, fluid_energy, initial_state, nonfinite_code
-from .steppers import AbstractStepper, stepper_for
+from .steppers import AbstractStepper, Midpoint
+
+# The method strings of `simulate(method=...)` and the CLI's `method` key: each names the default
+# stepper of its class (`tol` is the adaptive tolerance).
+ALIASES = {
+    "midpoint": lambda tol: Midpoint(),
+    "rkc": lambda tol: RKC(),
+    "adaptive": lambda tol: Adaptive(rtol=tol, atol=tol),
+}
+
+
+def stepper_for(where: str, stepper=None, method: str | None = None, tol: float = 1e-8) -> AbstractStepper:
+    """The stepper of a driver call: `stepper` (an `AbstractStepper`, or a method string), else the
+    alias `method` (a key of `ALIASES`: `"midpoint"`, `"rkc"`, `"adaptive"`; `tol` the adaptive
+    tolerance), else `Midpoint()`. With both, `method` must be the stepper's own name or the default
+    `"midpoint"`. **Raises:** `TypeError`/`ValueError` naming the argument."""
+    if isinstance(stepper, str):
+        stepper, method = None, stepper
+    if method is not None:
+        _checks.choice(where, "method", method, tuple(ALIASES))
+    if stepper is None:
+        return ALIASES[method or Midpoint.name](tol)
+    kinds = "jaxrod.AbstractStepper (jaxrod.Midpoint(), RKC(...), Adaptive(...))"
+    _checks.instance(where, "stepper", stepper, AbstractStepper, kinds)
+    if method not in (None, Midpoint.name, stepper.name):
+        raise ValueError(
+            f"{where}: pass stepper= or method=, not both; got stepper = {stepper!r}, method = {method!r}."
+        )
+    return stepper
 
 
 class NonFiniteError(FloatingPointError):

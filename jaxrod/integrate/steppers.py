@@ -30,7 +30,6 @@ from typing import ClassVar
 
 import equinox as eqx
 
-from .. import _checks
 from ..scene import Scene
 from ..scene.state import State
 
@@ -88,44 +87,3 @@ class Midpoint(AbstractStepper):
 
     def step(self, scene: Scene, state: State, dt, carry):
         return scene.fluid.step(scene, state, dt), carry
-
-
-# The method strings of `simulate(method=...)` and the CLI's `method` key: each names the default
-# stepper of its class (`tol` is the adaptive tolerance).
-ALIASES = {
-    "midpoint": lambda tol: Midpoint(),
-    "rkc": lambda tol: _rkc()(),
-    "adaptive": lambda tol: _adaptive()(rtol=tol, atol=tol),
-}
-
-
-def _rkc():
-    from .chebyshev import RKC
-
-    return RKC
-
-
-def _adaptive():
-    from .adaptive import Adaptive
-
-    return Adaptive
-
-
-def stepper_for(where: str, stepper=None, method: str | None = None, tol: float = 1e-8) -> AbstractStepper:
-    """The stepper of a driver call: `stepper` (an `AbstractStepper`, or a method string), else the
-    alias `method` (a key of `ALIASES`: `"midpoint"`, `"rkc"`, `"adaptive"`; `tol` the adaptive
-    tolerance), else `Midpoint()`. With both, `method` must be the stepper's own name or the default
-    `"midpoint"`. **Raises:** `TypeError`/`ValueError` naming the argument."""
-    if isinstance(stepper, str):
-        stepper, method = None, stepper
-    if method is not None:
-        _checks.choice(where, "method", method, tuple(ALIASES))
-    if stepper is None:
-        return ALIASES[method or Midpoint.name](tol)
-    kinds = "jaxrod.AbstractStepper (jaxrod.Midpoint(), RKC(...), Adaptive(...))"
-    _checks.instance(where, "stepper", stepper, AbstractStepper, kinds)
-    if method not in (None, Midpoint.name, stepper.name):
-        raise ValueError(
-            f"{where}: pass stepper= or method=, not both; got stepper = {stepper!r}, method = {method!r}."
-        )
-    return stepper

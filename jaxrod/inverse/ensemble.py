@@ -37,8 +37,15 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .. import _checks
-from ..integrate.drivers import _check, _default_checkpoint, _nonfinite, _solve_impl, nonfinite_report
-from ..integrate.steppers import AbstractStepper, stepper_for
+from ..integrate.drivers import (
+    _check,
+    _default_checkpoint,
+    _nonfinite,
+    _solve_impl,
+    nonfinite_report,
+    stepper_for,
+)
+from ..integrate.steppers import AbstractStepper
 from ..output.trajectory import Trajectory
 from ..rod.rod import Rod
 from ..scene import Scene

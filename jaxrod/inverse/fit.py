@@ -25,8 +25,8 @@ import optax
 from jaxtyping import Array, Float
 
 from .. import _checks
-from ..integrate.drivers import solve
-from ..integrate.steppers import AbstractStepper, stepper_for
+from ..integrate.drivers import solve, stepper_for
+from ..integrate.steppers import AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
 from .parameters import _set, check_name, get_parameter, is_positive
