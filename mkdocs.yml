@@ -124,6 +124,7 @@ nav:
       - Michell's instability: notebooks/02_michell_instability.ipynb
       - Fitting moduli: notebooks/03_fit_moduli.ipynb
       - A twist ensemble: notebooks/04_twist_ensemble.ipynb
+      - Fitting in fluid: notebooks/05_fit_in_fluid.ipynb
   - API reference:
       - api/index.md
       - Rod and loads: api/rod.md

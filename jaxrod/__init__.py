@@ -73,6 +73,7 @@ from .integrate.drivers import solve as solve
 from .integrate.step import step as step
 from .integrate.steppers import AbstractStepper as AbstractStepper
 from .integrate.steppers import Midpoint as Midpoint
+from .integrate.timestep import StabilityError as StabilityError
 from .integrate.timestep import StabilityWarning as StabilityWarning
 from .integrate.timestep import stable_dt as stable_dt
 

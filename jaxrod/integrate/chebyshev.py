@@ -34,10 +34,19 @@ finite-difference power iteration, v ← (F(y + εv̂) − F(y))/ε, warm-starte
 vector, and takes the smallest s with β(s) ≥ safety·ρΔt. The default safety 2 was measured: with 1.2 the
 Michell ring (Stokes, n = 16) at Δt = 0.4 blew up after buckling, with 2 it ran to t = 100 with a
 monotone energy at every Δt up to 3.2 (`scripts/bench_stiff.py`).
+
+**A fixed stage count, for gradients.** A stage count that changes from step to step is a loop of
+traced length, which reverse-mode AD cannot follow. `jaxrod.solve` and `jaxrod.fit` therefore fix s for
+the whole run from ρ₀ of the initial state (`RKC.prepare`), keep refining ρ by one power iteration per
+step (behind `lax.stop_gradient`: no derivative, nothing stored for reverse mode), and check the largest
+estimate after the run (the stiffness guard of `RKC`). The first step is taken as geometrically growing
+substeps (the start-up of `RKC`), which removes the error of a stiff initial transient.
 """
 
 from __future__ import annotations
 
+import math
+import warnings
 from typing import ClassVar
 
 import equinox as eqx
@@ -49,6 +58,7 @@ from .. import _checks
 from ..scene.state import State
 from .adaptive import rotation_rates
 from .steppers import AbstractQuasiStaticStepper
+from .timestep import StabilityError, StabilityWarning
 
 DAMPING = 2.0 / 13.0
 SAFETY = 2.0
@@ -83,11 +93,19 @@ def stages_for(rho_dt, safety: float = SAFETY, damping: float = DAMPING):
     return jnp.maximum(jnp.ceil(jnp.sqrt(x)).astype(jnp.int32), 2)
 
 
-def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None):
+def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None, bound: int | None = None):
     """One RKC step of y′ = F(y) for a pytree y, with `s` ≥ 2 stages: a Python int or a traced int32.
-    The coefficients follow from the Chebyshev recursions run alongside the stages (no table), so a
-    traced s runs a `fori_loop` of dynamic length, which evaluation and forward-mode AD support but
-    reverse-mode AD does not. `F0` = F(y0) if already computed."""
+    The coefficients follow from the Chebyshev recursions run alongside the stages (no table). A traced
+    s runs loops of dynamic length, which evaluation and forward-mode AD support but reverse-mode AD
+    does not, unless a static `bound` ≥ s is given: then the loops have `bound` iterations and the
+    stages past s are skipped (`lax.cond`), which reverse mode follows. `F0` = F(y0) if already
+    computed."""
+    return _chebyshev(F, y0, dt, s, damping, F0, bound)[0]
+
+
+def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
+    """`chebyshev_step`, returning `(y, F(y0))`. Without `F0` the first stage's F(Y₀) is evaluated in
+    the stage loop itself, so the step holds a single instance of F (half the compilation)."""
     dtype = jax.tree.leaves(y0)[0].dtype
     s_f = jnp.asarray(s, dtype)
     w0 = 1 + damping / s_f**2
@@ -98,31 +116,51 @@ def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None):
 
     one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
     start = (w0, one, one, zero, zero, zero)  # T₁, T₀, T₁′, T₀′, T₁″, T₀″
-    Ts = jax.lax.fori_loop(2, s + 1, cheb, start)
+    if bound is None:
+        Ts = jax.lax.fori_loop(2, s + 1, cheb, start)
+    else:
+        masked = lambda j, c: jax.tree.map(lambda a, b: jnp.where(j <= s, a, b), cheb(j, c), c)
+        Ts = jax.lax.fori_loop(2, bound + 1, masked, start)
     w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
     b2 = 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
-    F0 = F(y0) if F0 is None else F0
-    y1 = jax.tree.map(lambda y, f: y + b2 * w1 * dt * f, y0, F0)
+    fold = F0 is None
 
     def stage(j, c):
-        ym2, ym1, cs, b1, b0 = c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}
+        ym2, ym1, cs, b1, b0, f0 = c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}, F(Y₀)
+        Fj = F(ym1)
         a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
-        cs = cheb(j, cs)
-        bj = cs[4] / cs[2] ** 2
+        cs_j = cheb(j, cs)
+        bj = cs_j[4] / cs_j[2] ** 2
         mu, nu, mut = 2 * bj * w0 / b1, -bj / b0, 2 * bj * w1 / b1
         gam = -a1 * mut
-        Fj = F(ym1)
+        if fold:  # stage 1 in the same loop: Y₁ = Y₀ + b₂w₁Δt F(Y₀), the recursion state stays at index 1
+            first = j == 1
+            f0 = jax.tree.map(lambda f, g: jnp.where(first, f, g), Fj, f0)
+            mu, nu, gam = (jnp.where(first, zero, x) for x in (mu, nu, gam))
+            mut = jnp.where(first, b2 * w1, mut)
+            cs_j = tuple(jnp.where(first, x, y) for x, y in zip(cs, cs_j))
+            bj = jnp.where(first, b2, bj)
         yj = jax.tree.map(
-            lambda a0, a, b, f, f0: (1 - mu - nu) * a0 + mu * a + nu * b + mut * dt * f + gam * dt * f0,
+            lambda a0, a, b, f, g: (1 - mu - nu) * a0 + mu * a + nu * b + mut * dt * f + gam * dt * g,
             y0,
             ym1,
             ym2,
             Fj,
-            F0,
+            f0,
         )
-        return ym1, yj, cs, bj, b1
+        return ym1, yj, cs_j, bj, b1, f0
 
-    return jax.lax.fori_loop(2, s + 1, stage, (y0, y1, start, b2, b2))[1]
+    if fold:
+        c0, j0 = (y0, y0, start, b2, b2, jax.tree.map(jnp.zeros_like, y0)), 1
+    else:
+        y1 = jax.tree.map(lambda y, f: y + b2 * w1 * dt * f, y0, F0)
+        c0, j0 = (y0, y1, start, b2, b2, F0), 2
+    if bound is None:
+        out = jax.lax.fori_loop(j0, s + 1, stage, c0)
+    else:
+        guarded = lambda j, c: jax.lax.cond(j <= s, lambda c: stage(j, c), lambda c: c, c)
+        out = jax.lax.fori_loop(j0, bound + 1, guarded, c0)
+    return out[1], out[5]
 
 
 def _norm(v):
@@ -205,6 +243,37 @@ def _require_quasi_static(scene, where, state=None):
         raise ValueError(f"{where}: defined for Stokes and Dry scenes; got {type(scene.fluid).__name__}.")
 
 
+class _Carry(eqx.Module):
+    """What `RKC` carries from step to step: the power-iteration vector `v` (a pytree like the rates),
+    the latest spectral-radius estimate `rho`, the largest one so far, `rho_max`, and `rho_onset`
+    (scalars)."""
+
+    v: tuple
+    rho: jax.Array
+    rho_max: jax.Array
+    rho_onset: jax.Array  # the estimate at the first step whose ρh exceeded β(s) (NaN: none did)
+
+
+def _frozen(tree):
+    """`tree` with every array leaf behind `lax.stop_gradient`: the power iteration that tracks the
+    stiffness is a diagnostic and carries no derivative (reverse mode stores nothing for it)."""
+    return jax.tree.map(lambda x: jax.lax.stop_gradient(x) if eqx.is_array(x) else x, tree)
+
+
+def startup_fractions(k: int) -> tuple:
+    """The substeps of the first step as fractions of Δt: 2⁻ᵏ, 2⁻ᵏ, 2⁻ᵏ⁺¹, …, ½ (k + 1 of them, summing
+    to 1; none for k = 0)."""
+    if k == 0:
+        return (1.0,)
+    return (2.0**-k,) + tuple(2.0 ** (j - k) for j in range(k))
+
+
+def substep_stages(s: int, fraction: float) -> int:
+    """The stage count of a substep of `fraction`·Δt when s stages suit Δt: the smallest sⱼ ≥ 2 with
+    β(sⱼ) ≥ fraction·β(s) (β ∝ s² − 1), so the substep keeps the step's margin."""
+    return max(2, math.ceil(math.sqrt((s * s - 1) * fraction + 1) - 1e-12))
+
+
 class RKC(AbstractQuasiStaticStepper):
     """Runge–Kutta–Chebyshev steps of a `Stokes` or `Dry` scene (module docstring): second order, explicit,
     with as many stages per step as the stiffness needs, so Δt is not bound by `jaxrod.stable_dt`.
@@ -213,17 +282,41 @@ class RKC(AbstractQuasiStaticStepper):
 
     - `safety`: the stages satisfy β(s) ≥ safety·ρΔt (default 2, measured: module docstring);
     - `damping`: ε (default 2/13);
-    - `max_stages`: a sanity bound; a step that would need more raises through `eqx.error_if`;
-    - `stages`: `None` (default) picks s every step from the spectral-radius estimate ρ, refined by one
-      power iteration per step from a vector carried from step to step; a fixed integer s ≥ 2 takes s
-      stages every step with no estimate, which makes the step reverse-mode differentiable (`jaxrod.fit`;
-      a traced stage count is not) — choose s with β(s) ≥ safety·ρΔt yourself (`spectral_radius`).
+    - `max_stages`: a sanity bound; more stages are refused (`ValueError` when chosen on the host, through
+      `eqx.error_if` when chosen in the step);
+    - `stages`: the stage count. `None` (default): in `jaxrod.solve` and `jaxrod.fit` it is fixed for
+      the whole run from the spectral radius ρ₀ of the concrete initial state (`prepare`), which makes
+      the solve a static scan that reverse mode differentiates; in `jaxrod.simulate` and
+      `jaxrod.ensemble` (and in a `solve` traced by the caller's `jit`/`vmap`/`grad`, where ρ₀ is not
+      concrete) every step picks s from an estimate of ρ refined by one power iteration per step
+      (forward only: a traced stage count). To differentiate a `solve` you trace yourself, build the
+      stepper outside with `RKC().prepare(scene, dt)`. A fixed integer s ≥ 2: s stages every step;
+    - `startup`: k, the number of halvings of the first step (**Start-up** below); `0`: no start-up.
+      `None` (default): the smallest k with ρΔt/2ᵏ ≤ 1, with ρ = ρ₀ when `prepare` chooses the stages,
+      ρ = β(s)/(safety·Δt) for given `stages` (what they were chosen for), and the first step's
+      estimate when every step picks its stages.
+
+    **The stiffness guard.** With a fixed s every step still refines ρ by one power iteration (one more
+    rate evaluation per step; no derivative), and the largest estimate is checked after the run: above
+    β(s)/Δt the stage count was unstable and `solve` raises `jaxrod.StabilityError`; above
+    β(s)/(√safety·Δt) (more than half the margin, in ratio, used up) it warns (`jaxrod.StabilityWarning`).
+    Both messages give ρ₀, the largest ρ and a stage count that would do.
+
+    **Start-up.** An initial rod off the slow manifold (a shear or stretch strain that relaxes at rate
+    ~ρ) is damped by the stability polynomial only by a factor |R_s| ≲ 1 per step instead of e^{−ρΔt},
+    so at large ρΔt such a transient lingers for many steps: on the Stokes ring of `jaxrod.fit`'s
+    documentation (ρΔt ≈ 127) the centerline error at t = 6 was 30% of the motion. The first step is
+    therefore taken as k + 1 substeps Δt·(2⁻ᵏ, 2⁻ᵏ, 2⁻ᵏ⁺¹, …, ½), each with the stages that keep the
+    margin (`substep_stages`); the smallest resolves the transient (ρΔt·2⁻ᵏ ≤ 1) and the error dropped
+    to that of a rod started on the slow manifold (0.5% of the motion). It costs about 3.4 steps' stages,
+    once, and only the first step of a run from t = 0 (`start`), not a resumed one.
     """
 
     safety: float = eqx.field(static=True)
     damping: float = eqx.field(static=True)
     max_stages: int = eqx.field(static=True)
     stages: int | None = eqx.field(static=True)
+    startup: int | None = eqx.field(static=True)
 
     name: ClassVar[str] = "rkc"
     explicit: ClassVar[bool] = False
@@ -234,33 +327,170 @@ class RKC(AbstractQuasiStaticStepper):
         damping: float = DAMPING,
         max_stages: int = MAX_STAGES,
         stages: int | None = None,
+        startup: int | None = None,
     ):
         self.safety = _checks.real("RKC", "safety", safety, positive=True)
         self.damping = _checks.real("RKC", "damping", damping, nonnegative=True)
         self.max_stages = _checks.integer("RKC", "max_stages", max_stages, 2)
         self.stages = None if stages is None else _checks.integer("RKC", "stages", stages, 2, self.max_stages)
+        self.startup = None if startup is None else _checks.integer("RKC", "startup", startup, 0, 60)
 
     @property
     def differentiable(self) -> bool:
-        """Reverse mode needs a fixed stage count (`stages`)."""
+        """Reverse mode needs a fixed stage count: `stages`, or one fixed by `prepare` (which `solve`,
+        `fit` and `ensemble` call on a concrete scene)."""
         return self.stages is not None
 
+    @property
+    def evaluations_per_step(self) -> float:
+        """s + 1 with a fixed stage count (the stages and the power iteration); 2 otherwise (unknown)."""
+        return 2.0 if self.stages is None else float(self.stages + 1)
+
+    def prepare(self, scene, dt) -> "RKC":
+        """This stepper with the stage count and start-up fixed for a run of `scene` at `dt`, from the
+        spectral radius ρ₀ of the concrete initial state (30 power iterations): s the smallest with
+        β(s) ≥ safety·ρ₀Δt, k (unless given) the smallest with ρ₀Δt/2ᵏ ≤ 1. With `stages` given it
+        returns itself, so a run inside `jax.grad` (traced, never prepared) and the same run on concrete
+        values take the same steps.
+
+        **Raises:** `ValueError` if s would exceed `max_stages`."""
+        if self.stages is not None:  # nothing left to choose (the start-up follows from the stages)
+            return self
+        from .step import initial_state
+
+        rho = float(_rho0(scene, initial_state(scene)))
+        s = self.stages
+        if s is None:
+            s = int(stages_for(rho * float(dt), self.safety, self.damping))
+            if s > self.max_stages:
+                raise ValueError(
+                    f"RKC: a step dt = {float(dt):g} needs {s} stages (spectral radius {rho:.4g}, safety "
+                    f"{self.safety:g}), more than max_stages = {self.max_stages}; reduce dt or raise "
+                    "max_stages."
+                )
+        k = self.startup
+        if k is None:
+            k = _halvings(rho * float(dt))
+        return RKC(self.safety, self.damping, self.max_stages, stages=s, startup=k)
+
     def init(self, scene, state: State):
-        """The power-iteration vector, warmed up on the initial state (20 rate evaluations); `None` with
-        a fixed stage count."""
-        if self.stages is not None:
-            return None
-        return spectral_radius(scene, state, iters=20)[1]
+        """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
+        fixed stage count, where it only feeds the guard), and its estimate."""
+        rho, v = spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
+        return _Carry(v, rho, rho, jnp.full((), jnp.nan, rho.dtype))
+
+    def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
+        """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
+        the static `bound`) and one power iteration."""
+        F, rod_at, y0 = rotation_rates(scene, state.rod)
+        Fn, _, yn = rotation_rates(_frozen(scene), _frozen(state).rod)
+        if s is None:  # the estimate first: it sets the stage count
+            F0 = F(y0)
+            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
+            rho = _norm(v)
+            s = stages_for(rho * h, self.safety, self.damping)
+            s = eqx.error_if(
+                s,
+                s > self.max_stages,
+                f"rkc: the step needs more than max_stages = {self.max_stages} stages (spectral radius × dt "
+                "too large); reduce dt or raise max_stages.",
+            )
+            y, _ = _chebyshev(F, y0, h, s, self.damping, F0)
+        else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
+            y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
+            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
+            rho = _norm(v)
+        # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
+        b = (2.0 / 3.0) * (jnp.asarray(s, rho.dtype) ** 2 - 1) * (1.0 - 2.0 * self.damping / 15.0)
+        onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
+        return State(rod_at(y), None), _Carry(v, rho, jnp.fmax(carry.rho_max, rho), onset)
 
     def step(self, scene, state: State, dt, carry):
-        if self.stages is None:
-            new, v, _, _ = rkc_step(
-                scene, state, dt, carry, safety=self.safety, damping=self.damping, max_stages=self.max_stages
+        return self._advance(scene, state, dt, self.stages, carry)
+
+    def start(self, scene, state: State, dt, carry):
+        """The first step of a run, as the start-up substeps (class docstring)."""
+        if self.stages is not None:
+            k = self.startup
+            if k is None:
+                k = _halvings(beta(self.stages, self.damping) / self.safety)
+            if k == 0:
+                return self.step(scene, state, dt, carry)
+            fr = startup_fractions(k)
+            ss = [substep_stages(self.stages, f) for f in fr]
+            dtype = state.rod.X.dtype
+            xs = (jnp.asarray(fr, dtype), jnp.asarray(ss, jnp.int32))
+
+            def sub(c, x):  # one compiled body for every substep: its stages are bounded by the largest
+                return self._advance(scene, c[0], x[0] * dt, x[1], c[1], bound=max(ss)), None
+
+            return jax.lax.scan(sub, (state, carry), xs)[0]
+        # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length.
+        if self.startup is not None:
+            k = jnp.asarray(self.startup, jnp.int32)
+        else:
+            x = jnp.maximum(carry.rho * dt, 1.0)
+            k = jnp.ceil(jnp.log2(x) - 1e-9).astype(jnp.int32)
+        dtype = state.rod.X.dtype
+        h0 = dt * jnp.exp2(-k.astype(dtype))
+
+        def sub(j, c):
+            h = h0 * jnp.exp2(jnp.maximum(j - 1, 0).astype(dtype))
+            return self._advance(scene, c[0], h, None, c[1])
+
+        return jax.lax.fori_loop(0, k + 1, sub, (state, carry))
+
+    def verify(self, carry, dt, where: str, *, throw: bool = True, trajectory=None) -> None:
+        """The stiffness guard after a run (class docstring), on the host; `carry` as returned by the run
+        (batched over ensemble members: the largest estimate counts)."""
+        if self.stages is None or carry is None:
+            return
+        onset = np.asarray(carry.rho_onset, np.float64).ravel()
+        onset = onset[np.isfinite(onset)]
+        rho = float(np.min(onset)) if onset.size else float(np.nanmax(np.asarray(carry.rho_max)))
+        if not np.isfinite(rho):
+            return  # a non-finite run: the non-finite report says where
+        s, b = self.stages, beta(self.stages, self.damping)
+        x = rho * float(dt)
+        if not onset.size and x <= b / math.sqrt(self.safety):
+            return
+        need = int(stages_for(x, self.safety, self.damping))
+        redo = f"jaxrod.RKC(stages={need})" if need <= self.max_stages else "a smaller dt"
+        what = (
+            f"{where}: the stiffness rose during the run: the spectral radius reached {rho:.4g}, and "
+            f"ρΔt = {x:.4g} against the stability interval β({s}) = {b:.4g} of the fixed {s} stages"
+        )
+        if onset.size:
+            msg = (
+                f"{what}, so the steps were unstable from there on. Rerun with {redo} (safety "
+                f"{self.safety:g}){' or a smaller dt' if need <= self.max_stages else ''}."
             )
-            return new, v
-        F, rod_at, y0 = rotation_rates(scene, state.rod)
-        y = chebyshev_step(F, y0, dt, self.stages, damping=self.damping)
-        return State(rod_at(y), None), carry
+            if throw:
+                raise StabilityError(msg, trajectory)
+            warnings.warn(msg, StabilityWarning, stacklevel=3)
+        else:
+            warnings.warn(
+                f"{what}: stable, with less than √safety of margin left. {redo} keeps the margin "
+                f"safety = {self.safety:g}.",
+                StabilityWarning,
+                stacklevel=3,
+            )
+
+    def unstable(self, carry, dt):
+        """The guard's error condition, as a boolean array (for `eqx.error_if` inside a traced run)."""
+        if self.stages is None or carry is None:
+            return jnp.zeros((), bool)
+        return jnp.any(~jnp.isnan(carry.rho_onset))
+
+
+def _halvings(rho_dt: float) -> int:
+    """The smallest k ≥ 0 with ρΔt/2ᵏ ≤ 1."""
+    return 0 if not rho_dt > 1 else int(math.ceil(math.log2(rho_dt) - 1e-9))
+
+
+@eqx.filter_jit
+def _rho0(scene, state):
+    return spectral_radius(scene, state, iters=30)[0]
 
 
 def stability_interval(s: int, damping: float = DAMPING, points: int = 4001) -> float:

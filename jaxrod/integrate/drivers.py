@@ -89,12 +89,22 @@ def _chunk(
     where the calls split the run. Returns (state, v, k, first bad step or −1, its quantity code,
     frames)."""
 
+    def advance(s, v, k):
+        if not _has_start(stepper):
+            return stepper.step(scene, s, dt, v)
+        # The first step of a run from t = 0 is the stepper's `start` (a resumed run never takes it).
+        return jax.lax.cond(
+            k == 0,
+            lambda s, v: stepper.start(scene, s, dt, v),
+            lambda s, v: stepper.step(scene, s, dt, v),
+            s,
+            v,
+        )
+
     def one(carry, _):
         state, v, k, bad, code = carry
         active = k < k_stop
-        new, v = jax.lax.cond(
-            active, lambda s, v: stepper.step(scene, s, dt, v), lambda s, v: (s, v), state, v
-        )
+        new, v = jax.lax.cond(active, lambda s, v: advance(s, v, k), lambda s, v: (s, v), state, v)
         k1 = k + active.astype(k.dtype)
         c = nonfinite_code(new)
         first = (bad < 0) & (c > 0)
@@ -170,34 +180,34 @@ def _nonfinite(X, D):
     return ~(jnp.all(jnp.isfinite(X)) & jnp.all(jnp.isfinite(D)))
 
 
-def _steps(stepper, scene: Scene, state, dt, n: int, K: int):
-    """`n` steps (static) of `(state, carry)` as `jax.checkpoint`ed segments of at most `K` steps:
-    reverse-mode AD stores the state at segment boundaries and recomputes each segment's steps once."""
+def _steps(advance, sc, n: int, K: int):
+    """`n` steps (static) of the carry `sc` by `advance` as `jax.checkpoint`ed segments of at most `K`
+    steps: reverse-mode AD stores the carry at segment boundaries and recomputes each segment's steps
+    once."""
 
     def segment(m):
-        one = lambda sc, _: (stepper.step(scene, sc[0], dt, sc[1]), None)
-        run = lambda sc: jax.lax.scan(one, sc, None, length=m)[0]
+        run = lambda sc: jax.lax.scan(lambda c, _: (advance(c), None), sc, None, length=m)[0]
         return jax.checkpoint(run, prevent_cse=False)
 
     if n // K:
-        state = jax.lax.scan(lambda s, _: (segment(K)(s), None), state, None, length=n // K)[0]
+        sc = jax.lax.scan(lambda s, _: (segment(K)(s), None), sc, None, length=n // K)[0]
     if n % K:
-        state = segment(n % K)(state)
-    return state
+        sc = segment(n % K)(sc)
+    return sc
 
 
-def _frames(stepper, scene: Scene, state, dt, F: int, S: int, K: int):
-    """`F` frames of `S` steps each of `(state, carry)`; checkpoint segments of `K` steps (K < S: within
-    a frame; K ≥ S: groups of K // S frames)."""
+def _frames(advance, out, sc, F: int, S: int, K: int):
+    """`F` frames of `S` steps each of the carry `sc`, `out(sc)` saved after each; checkpoint segments of
+    `K` steps (K < S: within a frame; K ≥ S: groups of K // S frames)."""
 
     def frame(s, _):
-        s = _steps(stepper, scene, s, dt, S, min(K, S))
-        return s, _frame_out(scene, s[0])
+        s = _steps(advance, s, S, min(K, S))
+        return s, out(s)
 
     if F == 0:
-        return state, None
+        return sc, None
     if S >= K:
-        return jax.lax.scan(frame, state, None, length=F)
+        return jax.lax.scan(frame, sc, None, length=F)
 
     def group(G):
         return jax.checkpoint(lambda s: jax.lax.scan(frame, s, None, length=G), prevent_cse=False)
@@ -205,30 +215,53 @@ def _frames(stepper, scene: Scene, state, dt, F: int, S: int, K: int):
     G = K // S
     parts = []
     if F // G:
-        state, out = jax.lax.scan(lambda s, _: group(G)(s), state, None, length=F // G)
-        parts.append(jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), out))
+        sc, o = jax.lax.scan(lambda s, _: group(G)(s), sc, None, length=F // G)
+        parts.append(jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), o))
     if F % G:
-        state, out = group(F % G)(state)
-        parts.append(out)
-    return state, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+        sc, o = group(F % G)(sc)
+        parts.append(o)
+    return sc, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
 
 
-def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, stepper: AbstractStepper):
+def _has_start(stepper: AbstractStepper) -> bool:
+    """Whether the stepper's first step differs from its other steps (`AbstractStepper.start`)."""
+    return type(stepper).start is not AbstractStepper.start
+
+
+def _solve_run(scene: Scene, dt, steps: int, save_every: int, K: int, stepper: AbstractStepper):
+    """`(Trajectory, carry)`: the frames of `solve` and the stepper's final carry (for `verify`).
+
+    A stepper with its own first step (`start`) takes it before the loop of steps, and the loop's first
+    step is skipped (a `lax.cond` on a flag in the carry), so the frames keep their layout and the step
+    is compiled no more often than without it."""
     state = initial_state(scene)
     F, r = divmod(steps, save_every)
-    first = jax.tree.map(lambda x: x[None], _frame_out(scene, state))
-    sc = (state, stepper.init(scene, state))
-    sc, out = _frames(stepper, scene, sc, dt, F, save_every, K)
-    parts = [first] + ([out] if out is not None else [])
+    c0 = stepper.init(scene, state)
+    if _has_start(stepper) and steps:
+        first = lambda c: stepper.start(scene, c[0], dt, c[1])
+        state1, c1 = jax.checkpoint(first, prevent_cse=False)((state, c0))
+        sc = (state1, c1, jnp.asarray(True))
+
+        def advance(sc):
+            taken = lambda sc: (*stepper.step(scene, sc[0], dt, sc[1]), sc[2])
+            return jax.lax.cond(sc[2], lambda sc: (sc[0], sc[1], jnp.asarray(False)), taken, sc)
+    else:
+        sc = (state, c0)
+        advance = lambda sc: stepper.step(scene, sc[0], dt, sc[1])
+    out = lambda sc: _frame_out(scene, sc[0])
+    parts = [jax.tree.map(lambda x: x[None], _frame_out(scene, state))]
+    sc, o = _frames(advance, out, sc, F, save_every, K)
+    if o is not None:
+        parts.append(o)
     k = [jnp.zeros(1, jnp.int32), save_every * jnp.arange(1, F + 1, dtype=jnp.int32)]
     if r:
-        sc = _steps(stepper, scene, sc, dt, r, K)
-        parts.append(jax.tree.map(lambda x: x[None], _frame_out(scene, sc[0])))
+        sc = _steps(advance, sc, r, K)
+        parts.append(jax.tree.map(lambda x: x[None], out(sc)))
         k.append(jnp.asarray([steps], jnp.int32))
     state = sc[0]
     fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
     k = jnp.concatenate(k)
-    return Trajectory(
+    tr = Trajectory(
         t=k.astype(dt.dtype) * dt,
         X=fr["X"],
         D=fr["D"],
@@ -239,18 +272,29 @@ def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, stepper: 
         u=state.u,
         closed=scene.rod.closed,
     )
+    return tr, sc[1]
+
+
+def _solve_impl(scene: Scene, dt, steps: int, save_every: int, K: int, stepper: AbstractStepper):
+    """The `Trajectory` of `solve` (no checks; `jaxrod.ensemble` vmaps it)."""
+    return _solve_run(scene, dt, steps, save_every, K, stepper)[0]
 
 
 _solve = eqx.filter_jit(_solve_impl)
+_solve_jit = eqx.filter_jit(_solve_run)
 
 
-def _default_checkpoint(scene: Scene, K, where: str) -> int:
+def _default_checkpoint(scene: Scene, K, where: str, stepper: AbstractStepper | None = None) -> int:
     """`checkpoint_every`: the fluid model's default, `scene.fluid.checkpoint_every`: 4 for `Stokes` and
     `Dry` (their state is the rod alone, so checkpoints are cheap, while a segment's intermediates hold
     grid fields: `scripts/bench_grad.py`) and 16 for `NavierStokes` (its state holds the velocity field,
-    so fewer checkpoints)."""
+    so fewer checkpoints), in midpoint steps of two rate evaluations: a stepper that evaluates more per
+    step (`stepper.evaluations_per_step`, RKC's s + 1) gets proportionally fewer steps per segment, at
+    least one. For RKC at 20 stages that is 1, which made the Stokes ring's gradient 1.2x faster than 4
+    (and its memory smaller): `scripts/bench_fit.py`."""
     if K is None:
-        return int(scene.fluid.checkpoint_every)
+        per = 2.0 if stepper is None else float(stepper.evaluations_per_step)
+        return max(1, round(int(scene.fluid.checkpoint_every) * 2.0 / per))
     if isinstance(K, bool) or int(K) != K or K < 1:
         raise ValueError(f"{where}: checkpoint_every must be a positive integer (steps); got {K!r}.")
     return int(K)
@@ -286,8 +330,10 @@ def solve(
       the number of steps).
     - `save_every`: steps between saved frames (frame 0 is the initial state; the last is at t1).
     - `checkpoint_every`: K, steps per checkpointed segment (a positive integer; default 4 for `Stokes`
-      and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u).
-    - `throw`: raise when a saved frame is non-finite: `NonFiniteError` naming the step, the time and the
+      and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u; divided
+      by the stepper's rate evaluations per step over 2, at least 1: 1 for RKC with s ≥ 8 stages).
+    - `throw`: raise when a saved frame is non-finite (and, for RKC with a fixed stage count, when the
+      stiffness outgrew the stages: `jaxrod.StabilityError`): `NonFiniteError` naming the step, the time and the
       quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
       `jit`/`grad` (traced values) through `eqx.error_if`.
     - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper` (default `jaxrod.Midpoint()`) or
@@ -298,18 +344,29 @@ def solve(
     """
     stepper = stepper_for("solve", stepper)
     steps = _check(scene, t1, dt, save_every, stepper, "solve")
-    K = _default_checkpoint(scene, checkpoint_every, "solve")
+    _default_checkpoint(scene, checkpoint_every, "solve")  # checked before any computing
     throw = _checks.boolean("solve", "throw", throw)
     dtype = scene.rod.X.dtype
-    tr = _solve(scene, jnp.asarray(dt, dtype), steps, int(save_every), K, stepper)
-    if not throw:
-        return tr
-    if _checks.is_traced(tr.X):  # inside the caller's jit/grad/vmap: the check runs in the graph
+    if not _checks.is_traced(scene):
+        stepper = stepper.prepare(scene, float(dt))
+    K = _default_checkpoint(scene, checkpoint_every, "solve", stepper)
+    tr, carry = _solve_jit(scene, jnp.asarray(dt, dtype), steps, int(save_every), K, stepper)
+    if _checks.is_traced(tr.X):  # inside the caller's jit/grad/vmap: the checks run in the graph
+        if not throw:
+            return tr
         msg = (
             "solve: the state turned non-finite (rerun outside jit, or with jaxrod.simulate, to find the "
             "step and quantity; or reduce dt)."
         )
-        return eqx.tree_at(lambda t: t.X, tr, eqx.error_if(tr.X, _nonfinite(tr.X, tr.D), msg))
+        unstable = (
+            f"solve: the stiffness rose beyond what the fixed stages of {stepper!r} keep stable (rerun "
+            "outside jit to see by how much; raise stages or reduce dt)."
+        )
+        X = eqx.error_if(tr.X, stepper.unstable(carry, jnp.asarray(dt, dtype)), unstable)
+        return eqx.tree_at(lambda t: t.X, tr, eqx.error_if(X, _nonfinite(tr.X, tr.D), msg))
+    stepper.verify(carry, float(dt), "solve", throw=throw, trajectory=tr)
+    if not throw:
+        return tr
     if bool(_nonfinite(tr.X, tr.D)):
         raise NonFiniteError(
             f"solve: the state turned non-finite: {nonfinite_report(tr)}. Reduce dt (jaxrod.stable_dt "
@@ -489,8 +546,12 @@ def simulate(
             writer.close()
     if path is not None:
         io.write_xdmf(path)
-        return io.load(path)
-    return concatenate(parts, scene.rod.ds, scene.rod.closed, u=state.u)
+        tr = io.load(path)
+    else:
+        tr = concatenate(parts, scene.rod.ds, scene.rod.closed, u=state.u)
+    if n_frames:
+        stepper.verify(v, dt, where, trajectory=tr)
+    return tr
 
 
 def _extended(file_attrs: dict, t1: float) -> dict:

@@ -16,9 +16,19 @@ defaults.
 - `init(scene, state)` once, inside `jit`: the data the stepper carries from step to step (`None` by
   default; RKC's power-iteration vector);
 - `step(scene, state, dt, carry)` for every step, inside `jit`: `(state, carry)` after one step Δt;
+- `start(scene, state, dt, carry)` instead of `step` for the first step of a run from t = 0 (not of a
+  resumed one; default: `step`; RKC's start-up substeps);
+- `prepare(scene, dt)` once on the host in `solve`, `fit` and `ensemble` when the scene is concrete: the
+  stepper with whatever fixes the scan's structure chosen from the scene (default: itself; RKC's stage
+  count);
+- `verify(carry, dt, where, throw=..., trajectory=...)` on the host after a run with its final carry
+  (default: nothing; RKC's stiffness guard), and `unstable(carry, dt)`, its condition as an array for
+  `eqx.error_if` when the run is traced;
 
 and read the class attributes `name` (the method string written to files) and `explicit` (Δt is bound
-by the explicit stability limit, so `check_dt` compares it with `jaxrod.stable_dt`); `attributes()` are
+by the explicit stability limit, so `check_dt` compares it with `jaxrod.stable_dt`), and the properties
+`differentiable` (reverse mode follows the step) and `evaluations_per_step` (the default checkpoint
+segments of `solve` hold about the same work for every stepper); `attributes()` are
 the settings written to files and compared on resume. A new method is one subclass
 (see the documentation's *Extending jaxrod* page).
 """
@@ -29,6 +39,7 @@ import dataclasses
 from typing import ClassVar
 
 import equinox as eqx
+import jax.numpy as jnp
 
 from ..scene import Scene
 from ..scene.state import State
@@ -45,6 +56,12 @@ class AbstractStepper(eqx.Module):
         """Whether reverse-mode AD (`jax.grad`, `jaxrod.fit`) can go through the step."""
         return True
 
+    @property
+    def evaluations_per_step(self) -> float:
+        """About how many rate evaluations a step costs (2, the midpoint's, by default): the default
+        checkpoint segments of `solve` hold the same work whatever the stepper."""
+        return 2.0
+
     def check(self, scene: Scene, where: str) -> None:
         """Raise `ValueError` unless the stepper applies to `scene` (called once, on the host)."""
 
@@ -55,6 +72,23 @@ class AbstractStepper(eqx.Module):
     def step(self, scene: Scene, state: State, dt, carry):
         """One step Δt: `(state, carry)` → `(state, carry)`. Pure and jittable."""
         raise NotImplementedError(f"{type(self).__name__} defines no step")
+
+    def start(self, scene: Scene, state: State, dt, carry):
+        """The first step of a run from t = 0 (default: `step`)."""
+        return self.step(scene, state, dt, carry)
+
+    def prepare(self, scene: Scene, dt) -> "AbstractStepper":
+        """The stepper for a run of the concrete `scene` at `dt`, with the settings that fix the scan's
+        structure chosen (default: itself)."""
+        return self
+
+    def verify(self, carry, dt, where: str, *, throw: bool = True, trajectory=None) -> None:
+        """Check a finished run from its final `carry` on the host: raise (or, with `throw=False`, warn)
+        if its steps were not to be trusted (default: nothing)."""
+
+    def unstable(self, carry, dt):
+        """`verify`'s error condition as a boolean array, for `eqx.error_if` in a traced run."""
+        return jnp.zeros((), bool)
 
     def attributes(self) -> dict:
         """`run.method` and the settings, as flat file attributes (`jaxrod.io`)."""

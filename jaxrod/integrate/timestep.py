@@ -62,7 +62,19 @@ from .step import step
 
 
 class StabilityWarning(UserWarning):
-    """Δt above the estimated stability limit of the explicit scheme (`jaxrod.stable_dt`)."""
+    """Δt above the estimated stability limit of the explicit scheme (`jaxrod.stable_dt`), or a fixed
+    RKC stage count whose margin the rising stiffness used up (`jaxrod.RKC`)."""
+
+
+class StabilityError(FloatingPointError):
+    """A run whose steps were unstable: raised by `jaxrod.solve` (and `simulate`, `ensemble`) when the
+    stiffness of the rod rose during a run with a fixed `jaxrod.RKC` stage count beyond what the stages
+    keep stable. The message gives the spectral radius reached and a stage count that would do; the
+    frames are in the exception's `trajectory`."""
+
+    def __init__(self, message, trajectory=None):
+        super().__init__(message)
+        self.trajectory = trajectory
 
 
 def _leaves(scene):

@@ -41,7 +41,7 @@ from ..integrate.drivers import (
     _check,
     _default_checkpoint,
     _nonfinite,
-    _solve_impl,
+    _solve_run,
     nonfinite_report,
     stepper_for,
 )
@@ -160,7 +160,10 @@ def ensemble(
       `{"mu": mus}`, `{"rod": rods}` with a batched `Rod` for the perturbation amplitude — see
       `jaxrod.parameters`), or a list of B scenes of the same structure.
     - `t1`, `dt`, `save_every`, `checkpoint_every`, `throw`, `stepper`: as in `jaxrod.solve` (default
-      stepper `jaxrod.Midpoint()`; e.g. `jaxrod.RKC()` for an ensemble of stiff Stokes rods).
+      stepper `jaxrod.Midpoint()`; e.g. `jaxrod.RKC()` for an ensemble of stiff Stokes rods, which
+      here picks each member's stages every step, as in `jaxrod.simulate`: an ensemble runs forward.
+      `jaxrod.RKC(stages=s)` takes s stages for every member, with the stiffness guard of `jaxrod.RKC`
+      on the largest spectral radius of any member).
     - `devices`: the devices to shard the batch over (default `jax.devices()`: all of them).
     - `batch_size`: members vectorized together (`jax.vmap`) on each device; a device runs its members
       in groups of `batch_size` one after the other (`jax.lax.map`). Default: all of a device's members
@@ -174,7 +177,7 @@ def ensemble(
     first = _member(template, names, jax.tree.map(lambda x: x[0], values))
     stepper = stepper_for("ensemble", stepper)
     steps = _check(first, t1, dt, save_every, stepper, "ensemble")
-    K = _default_checkpoint(first, checkpoint_every, "ensemble")
+    K = _default_checkpoint(first, checkpoint_every, "ensemble", stepper)
     B = int(jax.tree.leaves(values)[0].shape[0])
     devices = list(jax.devices() if devices is None else devices)
     if not devices or not all(isinstance(d, jax.Device) for d in devices):
@@ -198,9 +201,11 @@ def ensemble(
     # the host finds the member, the frame and the quantity after the run.
     in_graph = throw and _checks.is_traced(values, template)
     run = (steps, int(save_every), K, int(batch_size), mesh, in_graph, stepper)
-    out = _run(template, names, values, dt_arr, *run)
+    out, carry = _run(template, names, values, dt_arr, *run)
     if pad:
-        out = jax.tree.map(lambda x: x[:B], out)
+        out, carry = jax.tree.map(lambda x: x[:B], (out, carry))
+    if not _checks.is_traced(values, template):
+        stepper.verify(carry, float(dt), "ensemble", throw=throw, trajectory=out)
     if throw and not in_graph:
         _raise_nonfinite_member(out, names, values, B)
     return out
@@ -238,13 +243,13 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
     static = eqx.partition(template, eqx.is_array)[1]
 
     def local(arrays):  # the members on one device
-        one = lambda a: _solve_impl(eqx.combine(a, static), dt, steps, save_every, K, stepper)
+        one = lambda a: _solve_run(eqx.combine(a, static), dt, steps, save_every, K, stepper)
         return jax.lax.map(one, arrays, batch_size=batch_size)
 
     if mesh is not None:
         spec = PartitionSpec("batch")
         local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec)
-    out = local(arrays)
+    out, carry = local(arrays)
     if throw:
         # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
         # would gather them); adding the zero it returns ties the outputs to it without moving them.
@@ -252,4 +257,4 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
         msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
         zero = eqx.error_if(jnp.zeros((), out.X.dtype), bad, msg)
         out = eqx.tree_at(lambda t: t.X, out, out.X + zero)
-    return out
+    return out, carry

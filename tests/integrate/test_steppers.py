@@ -74,8 +74,8 @@ def test_method_strings_are_aliases_of_the_stepper_objects(tmp_path):
         a = jaxrod.simulate(
             sc, 0.2, 0.05, method=method, tol=1e-9, out=tmp_path / f"{method}.h5", progress=False
         )
-        b = jaxrod.solve(sc, 0.2, 0.05, stepper=stepper)
-        np.testing.assert_allclose(a.X, b.X, rtol=0, atol=1e-12)
+        b = jaxrod.simulate(sc, 0.2, 0.05, stepper=stepper, progress=False)
+        np.testing.assert_array_equal(a.X, b.X)  # the same stepper, built from its name
         attrs = jaxrod.io.attributes(tmp_path / f"{method}.h5")
         assert attrs["run.method"] == method
         assert any(k.startswith(f"run.{method}.") for k in attrs)

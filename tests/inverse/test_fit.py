@@ -73,11 +73,11 @@ def test_fit_bad_input(observed):
         jaxrod.fit(sc, observed, ("mu",))
     wrong = {"t": observed.t, "X": observed.X[:, :8]}
     with pytest.raises(ValueError, match="observed X frames have shape"):
-        jaxrod.fit(sc, wrong, "a", dt=DT)
+        jaxrod.fit(sc, wrong, "a", dt=DT, match="points")
     with pytest.raises(ValueError, match="pass dt"):
         jaxrod.fit(sc, {"t": observed.t, "X": observed.X}, "a")
     # b 5000× too large: the explicit step is unstable at this dt from the first iterate.
     with pytest.raises(FloatingPointError, match="non-finite at iteration 0"):
         jaxrod.fit(scene(A, A3, 5000 * B), observed, "a3", steps=2)
-    with pytest.raises(ValueError, match="evenly spaced"):
-        jaxrod.fit(sc, {"t": jnp.asarray([0.0, 0.01, 0.03]), "X": observed.X[:3]}, "a", dt=DT)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        jaxrod.fit(sc, {"t": jnp.asarray([0.0, 0.03, 0.01]), "X": observed.X[:3]}, "a", dt=DT)
