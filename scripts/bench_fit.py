@@ -152,10 +152,16 @@ def main():
     for name, stepper, dt in (("rkc", rkc, DT_RKC), ("explicit", jaxrod.Midpoint(), DT_EXPLICIT)):
         f, g, r, spread = gradient_cost(obs, stepper, dt, args.repeats)
         out[name].update(forward_s=f, gradient_s=g, gradient_over_forward=r, ratio_range=spread)
-        print(f"{name:8}: forward {f:.3f} s, value_and_grad {g:.3f} s, ratio {r:.2f} (range {spread[0]:.2f}-{spread[1]:.2f})")
+        print(
+            f"{name:8}: forward {f:.3f} s, value_and_grad {g:.3f} s, ratio {r:.2f} "
+            f"(range {spread[0]:.2f}-{spread[1]:.2f})"
+        )
     b6, b12 = gradient_bytes(6.0, rkc, DT_RKC), gradient_bytes(12.0, rkc.prepare(truth, DT_RKC), DT_RKC)
     out["rkc"].update(gradient_bytes_t6=b6, gradient_bytes_t12=b12, memory_ratio_t12_over_t6=b12 / b6)
-    print(f"RKC gradient buffers: {b6 / 2**20:.1f} MiB to t = 6, {b12 / 2**20:.1f} MiB to t = 12 ({b12 / b6:.2f}x)")
+    print(
+        f"RKC gradient buffers: {b6 / 2**20:.1f} MiB to t = 6, {b12 / 2**20:.1f} MiB to t = 12 "
+        f"({b12 / b6:.2f}x)"
+    )
     out["rkc"]["fit"] = run_fit(obs, jaxrod.RKC(), DT_RKC, args.iterations)
     print("RKC fit:", out["rkc"]["fit"])
     lm = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)

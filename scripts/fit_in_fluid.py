@@ -32,7 +32,6 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import optimistix as optx  # noqa: E402
 from bench_fit import case, observed  # noqa: E402
@@ -107,6 +106,7 @@ def main():
                 "stderr_over_spread": se / spread,
             }
         out["stokes_noise"].append(summary)
+        write_json(args.out, out)  # as it goes: each part is kept if a later one is cut short
         print(
             f"Stokes sigma = {frac:.1%} R: "
             + "; ".join(
@@ -118,16 +118,25 @@ def main():
         )
     three = ("a12", "a3", "mu")
     out["stokes_a_a3_mu"] = {
-        "noise_free": one_fit(start_scene(three), noisy(obs, 0.0, 0), three, 0.5, jaxrod.RKC(), noise=0.01 * R),
+        "noise_free": one_fit(
+            start_scene(three), noisy(obs, 0.0, 0), three, 0.5, jaxrod.RKC(), noise=0.01 * R
+        ),
         "sigma_1pc": one_fit(start_scene(three), noisy(obs, 0.01 * R, 0), three, 0.5, jaxrod.RKC()),
     }
     print("Stokes (a, a3, mu):", out["stokes_a_a3_mu"], flush=True)
+    write_json(args.out, out)
     if not args.skip_ns:
         ns_obs = observed(case(model="ns"), dt=0.0025)
         out["ns"] = {
-            "a_a3_noise_free": one_fit(start_scene(names, "ns"), noisy(ns_obs, 0.0, 0), names, 0.01, None, noise=0.01 * R),
-            "a_a3_mu_noise_free": one_fit(start_scene(three, "ns"), noisy(ns_obs, 0.0, 0), three, 0.01, None, noise=0.01 * R),
-            "a_a3_mu_sigma_1pc": one_fit(start_scene(three, "ns"), noisy(ns_obs, 0.01 * R, 0), three, 0.01, None),
+            "a_a3_noise_free": one_fit(
+                start_scene(names, "ns"), noisy(ns_obs, 0.0, 0), names, 0.01, None, noise=0.01 * R
+            ),
+            "a_a3_mu_noise_free": one_fit(
+                start_scene(three, "ns"), noisy(ns_obs, 0.0, 0), three, 0.01, None, noise=0.01 * R
+            ),
+            "a_a3_mu_sigma_1pc": one_fit(
+                start_scene(three, "ns"), noisy(ns_obs, 0.01 * R, 0), three, 0.01, None
+            ),
         }
         print("NS:", out["ns"], flush=True)
     out["wall_s"] = time.perf_counter() - t_all

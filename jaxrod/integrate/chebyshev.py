@@ -126,7 +126,9 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
     fold = F0 is None
 
     def stage(j, c):
-        ym2, ym1, cs, b1, b0, f0 = c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}, F(Y₀)
+        ym2, ym1, cs, b1, b0, f0 = (
+            c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}, F(Y₀)
+        )
         Fj = F(ym1)
         a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
         cs_j = cheb(j, cs)
@@ -346,7 +348,7 @@ class RKC(AbstractQuasiStaticStepper):
         """s + 1 with a fixed stage count (the stages and the power iteration); 2 otherwise (unknown)."""
         return 2.0 if self.stages is None else float(self.stages + 1)
 
-    def prepare(self, scene, dt) -> "RKC":
+    def prepare(self, scene, dt) -> RKC:
         """This stepper with the stage count and start-up fixed for a run of `scene` at `dt`, from the
         spectral radius ρ₀ of the concrete initial state (30 power iterations): s the smallest with
         β(s) ≥ safety·ρ₀Δt, k (unless given) the smallest with ρ₀Δt/2ᵏ ≤ 1. With `stages` given it
@@ -452,6 +454,11 @@ class RKC(AbstractQuasiStaticStepper):
             return  # a non-finite run: the non-finite report says where
         s, b = self.stages, beta(self.stages, self.damping)
         x = rho * float(dt)
+        # One power iteration per step lags a fast rise: a run that blew up after its estimate rose past
+        # the planned margin (ρΔt > β(s)/safety) was unstable too.
+        blew_up = trajectory is not None and not bool(np.all(np.isfinite(np.asarray(trajectory.X))))
+        if blew_up and not onset.size and x > b / self.safety:
+            onset = np.asarray([rho])
         if not onset.size and x <= b / math.sqrt(self.safety):
             return
         need = int(stages_for(x, self.safety, self.damping))
@@ -461,9 +468,15 @@ class RKC(AbstractQuasiStaticStepper):
             f"ρΔt = {x:.4g} against the stability interval β({s}) = {b:.4g} of the fixed {s} stages"
         )
         if onset.size:
+            then = (
+                ", beyond the margin the stages were chosen with, and the run then turned non-finite (the "
+                "estimate, one power iteration per step, lags a fast rise): the steps were unstable"
+                if blew_up and x <= b
+                else ", so the steps were unstable from there on"
+            )
             msg = (
-                f"{what}, so the steps were unstable from there on. Rerun with {redo} (safety "
-                f"{self.safety:g}){' or a smaller dt' if need <= self.max_stages else ''}."
+                f"{what}{then}. Rerun with {redo} (safety {self.safety:g})"
+                f"{' or a smaller dt' if need <= self.max_stages else ''}."
             )
             if throw:
                 raise StabilityError(msg, trajectory)

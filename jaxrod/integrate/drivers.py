@@ -59,7 +59,7 @@ def stepper_for(where: str, stepper=None, method: str | None = None, tol: float 
     _checks.instance(where, "stepper", stepper, AbstractStepper, kinds)
     if method not in (None, Midpoint.name, stepper.name):
         raise ValueError(
-            f"{where}: pass stepper= or method=, not both; got stepper = {stepper!r}, method = {method!r}."
+            f"{where}: pass stepper= or method=, not both; got stepper = {stepper}, method = {method!r}."
         )
     return stepper
 
@@ -333,8 +333,8 @@ def solve(
       and `Dry`, whose state is the rod alone, and 16 for `NavierStokes`, whose state holds u; divided
       by the stepper's rate evaluations per step over 2, at least 1: 1 for RKC with s ≥ 8 stages).
     - `throw`: raise when a saved frame is non-finite (and, for RKC with a fixed stage count, when the
-      stiffness outgrew the stages: `jaxrod.StabilityError`): `NonFiniteError` naming the step, the time and the
-      quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
+      stiffness outgrew the stages: `jaxrod.StabilityError`): `NonFiniteError` naming the step, the time
+      and the quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
       `jit`/`grad` (traced values) through `eqx.error_if`.
     - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper` (default `jaxrod.Midpoint()`) or
       its method string. `jaxrod.Adaptive` and `jaxrod.RKC(stages=s)` are reverse-mode differentiable
@@ -359,7 +359,7 @@ def solve(
             "step and quantity; or reduce dt)."
         )
         unstable = (
-            f"solve: the stiffness rose beyond what the fixed stages of {stepper!r} keep stable (rerun "
+            f"solve: the stiffness rose beyond what the fixed stages of {stepper} keep stable (rerun "
             "outside jit to see by how much; raise stages or reduce dt)."
         )
         X = eqx.error_if(tr.X, stepper.unstable(carry, jnp.asarray(dt, dtype)), unstable)

@@ -77,7 +77,7 @@ class AbstractStepper(eqx.Module):
         """The first step of a run from t = 0 (default: `step`)."""
         return self.step(scene, state, dt, carry)
 
-    def prepare(self, scene: Scene, dt) -> "AbstractStepper":
+    def prepare(self, scene: Scene, dt) -> AbstractStepper:
         """The stepper for a run of the concrete `scene` at `dt`, with the settings that fix the scan's
         structure chosen (default: itself)."""
         return self
@@ -89,6 +89,11 @@ class AbstractStepper(eqx.Module):
     def unstable(self, carry, dt):
         """`verify`'s error condition as a boolean array, for `eqx.error_if` in a traced run."""
         return jnp.zeros((), bool)
+
+    def __str__(self) -> str:
+        """One line: `Name(field=value, ...)` (for error messages; `repr` spans several lines)."""
+        fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self))
+        return f"{type(self).__name__}({fields})"
 
     def attributes(self) -> dict:
         """`run.method` and the settings, as flat file attributes (`jaxrod.io`)."""

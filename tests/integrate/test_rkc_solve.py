@@ -20,7 +20,9 @@ def dry_ring(b=54.0):
     """A 16-node twisted ring bent by modes 2 and 3 and stretched by 3%: off the slow manifold (the
     stretch relaxes at the stiff rate ~4b/(ζΔs²) ≈ 1400)."""
     r = jaxrod.ring(16, 1.0, 2, perturbation=[(2, 0.15), (3, 0.1)])
-    return jaxrod.Scene(jaxrod.Rod(r.X * 1.03, r.D, r.ds), jaxrod.Moduli([0.3, 0.3, 0.2], b), jaxrod.Dry(1.0, 1.0))
+    return jaxrod.Scene(
+        jaxrod.Rod(r.X * 1.03, r.D, r.ds), jaxrod.Moduli([0.3, 0.3, 0.2], b), jaxrod.Dry(1.0, 1.0)
+    )
 
 
 def stokes_ring():
@@ -50,9 +52,8 @@ def test_solve_fixes_the_stage_count_from_the_initial_stiffness():
     assert st.differentiable and not jaxrod.RKC().differentiable
 
 
-@pytest.mark.parametrize(
-    "model", ["dry", pytest.param("stokes", marks=pytest.mark.slow)]  # stokes: ~1.5 min of compiling
-)
+@pytest.mark.slow  # ~45 s (Dry) and ~1.5 min (Stokes) of compiling the gradient on 2 cores
+@pytest.mark.parametrize("model", ["dry", "stokes"])
 def test_gradient_through_rkc_matches_central_differences(model):
     """d/dθ of a trajectory misfit by reverse mode through `solve` with RKC at 15-20x the explicit limit
     (stages fixed by `prepare`, with the start-up substeps), for θ = log a₁, log a₃, log μ (Dry: log ζ)
@@ -101,13 +102,16 @@ def test_startup_removes_the_stiff_transient_error():
     assert err[None] * 10 <= err[0], err
 
 
+@pytest.mark.slow  # four stage counts compiled (~40 s on 2 cores)
 def test_the_guard_refuses_too_few_fixed_stages():
     """A fixed stage count below the stiffness: β(4) = 9.7 against ρΔt ≈ 29 (Dry ring, Δt = 0.02) is
     unstable; `solve` raises `StabilityError` naming the spectral radius reached and a count that
     would do, with the frames in `trajectory`. β(7) = 31.4 ≥ ρΔt but below √2·ρΔt: stable, with a
     `StabilityWarning` that the margin is used up; with 12 stages (β = 92.4) nothing is said."""
     sc, dt = dry_ring(), 0.02
-    with pytest.raises(jaxrod.StabilityError, match=r"solve: the stiffness .* β\(4\) = 9\.7.*RKC\(stages=1[01]\)") as e:
+    with pytest.raises(
+        jaxrod.StabilityError, match=r"solve: the stiffness .* β\(4\) = 9\.7.*RKC\(stages=1[01]\)"
+    ) as e:
         jaxrod.solve(sc, 0.2, dt, stepper=jaxrod.RKC(stages=4, startup=0))
     assert e.value.trajectory is not None and e.value.trajectory.X.shape[0] == 11
     with pytest.warns(jaxrod.StabilityWarning, match=r"less than √safety of margin"):
@@ -131,6 +135,6 @@ def test_the_guard_sees_the_buckling_ring_stiffen():
     sc = presets.build(presets.config("michell", model="stokes", n=16, nodes=48, amplitude=0.05))
     with pytest.raises(jaxrod.StabilityError, match="the stiffness rose during the run"):
         jaxrod.solve(sc, 40.0, 1.0, stepper=jaxrod.RKC(safety=1.2))
-    with pytest.warns(jaxrod.StabilityWarning, match=r"spectral radius reached (\d+)") as w:
+    with pytest.warns(jaxrod.StabilityWarning, match=r"spectral radius reached (\d+)"):
         tr = jaxrod.solve(sc, 40.0, 1.0, stepper=jaxrod.RKC())
     assert np.all(np.isfinite(np.asarray(tr.X)))

@@ -218,6 +218,7 @@ def test_step_numbers_give_dt_and_an_explicit_dt_overrides_them(observed):
 LM = optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.slow  # ~15 s on 2 cores (compiling the Levenberg–Marquardt step)
 def test_levenberg_marquardt_recovers_a_and_a3_from_50_percent_off(observed):
     res = jaxrod.fit(
         scene(1.5 * A, 0.5 * A3, B), observed, ("a12", "a3"), optimizer=LM, steps=40, uncertainty=False

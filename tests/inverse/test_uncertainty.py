@@ -64,6 +64,7 @@ def test_covariance_is_sigma2_inverse_JTJ_of_a_finite_difference_jacobian(observ
     np.testing.assert_allclose(res2.covariance, res.covariance * (0.01**2 / s2), rtol=1e-12)
 
 
+@pytest.mark.slow  # ~7 s on 2 cores; the centerline case above is quick
 def test_triad_covariance_is_the_sandwich_of_the_loss_weights(observed):
     """With triads the loss weights W need not be Σ⁻¹: Cov = (JᵀWJ)⁻¹ JᵀWΣWJ (JᵀWJ)⁻¹ (NumPy, FD)."""
     sx, sd, w_D = 0.01, 0.2, 0.3
