@@ -337,8 +337,9 @@ def solve(
       and the quantity of the first non-finite frame (the frames are in its `trajectory`); inside the caller's
       `jit`/`grad` (traced values) through `eqx.error_if`.
     - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper` (default `jaxrod.Midpoint()`) or
-      its method string. `jaxrod.Adaptive` and `jaxrod.RKC(stages=s)` are reverse-mode differentiable
-      too; `jaxrod.RKC()` (stages from the stiffness, a traced count) runs forward and under `vmap`.
+      its method string. `jaxrod.Adaptive` and `jaxrod.RKC()` are reverse-mode differentiable too: on a
+      concrete scene `solve` fixes RKC's stage count from the initial stiffness (`RKC.prepare`); in a
+      scene traced by the caller's `jit`/`grad`, prepare the stepper outside or pass `stages=`.
 
     **Returns:** a `jaxrod.Trajectory` of jax arrays, `u` the final velocity for `NavierStokes`.
     """
