@@ -403,7 +403,7 @@ class RKC(AbstractQuasiStaticStepper):
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
             rho = _norm(v)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
-        b = (2.0 / 3.0) * (jnp.asarray(s, rho.dtype) ** 2 - 1) * (1.0 - 2.0 * self.damping / 15.0)
+        b = beta(jnp.asarray(s, rho.dtype), self.damping)
         onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
         return State(rod_at(y), None), _Carry(v, rho, jnp.fmax(carry.rho_max, rho), onset)
 
