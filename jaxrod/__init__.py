@@ -67,6 +67,7 @@ from .integrate.adaptive import Adaptive as Adaptive
 from .integrate.chebyshev import RKC as RKC
 from .integrate.chebyshev import rkc_step as rkc_step
 from .integrate.chebyshev import spectral_radius as spectral_radius
+from .integrate.compilation import enable_compilation_cache as enable_compilation_cache
 from .integrate.drivers import NonFiniteError as NonFiniteError
 from .integrate.drivers import simulate as simulate
 from .integrate.drivers import solve as solve

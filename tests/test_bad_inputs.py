@@ -111,12 +111,20 @@ API = [
     ("simulate out type", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=3, progress=False), TypeError, r"simulate: a file path"),
     ("simulate resume missing", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume="/nonexistent.h5", progress=False), FileNotFoundError, r"resume: no such file"),
     ("simulate NS rkc", lambda: jaxrod.simulate(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), 0.1, 0.01, method="rkc", progress=False), ValueError, r"the RKC stepper integrates the rates of a quasi-static scene \(Stokes, Dry\); a NavierStokes scene"),
+    ("cache path int", lambda: jaxrod.enable_compilation_cache(3), TypeError, r"enable_compilation_cache: path must be a folder path \(str or os.PathLike\); got int"),
+    ("cache path empty", lambda: jaxrod.enable_compilation_cache(""), ValueError, r"enable_compilation_cache: path must be a folder path; got an empty string"),
+    ("cache path file", lambda: jaxrod.enable_compilation_cache(__file__), NotADirectoryError, r"enable_compilation_cache: path must be a folder; got .*test_bad_inputs.py, which is a file"),
+    ("cache path under file", lambda: jaxrod.enable_compilation_cache(__file__ + "/x"), NotADirectoryError, r"enable_compilation_cache: path: cannot make the folder .*test_bad_inputs.py/x: a parent is a file"),
+    ("cache time str", lambda: jaxrod.enable_compilation_cache(min_compile_time_secs="1"), TypeError, r"enable_compilation_cache: min_compile_time_secs must be a real number of seconds ≥ 0; got str '1'"),
+    ("cache time negative", lambda: jaxrod.enable_compilation_cache(min_compile_time_secs=-0.5), ValueError, r"enable_compilation_cache: min_compile_time_secs must be a finite number of seconds ≥ 0; got -0.5"),
+    ("cache time nan", lambda: jaxrod.enable_compilation_cache(min_compile_time_secs=nan), ValueError, r"min_compile_time_secs must be a finite number of seconds ≥ 0; got nan"),
     ("stepper type", lambda: jaxrod.solve(DRY, 0.01, 0.001, stepper=object()), TypeError, r"solve: stepper must be a jaxrod.AbstractStepper .*; got object"),
     ("stepper string", lambda: jaxrod.solve(DRY, 0.01, 0.001, stepper="euler"), ValueError, r"solve: method must be one of .*'euler'"),
     ("stepper and method", lambda: jaxrod.simulate(DRY, 0.01, 0.001, method="adaptive", stepper=jaxrod.RKC(), progress=False), ValueError, r"simulate: pass stepper= or method=, not both"),
     ("ensemble NS rkc", lambda: jaxrod.ensemble(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), {"mu": jnp.ones(2)}, 0.02, 0.01, stepper=jaxrod.Adaptive()), ValueError, r"ensemble: the Adaptive stepper integrates the rates of a quasi-static scene"),
     ("fit NS rkc", lambda: jaxrod.fit(jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), OBS, ("a1",), steps=1, dt=0.01, stepper=jaxrod.RKC()), ValueError, r"fit: the RKC stepper integrates the rates of a quasi-static scene"),
     ("fit rkc stages", lambda: jaxrod.fit(DRY, OBS, ("a1",), steps=1, dt=0.01, stepper=jaxrod.RKC(max_stages=3)), ValueError, r"RKC: a step dt = 0.01 needs \d+ stages .* more than max_stages = 3"),
+    ("simulate rkc stages", lambda: jaxrod.simulate(DRY, 0.2, 0.1, stepper=jaxrod.RKC(max_stages=3), progress=False), jaxrod.StabilityError, r"simulate: RKC: a step needed \d+ stages, more than max_stages = 3 \(the spectral radius reached .*\); the run stopped there"),
     ("RKC safety", lambda: jaxrod.RKC(safety=0.0), ValueError, r"RKC: safety must be positive"),
     ("RKC damping", lambda: jaxrod.RKC(damping=-0.1), ValueError, r"RKC: damping must be non-?negative"),
     ("RKC stages", lambda: jaxrod.RKC(stages=1), ValueError, r"RKC: stages must be an integer"),
@@ -241,6 +249,31 @@ CLI = [
     ("plot foreign", ["plot", "{foreign}"], r"not one written by jaxrod"),
     ("plot frames", ["plot", "{foreign}", "--frames", "0"], r"--frames"),
     ("resume foreign", ["resume", "{foreign}"], r"config|jaxrod"),
+    (
+        "cache-dir a file",
+        ["run", "relax", "--out", "{tmp}/a.h5", "--cache-dir", __file__],
+        r"--cache-dir must be a folder; got .*test_bad_inputs\.py, which is a file \(--no-cache runs without",
+    ),
+    (
+        "cache-dir under a file",
+        ["run", "relax", "--out", "{tmp}/a.h5", "--cache-dir", __file__ + "/c"],
+        r"--cache-dir: cannot make the folder .*a parent is a file",
+    ),
+    (
+        "cache-dir empty",
+        ["run", "relax", "--out", "{tmp}/a.h5", "--cache-dir", ""],
+        r"--cache-dir must be a folder path; got an empty string",
+    ),
+    (
+        "cache-dir and no-cache",
+        ["run", "relax", "--out", "{tmp}/a.h5", "--cache-dir", "{tmp}/c", "--no-cache"],
+        r"--no-cache: not allowed with argument --cache-dir",
+    ),
+    (
+        "resume cache-dir and no-cache",
+        ["resume", "{foreign}", "--cache-dir", "{tmp}/c", "--no-cache"],
+        r"--no-cache: not allowed with argument --cache-dir",
+    ),
 ]
 
 

@@ -1,7 +1,8 @@
 """The `jaxrod` command line: `jaxrod run`, `resume`, `plot`, `info`, `presets`.
 
     jaxrod run PRESET|FILE.toml [--set key=value ...] --out FILE.h5 [--force] [--float32] [--no-progress]
-    jaxrod resume FILE.h5 [--t1 T] [--no-progress]
+               [--cache-dir DIR | --no-cache]
+    jaxrod resume FILE.h5 [--t1 T] [--no-progress] [--cache-dir DIR | --no-cache]
     jaxrod plot FILE.h5 [--out DIR] [--gif] [--frames 6]
     jaxrod info FILE.h5
     jaxrod presets [NAME]
@@ -18,6 +19,13 @@ one line naming the step and exits with 1, its frames up to then kept; Ctrl-C pr
 written so far are and exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one line
 `internal error: ...` and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised
 with its traceback instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
+
+**Compilation cache.** `run` and `resume` keep JAX's compiled programs in a folder on disk
+(`jaxrod.enable_compilation_cache`), so that a second run of the same structure in a new process loads
+them instead of compiling: `--cache-dir DIR`, else the environment variable `JAXROD_CACHE_DIR`, else the
+user's cache folder (`$XDG_CACHE_HOME/jaxrod/jax`, `~/.cache/jaxrod/jax`). `--no-cache`, or
+`JAXROD_CACHE_DIR=off`, runs without it; an empty `JAXROD_CACHE_DIR` counts as unset. `main` puts JAX's
+cache options back as it found them after the command.
 """
 
 from __future__ import annotations
@@ -142,12 +150,54 @@ def _set_x64(args, on: bool):
     jax.config.update("jax_enable_x64", on)
 
 
+CACHE_ENV = "JAXROD_CACHE_DIR"
+"""The environment variable of the compilation cache folder (`off`: no cache)."""
+
+
+def cache_dir(option: str | None, no_cache: bool, environ=None) -> tuple[Path | None, str]:
+    """The compilation cache folder a command uses (not made or checked yet), with the name of where it
+    came from for error messages: `--cache-dir`, else `$JAXROD_CACHE_DIR` (unset or empty: ignored; `off`,
+    in any case: no cache), else the user's cache folder. `(None, ...)`: run without the cache."""
+    from ..integrate.compilation import default_cache_dir
+
+    environ = os.environ if environ is None else environ
+    if no_cache:
+        return None, "--no-cache"
+    if option is not None:
+        return Path(option) if option.strip() else option, "--cache-dir"
+    value = environ.get(CACHE_ENV, "")
+    if value.strip().lower() == "off":
+        return None, f"{CACHE_ENV}=off"
+    if value:
+        return Path(value) if value.strip() else value, CACHE_ENV
+    return default_cache_dir(), f"the default cache folder (${CACHE_ENV} unset)"
+
+
+def _enable_cache(args):
+    """Enable the compilation cache of `args` (`cache_dir`) for this command (`main` restores JAX's
+    options afterwards); one-line errors naming the option or the variable."""
+    from ..integrate.compilation import _settings, cache_folder, enable_compilation_cache
+
+    path, origin = cache_dir(args.cache_dir, args.no_cache)
+    if path is None:
+        return
+    hint = f"{CACHE_ENV}=off" if origin == CACHE_ENV else "--no-cache"
+    try:
+        folder = cache_folder(path, origin)
+    except (TypeError, ValueError, OSError) as e:
+        raise type(e)(f"{e} ({hint} runs without the compilation cache)") from None
+    if not hasattr(args, "restore_cache"):
+        args.restore_cache = _settings()
+    enable_compilation_cache(folder)
+
+
 def run(args) -> int:
     from .presets import run as run_config
 
     cfg = load_config(args.source, args.set)
     out = _check_out(args.out, args.force)
     args.frames_file = out
+    _enable_cache(args)
     _set_x64(args, not args.float32)
     t0 = time.perf_counter()
     command = shlex.join(["jaxrod", *args.argv])
@@ -206,6 +256,7 @@ def resume(args) -> int:
     except ConfigError as e:
         raise ValueError(f"--t1 {t1:g}: {e}") from None
     args.frames_file = path
+    _enable_cache(args)
     _set_x64(args, dtype == "float64")
     t0 = time.perf_counter()
     tr = simulate(
@@ -299,7 +350,21 @@ Keys:
 MAIN_EPILOG = """\
 Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run whose state turned non-finite
 (its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE continues).
-JAXROD_DEBUG=1 shows tracebacks."""
+JAXROD_DEBUG=1 shows tracebacks. run and resume keep compiled programs in --cache-dir, else
+$JAXROD_CACHE_DIR, else ~/.cache/jaxrod/jax ($XDG_CACHE_HOME/jaxrod/jax); --no-cache or
+JAXROD_CACHE_DIR=off runs without."""
+
+
+def _cache_options(p: argparse.ArgumentParser):
+    """`--cache-dir DIR | --no-cache` of `run` and `resume`."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--cache-dir",
+        metavar="DIR",
+        default=None,
+        help=f"folder of the compilation cache (default: ${CACHE_ENV}, else ~/.cache/jaxrod/jax)",
+    )
+    g.add_argument("--no-cache", action="store_true", help=f"no compilation cache (also: {CACHE_ENV}=off)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -330,6 +395,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     r.add_argument("--float32", action="store_true", help="run in float32 (default float64)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _cache_options(r)
     r.set_defaults(func=run)
     s = sub.add_parser(
         "resume",
@@ -340,6 +406,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("file", help="HDF5 file written by jaxrod run")
     s.add_argument("--t1", type=_time, default=None, metavar="T", help="final time (default: the run's t1)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _cache_options(s)
     s.set_defaults(func=resume)
     q = sub.add_parser("plot", help="PNG snapshots and time series of an HDF5 file")
     q.add_argument("file")
@@ -430,6 +497,10 @@ def main(argv: list[str] | None = None) -> int:
             )
             return EXIT_FAILED
         finally:
+            if hasattr(args, "restore_cache"):
+                from ..integrate.compilation import _restore
+
+                _restore(args.restore_cache)
             if hasattr(args, "restore_x64"):
                 import jax
 

@@ -254,6 +254,7 @@ class _Carry(eqx.Module):
     rho: jax.Array
     rho_max: jax.Array
     rho_onset: jax.Array  # the estimate at the first step whose ρh exceeded β(s) (NaN: none did)
+    need: jax.Array  # stages chosen per step: the largest count asked for (0 with fixed stages)
 
 
 def _frozen(tree):
@@ -284,8 +285,9 @@ class RKC(AbstractQuasiStaticStepper):
 
     - `safety`: the stages satisfy β(s) ≥ safety·ρΔt (default 2, measured: module docstring);
     - `damping`: ε (default 2/13);
-    - `max_stages`: a sanity bound; more stages are refused (`ValueError` when chosen on the host, through
-      `eqx.error_if` when chosen in the step);
+    - `max_stages`: a sanity bound; more stages are refused (`ValueError` when chosen on the host; when
+      chosen in the step, the run stops at that step and the driver raises `jaxrod.StabilityError`
+      naming the stage count needed);
     - `stages`: the stage count. `None` (default): in `jaxrod.solve` and `jaxrod.fit` it is fixed for
       the whole run from the spectral radius ρ₀ of the concrete initial state (`prepare`), which makes
       the solve a static scan that reverse mode differentiates; in `jaxrod.simulate` and
@@ -379,7 +381,7 @@ class RKC(AbstractQuasiStaticStepper):
         """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
         fixed stage count, where it only feeds the guard), and its estimate."""
         rho, v = spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
-        return _Carry(v, rho, rho, jnp.full((), jnp.nan, rho.dtype))
+        return _Carry(v, rho, rho, jnp.full((), jnp.nan, rho.dtype), jnp.zeros((), jnp.int32))
 
     def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
         """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
@@ -390,22 +392,23 @@ class RKC(AbstractQuasiStaticStepper):
             F0 = F(y0)
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
             rho = _norm(v)
-            s = stages_for(rho * h, self.safety, self.damping)
-            s = eqx.error_if(
-                s,
-                s > self.max_stages,
-                f"rkc: the step needs more than max_stages = {self.max_stages} stages (spectral radius × dt "
-                "too large); reduce dt or raise max_stages.",
-            )
+            need = stages_for(rho * h, self.safety, self.damping)
+            # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so
+            # the run stops there and `verify` names the cause from `need` (no host callback in the
+            # compiled step, which would keep it out of JAX's persistent compilation cache).
+            s = jnp.minimum(need, self.max_stages)
             y, _ = _chebyshev(F, y0, h, s, self.damping, F0)
+            y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
+            need = jnp.maximum(carry.need, need.astype(jnp.int32))
         else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
+            need = carry.need
             y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
             rho = _norm(v)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
         b = beta(jnp.asarray(s, rho.dtype), self.damping)
         onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
-        return State(rod_at(y), None), _Carry(v, rho, jnp.fmax(carry.rho_max, rho), onset)
+        return State(rod_at(y), None), _Carry(v, rho, jnp.fmax(carry.rho_max, rho), onset, need)
 
     def step(self, scene, state: State, dt, carry):
         return self._advance(scene, state, dt, self.stages, carry)
@@ -444,8 +447,22 @@ class RKC(AbstractQuasiStaticStepper):
 
     def verify(self, carry, dt, where: str, *, throw: bool = True, trajectory=None) -> None:
         """The stiffness guard after a run (class docstring), on the host; `carry` as returned by the run
-        (batched over ensemble members: the largest estimate counts)."""
-        if self.stages is None or carry is None:
+        (batched over ensemble members: the largest estimate counts). With stages chosen per step: a
+        `StabilityError` when some step needed more than `max_stages` (its state was made NaN to stop
+        the run there)."""
+        if carry is None:
+            return
+        if self.stages is None:
+            need = int(np.max(np.asarray(carry.need)))
+            if need > self.max_stages:
+                rho = float(np.nanmax(np.asarray(carry.rho_max)))
+                raise StabilityError(
+                    f"{where}: RKC: a step needed {need} stages, more than max_stages = {self.max_stages} "
+                    f"(the spectral radius reached {rho:.4g}, dt = {float(dt):g}); the run stopped there. "
+                    "Reduce dt or raise max_stages.",
+                    trajectory,
+                )
+
             return
         onset = np.asarray(carry.rho_onset, np.float64).ravel()
         onset = onset[np.isfinite(onset)]
@@ -491,8 +508,10 @@ class RKC(AbstractQuasiStaticStepper):
 
     def unstable(self, carry, dt):
         """The guard's error condition, as a boolean array (for `eqx.error_if` inside a traced run)."""
-        if self.stages is None or carry is None:
+        if carry is None:
             return jnp.zeros((), bool)
+        if self.stages is None:
+            return jnp.any(carry.need > self.max_stages)
         return jnp.any(~jnp.isnan(carry.rho_onset))
 
 

@@ -79,45 +79,88 @@ def _frame(scene: Scene, state: State, k, dt, t0):
     return {"t": t0 + k * dt, "step": k, **_frame_out(scene, state)}
 
 
+_first_frame = eqx.filter_jit(_frame)  # the initial frame of `simulate`, compiled (op by op it took ~20 ms)
+
+
+def _advance(stepper: AbstractStepper, scene: Scene, dt, k):
+    """The step `(state, carry) → (state, carry)` of step number `k` (traced): the stepper's `start` for
+    the first step of a run from t = 0, `step` otherwise."""
+    if not _has_start(stepper):
+        return lambda s, v: stepper.step(scene, s, dt, v)
+    return lambda s, v: jax.lax.cond(
+        k == 0,
+        lambda s, v: stepper.start(scene, s, dt, v),
+        lambda s, v: stepper.step(scene, s, dt, v),
+        s,
+        v,
+    )
+
+
 @eqx.filter_jit
 def _chunk(
     stepper: AbstractStepper, scene: Scene, state: State, v, k0, k_stop, dt, t0, frames: int, save_every: int
 ):
-    """Up to `frames` frames of `save_every` steps from step `k0`; steps from `k_stop` on are skipped (a
-    traced bound: the host runs fewer frames per call without recompiling). `v` is the stepper's carry
-    (RKC's power-iteration vector), carried from call to call so that the result does not depend on
-    where the calls split the run. Returns (state, v, k, first bad step or −1, its quantity code,
-    frames)."""
+    """Up to `frames` frames of `save_every` steps each from step `k0` (the last ending at `k_stop`, a
+    traced bound: the host runs fewer frames per call without recompiling; frames past it take
+    no steps). `v` is the stepper's carry (RKC's power-iteration vector), carried from call to call so
+    that the result does not depend on where the calls split the run.
 
-    def advance(s, v, k):
-        if not _has_start(stepper):
-            return stepper.step(scene, s, dt, v)
-        # The first step of a run from t = 0 is the stepper's `start` (a resumed run never takes it).
-        return jax.lax.cond(
-            k == 0,
-            lambda s, v: stepper.start(scene, s, dt, v),
-            lambda s, v: stepper.step(scene, s, dt, v),
-            s,
-            v,
+    The steps of a frame are one `lax.fori_loop` of `stepper.step` with nothing else in its body: no
+    branch and no check per step (`scripts/bench_driver.py`). Only the first step of a run from t = 0,
+    the stepper's `start`, runs before the frames, behind one `lax.cond` per call. The state is checked
+    for non-finite values at the end of each frame; a frame that ends non-finite is not kept: the chunk
+    returns the state at its start, stops advancing, and the host re-runs that frame step by step
+    (`_locate`) to name the first bad step and quantity exactly.
+
+    Returns `(state, v, k, ok, frames)`: the state, carry and step number after the last finite frame,
+    whether every frame was finite, and the frames (`"ok"` marks those that were; the others repeat the
+    last finite state)."""
+    idt = k0.dtype
+
+    def first(s, v, k):
+        new, v1 = _advance(stepper, scene, dt, k)(s, v)
+        good = nonfinite_code(new) == 0
+        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(good, x, y), a, b)
+        return pick(new, s), pick(v1, v), jnp.where(good, k + 1, k), good
+
+    base, ok = k0, jnp.asarray(True)
+    if _has_start(stepper):
+        state, v, k0, ok = jax.lax.cond(
+            (k0 == 0) & (k_stop > 0), first, lambda s, v, k: (s, v, k, ok), state, v, k0
         )
 
-    def one(carry, _):
-        state, v, k, bad, code = carry
-        active = k < k_stop
-        new, v = jax.lax.cond(active, lambda s, v: advance(s, v, k), lambda s, v: (s, v), state, v)
-        k1 = k + active.astype(k.dtype)
-        c = nonfinite_code(new)
-        first = (bad < 0) & (c > 0)
-        return (new, v, k1, jnp.where(first, k1, bad), jnp.where(first, c, code)), None
+    def frame(carry, i):
+        state, v, k, ok = carry
+        target = jnp.minimum(base + (i + 1) * save_every, k_stop)
+        n = jnp.where(ok, jnp.maximum(target - k, 0), 0)
+        body = lambda _, c: stepper.step(scene, c[0], dt, c[1])
+        new, v1 = jax.lax.fori_loop(jnp.zeros((), idt), n, body, (state, v))
+        good = ok & (nonfinite_code(new) == 0)
+        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(good, x, y), a, b)
+        state, v, k = pick(new, state), pick(v1, v), jnp.where(good, k + n, k)
+        kept = good & (base + i * save_every < k_stop)
+        return (state, v, k, good), {**_frame(scene, state, k, dt, t0), "ok": kept}
 
-    def frame(carry, _):
-        carry, _ = jax.lax.scan(one, carry, None, length=save_every)
-        state, k = carry[0], carry[2]
-        return carry, _frame(scene, state, k, dt, t0)
+    (state, v, k, ok), out = jax.lax.scan(frame, (state, v, k0, ok), jnp.arange(frames, dtype=idt))
+    return state, v, k, ok, out
+
+
+@eqx.filter_jit
+def _locate(stepper: AbstractStepper, scene: Scene, state: State, v, k0, k_stop, dt):
+    """The first step in `(k0, k_stop]` after which the state is non-finite, stepping one at a time
+    from the finite `state` at step `k0`, and the code of its first non-finite quantity (`QUANTITIES`);
+    `(-1, 0)` if none, and the stepper's carry after that step (for `verify`). Compiled only when a run
+    has gone non-finite (`_chunk`)."""
+
+    def one(c):
+        s, v, k, bad, code = c
+        new, v = _advance(stepper, scene, dt, k)(s, v)
+        c = nonfinite_code(new)
+        return new, v, k + 1, jnp.where(c > 0, k + 1, bad), c
 
     init = (state, v, k0, jnp.asarray(-1, k0.dtype), jnp.int32(0))
-    (state, v, k, bad, code), out = jax.lax.scan(frame, init, None, length=frames)
-    return state, v, k, bad, code, out
+    _, v, _, bad, code = jax.lax.while_loop(lambda c: (c[3] < 0) & (c[2] < k_stop), one, init)
+    return bad, code, v
 
 
 @eqx.filter_jit
@@ -489,24 +532,27 @@ def simulate(
     elif out is not None:
         path = io.check_output(out, overwrite)
         writer = io.Writer(path, scene, {**run, **attrs}, fluid_snapshots=save_fluid)
+    idt = jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
+    dt_arr, t0 = jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
     if resume is None:
-        first = jax.device_get(_frame(scene, state, 0, dt, 0.0))
+        first = jax.device_get(_first_frame(scene, state, jnp.asarray(0, idt), dt_arr, t0))
         _emit(writer, parts, {k: np.asarray(v)[None] for k, v in first.items()})
         _checkpoint(writer, state, 0.0, save_fluid)
 
     remaining = steps - k_done
     n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
-    # The chunk's static capacity (one compilation); each call runs `count` ≤ capacity frames.
-    capacity = frames_per_chunk or max(1, min(n_frames, 2000 // save_every or 1))
+    # The chunk's static capacity (one compilation); each call runs `count` ≤ capacity frames. Rounded up
+    # to a power of two, so that runs of other lengths mostly reuse the compiled chunk.
+    capacity = frames_per_chunk or max(
+        1, min(1 << max(n_frames - 1, 0).bit_length(), 2000 // save_every or 1)
+    )
     count = capacity if frames_per_chunk else 1
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=steps, initial=k_done, unit="step", desc=f"jaxrod {scene.kind}")
-    idt = jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
     k = jnp.asarray(k_done, idt)
-    dt_arr, t0 = jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
     v = _init(stepper, scene, state) if n_frames else None
     try:
         done = 0
@@ -514,23 +560,33 @@ def simulate(
             nf = min(count, n_frames - done)
             k_stop = jnp.asarray(min(steps, k_done + (done + nf) * save_every), idt)
             start = time.perf_counter()
-            state, v, k, bad, code, frames = _chunk(
+            state, v, k, ok, frames = _chunk(
                 stepper, scene, state, v, k, k_stop, dt_arr, t0, capacity, save_every
             )
             frames = jax.device_get(frames)
-            frames = {key: np.asarray(val)[:nf] for key, val in frames.items()}
-            bad = int(bad)
-            if bad >= 0:
-                good = {key: val[frames["step"] < bad] for key, val in frames.items()}
-                _emit(writer, parts, good)
+            good = np.asarray(frames.pop("ok"))[:nf]
+            frames = {key: np.asarray(val)[:nf][good] for key, val in frames.items()}
+            if not bool(ok):
+                # The frame that went non-finite, re-run one step at a time from its finite start.
+                bad, code, v_bad = _locate(stepper, scene, state, v, k, k_stop, dt_arr)
+                bad, code = int(bad), int(code)
+                _emit(writer, parts, frames)
+                if len(frames["step"]):  # the restart state of the last finite frame, for resume
+                    _checkpoint(writer, state, float(frames["t"][-1]), save_fluid)
                 if writer is not None:
                     writer.close()
                 kept = f"; the frames before it are in {path}" if path else ""
                 tr = io.load(path) if path else concatenate(parts, scene.rod.ds, scene.rod.closed)
+                # The stepper's own account first, when it has one (RKC: more stages needed than its
+                # max_stages, or fixed stages outgrown by the stiffness).
+                stepper.verify(v_bad, dt, where, trajectory=tr)
+                where_bad = (
+                    f"at step {bad} (t = {bad * dt:.6g}): first non-finite quantity {QUANTITIES[code]}"
+                    if bad >= 0  # a state that was non-finite at the frame's end but not after any step
+                    else f"between steps {int(k)} and {int(k_stop)}"
+                )
                 raise NonFiniteError(
-                    f"simulate: the state turned non-finite at step {bad} (t = {bad * dt:.6g}): first "
-                    f"non-finite quantity {QUANTITIES[int(code)]}{kept}. Try a smaller dt.",
-                    tr,
+                    f"simulate: the state turned non-finite {where_bad}{kept}. Try a smaller dt.", tr
                 )
             _emit(writer, parts, frames)
             done += nf

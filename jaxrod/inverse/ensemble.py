@@ -9,12 +9,18 @@ of the device count by repeating its last member, and the padding is dropped fro
 devices, which is how the tests check that sharded and unsharded results agree.
 
 **Several hosts.** Start every process with `jax.distributed.initialize(coordinator_address=...,
-num_processes=..., process_id=...)` (on SLURM or TPU pods the arguments are found automatically), then
-call `ensemble(..., devices=jax.devices())`: `jax.devices()` then lists the devices of all processes, the
+num_processes=..., process_id=...)` (on SLURM or TPU pods the arguments are found automatically; CPU
+processes need `jax_cpu_collectives_implementation="gloo"`, the default in recent JAX), then call
+`ensemble(..., devices=jax.devices())`: `jax.devices()` then lists the devices of all processes, the
 mesh spans them, and each process computes the members on its own devices. Every process must call
-`ensemble` with the same arguments (the same batch); results are global arrays whose shards live on
-their devices (gather with `jax.experimental.multihost_utils.process_allgather` to write them from one
-process).
+`ensemble` with the same arguments (the same batch: the batch is put from host values, which
+`jax.device_put` checks agree across processes); results are global arrays whose shards live on their
+devices (gather with `jax.experimental.multihost_utils.process_allgather` to write them from one
+process). The host-side checks (non-finite members, the `jaxrod.RKC` stiffness guard) gather only the
+per-member flags and the stepper's carry, and the frames only for a member that turned non-finite.
+A batch that is not a multiple of the device count comes back replicated on every device (dropping the
+padding leaves shards of unequal size). `tests/inverse/test_distributed.py` runs two processes on one
+CPU host; `docs/gradients.md` ("Ensembles across processes") gives the launch commands.
 
 **A single scene too big for one device** (e.g. n = 512 NS) is a different problem: the fluid field must
 be split across devices, and the FFT with it. The path is a distributed (pencil-decomposed) 3-D FFT such
@@ -34,6 +40,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .. import _checks
@@ -46,6 +53,7 @@ from ..integrate.drivers import (
     stepper_for,
 )
 from ..integrate.steppers import AbstractStepper
+from ..integrate.timestep import StabilityError
 from ..output.trajectory import Trajectory
 from ..rod.rod import Rod
 from ..scene import Scene
@@ -188,13 +196,19 @@ def ensemble(
         batch_size = 1 if devices[0].platform == "cpu" else B
     if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
         raise ValueError(f"ensemble: batch_size must be a positive integer; got {batch_size!r}.")
+    given = values  # the members as passed (for the error message), before padding and sharding
     pad = (-B) % len(devices)
     if pad:
         values = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), values)
     mesh = None
     if len(devices) > 1:
         mesh = Mesh(np.asarray(devices), ("batch",))
-        values = jax.device_put(values, NamedSharding(mesh, PartitionSpec("batch")))
+        sharding = NamedSharding(mesh, PartitionSpec("batch"))
+        if not sharding.is_fully_addressable and not _checks.is_traced(values):
+            # Devices of other processes (jax.distributed): device_put takes host values there (every
+            # process passes the same batch; it checks that they agree) and puts this process's shards.
+            values = jax.tree.map(np.asarray, values)
+        values = jax.device_put(values, sharding)
     dt_arr = jnp.asarray(dt, template.rod.X.dtype)
     throw = _checks.boolean("ensemble", "throw", throw)
     # Traced inputs (ensemble inside the caller's jit or grad): the check runs in the graph. Otherwise
@@ -204,11 +218,40 @@ def ensemble(
     out, carry = _run(template, names, values, dt_arr, *run)
     if pad:
         out, carry = jax.tree.map(lambda x: x[:B], (out, carry))
-    if not _checks.is_traced(values, template):
+    if _checks.is_traced(values, template):
+        return out
+    addressable = all(x.is_fully_addressable for x in jax.tree.leaves(out) if isinstance(x, jax.Array))
+    if addressable:
         stepper.verify(carry, float(dt), "ensemble", throw=throw, trajectory=out)
-    if throw and not in_graph:
-        _raise_nonfinite_member(out, names, values, B)
+        if throw:
+            _raise_nonfinite_member(out, names, given, B)
+        return out
+    # Across processes the host checks read gathered values (every process takes the same branches:
+    # the gathers are collectives): the per-member flags and the stepper's carry, and the frames only
+    # when some member turned non-finite (verify reads them for that alone; a StabilityError of a finite
+    # run carries the global trajectory).
+    bad = _host(jax.vmap(_nonfinite)(out.X, out.D))
+    frames = _host(out) if bad.any() else None
+    try:
+        stepper.verify(_host(carry), float(dt), "ensemble", throw=throw, trajectory=frames)
+    except StabilityError as e:
+        e.trajectory = out if e.trajectory is None else e.trajectory
+        raise
+    if throw and frames is not None:
+        _raise_nonfinite_member(frames, names, given, B)
     return out
+
+
+def _host(tree):
+    """`tree` with its arrays that span other processes' devices gathered onto this host
+    (`process_allgather`, a collective: every process calls it)."""
+
+    def one(x):
+        if isinstance(x, jax.Array) and not x.is_fully_addressable:
+            return multihost_utils.process_allgather(x, tiled=True)
+        return x
+
+    return jax.tree.map(one, tree)
 
 
 def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
@@ -248,7 +291,10 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
 
     if mesh is not None:
         spec = PartitionSpec("batch")
-        local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec)
+        # No collectives inside (members are independent), so the varying-across-devices type check
+        # has nothing to guard; with it a stepper's loop started from a constant (the power-iteration
+        # vector of jaxrod.RKC) fails to trace, its carry turning device-varying in the first step.
+        local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
     out, carry = local(arrays)
     if throw:
         # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it

@@ -8,7 +8,6 @@ test-suite only, as the independent check.
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -19,12 +18,22 @@ from .energy import (
     check_rod_moduli,
     link_curvatures,
     local_energy,
-    local_inputs,
     rows,
     strain_energy,
     strains,
     vec_rows,
 )
+
+
+def _row_inputs(Xr, dr, closed: bool):
+    """`local_inputs` on rows: `(D(k), D(k+1), D, e)` from the centerline rows `Xr` and triad rows `dr`
+    (`Rod.link_triads` and `Rod.edges`, component by component)."""
+    if closed:
+        d1 = [[jnp.roll(x, -1) for x in r] for r in dr]
+        return dr, d1, dr, [x - jnp.roll(x, 1) for x in Xr]
+    d0 = [[x[:-1] for x in r] for r in dr]
+    d1 = [[x[1:] for x in r] for r in dr]
+    return d0, d1, dr, [x[1:] - x[:-1] for x in Xr]
 
 
 def energy_gradient(rod: Rod, moduli: Moduli):
@@ -33,37 +42,23 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     The second entry is the torque conjugate to a rotation of the triads, δDⁱ = δΩ × Dⁱ (eq. 37):
     δE = Σᵢ ∂E/∂Dⁱ · (δΩ × Dⁱ) = δΩ · Σᵢ Dⁱ × ∂E/∂Dⁱ. Shapes: like `rod.X` and `(M, 3)`.
 
-    Reverse-mode AD in two parts, both automatic: `jax.grad` of `jaxrod.energy.local_energy` with
-    respect to its local inputs (link triads, triads, edges), then `jax.vjp` of the gather
-    `jaxrod.energy.local_inputs` (the rolls or slices of `Rod.link_triads` and `Rod.edges`) carries
-    them back to X and D. This is the chain rule of `jax.grad(energy)`, split so that the first part
-    is elementwise on (nodes,) arrays.
+    Reverse-mode AD (`jax.grad`) of `jaxrod.energy.local_energy` composed with its gather (the link
+    triads and edges of `Rod.link_triads` and `Rod.edges`), written on component rows: the rod's X and D
+    are split into their (nodes,) component arrays once, the gather is rolls or slices of those, and the
+    gradient is stacked back once. The whole derivative is then elementwise on (nodes,) arrays, which XLA
+    fuses into a few loops; splitting and stacking (M, 3, 3) arrays at every stage of it had cost as much
+    as the arithmetic (`scripts/bench_peers.py`: 1.6x faster at 2 000 nodes).
     """
     check_rod_moduli("energy_gradient", rod, moduli)
     _require_single(rod, "energy_gradient")
+    d = rows(rod.D)
 
-    def gather(X, D):
-        return local_inputs(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)))
+    def E(Xr, dr):
+        return local_energy(*_row_inputs(Xr, dr, rod.closed), moduli, rod.ds)
 
-    (D0, D1, D, e), pull = jax.vjp(gather, rod.X, rod.D)
-    d = rows(D)
-    stack = lambda g: jnp.stack([jnp.stack(r, -1) for r in g], -2)
-    if rod.closed:
-        # D(k) of link k+½ is the triad k itself: one input, so its two contributions are summed
-        # inside the fused backward pass.
-        def E(d, d1, e):
-            return local_energy(d, d1, d, e, moduli, rod.ds)
-
-        gd, g1, ge = jax.grad(E, argnums=(0, 1, 2))(d, rows(D1), vec_rows(e))
-        g0 = jnp.zeros_like(D0)
-    else:
-        g0, g1, gd, ge = jax.grad(local_energy, argnums=(0, 1, 2, 3))(
-            rows(D0), rows(D1), d, vec_rows(e), moduli, rod.ds
-        )
-        g0 = stack(g0)
-    gX, gD = pull((g0, stack(g1), stack(gd), jnp.stack(ge, -1)))
+    gx, gr = jax.grad(E, argnums=(0, 1))(vec_rows(rod.X), d)
+    gX = jnp.stack(gx, -1)
     # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
-    gr = rows(gD)
     gO = [
         sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
         for q in range(3)

@@ -5,6 +5,7 @@ A triad is stored row-wise, `D[i] = Dⁱ⁺¹`, so rotating it by `R` is `D @ R.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -25,6 +26,42 @@ def hat(w: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
     )
 
 
+_SERIES = 1e-2
+"""|θ|² below which the Taylor series of `_rodrigues_coefficients` (to t2⁴) is exact to round-off: the
+first omitted terms are t2⁵/11! < 3e-18 and t2⁵/12! < 3e-19 at t2 = 1e-2."""
+
+
+def _rodrigues_coefficients(t2):
+    """`(sin|θ|/|θ|, (1 − cos|θ|)/|θ|²)` from `t2 = |θ|²`, smooth to all orders at 0.
+
+    When every |θ|² is below `_SERIES` (any stable step: the rotation of a triad per step is small) the
+    coefficients are their Taylor series to t2⁴, exact to round-off, and no sine or cosine is evaluated
+    (XLA's CPU backend evaluates them one element at a time: they were a fifth of the Dry step at 2 000
+    nodes, `scripts/bench_peers.py`); otherwise the closed forms, with the series below |θ| = 1e-4 to
+    avoid the 0/0 (the double `where` keeps gradients finite)."""
+
+    def series(t2):
+        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
+        b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))))
+        return a, b
+
+    def closed(t2):
+        small = t2 < 1e-8
+        t2s = jnp.where(small, 1.0, t2)
+        t = jnp.sqrt(t2s)
+        a = jnp.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, jnp.sin(t) / t)
+        # (1 − cos t)/t² = ½ (sin(t/2)/(t/2))², without the cancellation of 1 − cos t
+        h = jnp.sin(0.5 * t) / (0.5 * t)
+        b = jnp.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, 0.5 * h * h)
+        return a, b
+
+    if jnp.size(t2) == 0:
+        return series(t2)
+    if not isinstance(t2, jax.core.Tracer):  # concrete (outside jit): the branch in Python
+        return series(t2) if bool(jnp.max(t2) < _SERIES) else closed(t2)
+    return jax.lax.cond(jnp.max(t2) < _SERIES, series, closed, t2)
+
+
 def expmap(theta: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
     """Rotation matrix `exp(hat(θ))` by Rodrigues' formula.
 
@@ -37,11 +74,7 @@ def expmap(theta: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
             f"expmap: theta must have shape (..., 3); got {_checks.show(getattr(theta, 'shape', theta))}."
         )
     t2 = jnp.sum(theta * theta, axis=-1)
-    small = t2 < 1e-8
-    t2s = jnp.where(small, 1.0, t2)  # the double-where keeps gradients finite
-    t = jnp.sqrt(t2s)
-    a = jnp.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, jnp.sin(t) / t)
-    b = jnp.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - jnp.cos(t)) / t2s)
+    a, b = _rodrigues_coefficients(t2)
     K = hat(theta)
     eye = jnp.eye(3, dtype=theta.dtype)
     return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
@@ -54,4 +87,17 @@ def rotate_triads(D: Float[Array, "M 3 3"], theta: Float[Array, "M 3"]) -> Float
         raise ValueError(
             f"rotate_triads: needs D of shape (M, 3, 3) and theta of shape (M, 3); got {ds} and {ts}."
         )
-    return jnp.einsum("kij,kaj->kai", expmap(theta), D)
+    # exp(θ×)v = v + a θ×v + b θ×(θ×v) on each director, written on (M,) component arrays: the same
+    # rotation as `expmap(theta) @ D[k, i]` (to round-off), without the batched 3×3 matrix products,
+    # which XLA's CPU backend runs ~10x slower than these fused elementwise loops
+    # (`scripts/bench_peers.py`: the Dry step at 2 000 nodes spent half its time here).
+    th = [theta[:, c] for c in range(3)]
+    a, b = _rodrigues_coefficients(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    cross = lambda u, v: [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    out = []
+    for i in range(3):
+        v = [D[:, i, c] for c in range(3)]
+        w = cross(th, v)
+        ww = cross(th, w)
+        out.append(jnp.stack([v[c] + a * w[c] + b * ww[c] for c in range(3)], -1))
+    return jnp.stack(out, -2)

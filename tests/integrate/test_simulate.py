@@ -313,6 +313,36 @@ def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path):
     assert list(tr.step) == list(range(bad))
 
 
+@pytest.mark.parametrize("save_every, per_chunk", [(7, None), (5, 3)])
+def test_nonfinite_step_is_exact_when_checked_per_frame(tmp_path, save_every, per_chunk):
+    """`simulate` checks the state once per saved frame, and re-runs the frame that went non-finite one
+    step at a time: the step and quantity it names are those of an independent Python loop over
+    `jaxrod.step` that checks every state, and the file holds exactly the frames before that frame
+    (frames of 7 steps in one chunk; frames of 5 steps, 3 per chunk)."""
+    scene = jaxrod.Scene(ring(), EX4, fluid("dry"))
+    dt = 0.05  # ~50x the Dry limit: the run blows up within some tens of steps
+    one = jax.jit(lambda s: step(scene, s, dt))
+    s, first = State(scene.rod, None), None
+    for k in range(1, 41):
+        s = one(s)
+        bad = [q for q, a in (("rod.X", s.rod.X), ("rod.D", s.rod.D)) if not np.all(np.isfinite(a))]
+        if bad:
+            first = (k, bad[0])
+            break
+    assert first is not None and first[0] > save_every  # the failure is not in the first frame
+    path = tmp_path / "blowup.h5"
+    with pytest.warns(jaxrod.StabilityWarning):
+        with pytest.raises(jaxrod.NonFiniteError) as info:
+            jaxrod.simulate(
+                scene, 2.0, dt, save_every=save_every, out=path, progress=False, frames_per_chunk=per_chunk
+            )
+    msg = str(info.value)
+    assert f"at step {first[0]} (t = {first[0] * dt:.6g}): first non-finite quantity {first[1]}" in msg
+    tr = jaxrod.load(path)
+    assert list(tr.step) == list(range(0, first[0], save_every))  # every finite frame, none after
+    assert np.all(np.isfinite(tr.X)) and np.all(np.isfinite(tr.D))
+
+
 def test_hdf5_roundtrip_and_xdmf(tmp_path):
     import xml.etree.ElementTree as ET
 
