@@ -3,9 +3,9 @@
 
 Scenes:
 
-- **dry**: IBAMR ex4's ring (200 nodes, radius 2.5, twist 5, mode-2 perturbation 0.01, `Moduli([0.3, 0.3,
-  0.2], 54)`) as a `Dry(1, 1)` scene, Δt = 5e-5 (below `jaxrod.stable_dt`, 5.7e-5), `--dry-steps` steps (default
-  20 000) saved every `--dry-save` (default 5 000);
+- **dry**: IBAMR ex4's ring (200 nodes, radius 2.5, twist 5, mode-2 perturbation 0.01, `Moduli([0.3,
+  0.3, 0.2], 54)`) as a `Dry(1, 1)` scene, Δt = 5e-5 (below `jaxrod.stable_dt`, 5.7e-5), `--dry-steps`
+  steps (default 20 000) saved every `--dry-save` (default 5 000);
 - **stokes**: the same ring (the `michell` preset with `model = "stokes"`) at n = 32 with the explicit
   midpoint step at Δt = 8e-4, `--stokes-steps` steps (default 1 200) saved every 400.
 
