@@ -140,11 +140,15 @@ def _child(argv, env):
 # frames) and RKC with its start-up in `michell-stokes` (at n = 16 with 48 nodes, 4 steps).
 SECOND = [
     ("relax", ["--set", "t1=0.4", "--set", "save_every=500"]),
-    ("michell-stokes", ["--set", "n=16", "--set", "nodes=48", "--set", "t1=0.4", "--set", "save_every=2"]),
+    pytest.param(
+        "michell-stokes",
+        ["--set", "n=16", "--set", "nodes=48", "--set", "t1=0.4", "--set", "save_every=2"],
+        marks=pytest.mark.slow,  # two processes compiling RKC: ~45 s on 2 cores
+    ),
 ]
 
 
-@pytest.mark.parametrize("preset, settings", SECOND, ids=[c[0] for c in SECOND])
+@pytest.mark.parametrize("preset, settings", SECOND, ids=["relax", "michell-stokes"])
 def test_second_process_loads_its_programs_from_the_cache(preset, settings, tmp_path):
     """Two `jaxrod run` processes of a preset with `JAXROD_CACHE_DIR` in tmp_path: the first compiles and
     writes the cache; the second loads every program it needs from it (hits = compilations, no miss) and

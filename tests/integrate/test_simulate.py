@@ -73,7 +73,10 @@ def test_stokes_power_balance(couples):
 
 
 # The Stokes case (~30 s on 2 cores) runs with the slow studies; NS and Dry in the default set.
-@pytest.mark.parametrize("kind", [pytest.param("stokes", marks=pytest.mark.slow), "ns", "dry"])
+@pytest.mark.parametrize(
+    "kind",
+    [pytest.param("stokes", marks=pytest.mark.slow), pytest.param("ns", marks=pytest.mark.slow), "dry"],
+)  # NS (~35 s) too since issue 19, for the make test budget
 def test_second_order_in_time(kind):
     """Self-convergence of the centerline and the triads at a fixed time over four step sizes: the
     fitted order of ‖X_Δt − X_Δt/2‖ lies in [1.8, 2.2] (formally second-order schemes, `jaxrod.step`)."""
@@ -376,6 +379,7 @@ def resume_scene():
     return jaxrod.Scene(ring(), EX4, fluid("ns"))
 
 
+@pytest.mark.slow  # ~45 s on 2 cores (a killed subprocess); resume itself is in tests/output/test_resume.py
 def test_sigkill_then_resume_matches_uninterrupted(tmp_path):
     """A run killed with SIGKILL leaves a file that opens with every flushed frame, and resuming it
     reaches the uninterrupted run's final state to 1e-12 (the same deterministic steps)."""
@@ -417,7 +421,7 @@ def test_sigkill_then_resume_matches_uninterrupted(tmp_path):
     np.testing.assert_array_equal(resumed.step, full.step)
 
 
-@pytest.mark.parametrize("kind", ["stokes", "dry"])
+@pytest.mark.parametrize("kind", [pytest.param("stokes", marks=pytest.mark.slow), "dry"])  # Stokes ~30 s
 def test_adaptive_matches_fixed_step(kind):
     """diffrax with a PID controller (Bosh3) reaches the fixed-step solution: the difference is the
     tolerance-level error of the adaptive solve plus the O(Δt²) error of the fine midpoint run, both

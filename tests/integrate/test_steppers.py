@@ -66,6 +66,7 @@ def test_user_stepper_runs_in_every_driver_at_first_order(tmp_path):
     np.testing.assert_allclose(ens.X[0], same.X, rtol=0, atol=1e-13)
 
 
+@pytest.mark.slow  # ~30 s on 2 cores (compiles every stepper in simulate); kept for the slow set
 def test_method_strings_are_aliases_of_the_stepper_objects(tmp_path):
     """`simulate(method=...)` builds the default stepper of that name (file attribute `run.method` and
     the settings `run.<name>.*`); `stepper=` together with another `method` is an error naming both."""
@@ -85,6 +86,7 @@ def test_method_strings_are_aliases_of_the_stepper_objects(tmp_path):
         jaxrod.solve(sc, 0.2, 0.05, stepper=object())
 
 
+@pytest.mark.slow  # ~50 s each on 2 cores; the RKC gradient is also checked in test_rkc_solve.py
 @pytest.mark.parametrize(
     "stepper", [jaxrod.RKC(stages=5), jaxrod.Adaptive(rtol=1e-10, atol=1e-10)], ids=["rkc-fixed", "adaptive"]
 )

@@ -153,6 +153,7 @@ def test_open_rod_relaxes_to_its_helix_at_second_order():
     assert_quoted(order, README_HELIX_ORDER)
 
 
+@pytest.mark.slow  # ~30 s on 2 cores, for the make test budget
 def test_relax_reports_failure():
     moduli = jaxrod.Moduli(a=1.0, b=100.0, kappa=(0.0, 1.0, 0.5))
     rod = jaxrod.straight(20, 6.0)

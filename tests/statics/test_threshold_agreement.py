@@ -36,6 +36,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import jaxrod
 from jaxrod import diagnostics, presets
@@ -64,6 +65,7 @@ def critical_perturbation(rod, moduli, amplitude):
     return tangent.perturb(rod, amplitude * v / jnp.max(jnp.abs(dz))), st.eigenvalues
 
 
+@pytest.mark.slow  # a study: ~75 s on 2 cores of dynamic runs (the make test budget, issue 19)
 def test_stokes_sweep_crosses_zero_at_the_linear_stability_threshold():
     t0 = time.perf_counter()
     # Two rounds of 8 eigenvalue scans: the final bracket is h = 0.016 turns wide, and with the lowest
