@@ -8,6 +8,7 @@ test-suite only, as the independent check.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -18,6 +19,7 @@ from .energy import (
     check_rod_moduli,
     link_curvatures,
     local_energy,
+    local_inputs,
     rows,
     strain_energy,
     strains,
@@ -42,15 +44,32 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     The second entry is the torque conjugate to a rotation of the triads, δDⁱ = δΩ × Dⁱ (eq. 37):
     δE = Σᵢ ∂E/∂Dⁱ · (δΩ × Dⁱ) = δΩ · Σᵢ Dⁱ × ∂E/∂Dⁱ. Shapes: like `rod.X` and `(M, 3)`.
 
-    Reverse-mode AD (`jax.grad`) of `jaxrod.energy.local_energy` composed with its gather (the link
-    triads and edges of `Rod.link_triads` and `Rod.edges`), written on component rows: the rod's X and D
-    are split into their (nodes,) component arrays once, the gather is rolls or slices of those, and the
-    gradient is stacked back once. The whole derivative is then elementwise on (nodes,) arrays, which XLA
-    fuses into a few loops; splitting and stacking (M, 3, 3) arrays at every stage of it had cost as much
-    as the arithmetic (`scripts/bench_peers.py`: 1.6x faster at 2 000 nodes).
+    Reverse-mode AD (`jax.grad`/`jax.vjp`) of `jaxrod.energy.local_energy` composed with its gather (the
+    link triads and edges of `Rod.link_triads` and `Rod.edges`); the derivative of the energy itself is
+    elementwise on (nodes,) component rows, which XLA fuses into a few loops. Two arrangements of the
+    same chain rule, equal to round-off (bit for bit on the rings of `tests/loads`), chosen by the
+    static node count: below `ROWS_FROM` triads the gather is differentiated on whole arrays
+    (`_gradient_gathered`: fewer, larger operations), from it on everything is on rows (`_gradient_rows`:
+    no splitting and stacking of (M, 3, 3) arrays). Measured on the Dry step of the ex4 ring, 2-CPU VM,
+    interleaved: at 200 nodes the gathered form took 0.5–0.8× the time of the rows form, at 2 000 nodes
+    1.3–1.45× (`scripts/bench_peers.py`).
     """
     check_rod_moduli("energy_gradient", rod, moduli)
     _require_single(rod, "energy_gradient")
+    if rod.D.shape[-3] >= ROWS_FROM:
+        return _gradient_rows(rod, moduli)
+    return _gradient_gathered(rod, moduli)
+
+
+ROWS_FROM = 1000
+"""Triad count from which `energy_gradient` differentiates on component rows throughout."""
+
+
+def _gradient_rows(rod: Rod, moduli: Moduli):
+    """`energy_gradient` written on component rows throughout: X and D are split into their (nodes,)
+    component arrays once, the gather is rolls or slices of those, and the gradient is stacked back
+    once. Faster for long rods, where splitting and stacking (M, 3, 3) arrays costs as much as the
+    arithmetic."""
     d = rows(rod.D)
 
     def E(Xr, dr):
@@ -59,6 +78,40 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     gx, gr = jax.grad(E, argnums=(0, 1))(vec_rows(rod.X), d)
     gX = jnp.stack(gx, -1)
     # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
+    gO = [
+        sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
+        for q in range(3)
+    ]
+    return gX, jnp.stack(gO, -1)
+
+
+def _gradient_gathered(rod: Rod, moduli: Moduli):
+    """`energy_gradient` with the gather on whole arrays: `jax.vjp` of `local_inputs` (the rolls or
+    slices of `Rod.link_triads` and `Rod.edges`) carries the row gradient of `local_energy` back to X
+    and D. Fewer, larger operations: faster for short rods."""
+
+    def gather(X, D):
+        return local_inputs(eqx.tree_at(lambda r: (r.X, r.D), rod, (X, D)))
+
+    (D0, D1, D, e), pull = jax.vjp(gather, rod.X, rod.D)
+    d = rows(D)
+    stack = lambda g: jnp.stack([jnp.stack(r, -1) for r in g], -2)
+    if rod.closed:
+        # D(k) of link k+½ is the triad k itself: one input, so its two contributions are summed
+        # inside the fused backward pass.
+        def E(d, d1, e):
+            return local_energy(d, d1, d, e, moduli, rod.ds)
+
+        gd, g1, ge = jax.grad(E, argnums=(0, 1, 2))(d, rows(D1), vec_rows(e))
+        g0 = jnp.zeros_like(D0)
+    else:
+        g0, g1, gd, ge = jax.grad(local_energy, argnums=(0, 1, 2, 3))(
+            rows(D0), rows(D1), d, vec_rows(e), moduli, rod.ds
+        )
+        g0 = stack(g0)
+    gX, gD = pull((g0, stack(g1), stack(gd), jnp.stack(ge, -1)))
+    # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
+    gr = rows(gD)
     gO = [
         sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
         for q in range(3)

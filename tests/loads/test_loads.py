@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -390,3 +391,33 @@ def test_untwisted_ring_closed_form(M):
     E_exact = 0.5 * M * ds * (a2 * (math.sin(alpha) / ds) ** 2 + b3 * (sinc - 1) ** 2)
     # The bending term dominates (a₂/Δs² ≫ b₃ α⁴): O(10 eps) relative; bound RTOL.
     assert abs(float(energy(rod, mod)) - E_exact) < RTOL * E_exact
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_both_arrangements_of_the_energy_gradient_agree(closed):
+    """`energy_gradient` differentiates the gather on whole arrays below `ROWS_FROM` triads and on
+    component rows from it: the same chain rule of the same energy, so the two agree to round-off (on
+    a bent, twisted rod with intrinsic curvature, closed and open; measured: bit for bit), and the
+    switch sits where it says."""
+    from jaxrod.loads import loads
+
+    m = jaxrod.Moduli([0.3, 0.25, 0.2], [54.0, 50.0, 40.0], [0.1, -0.2, 0.3])
+    rod = jaxrod.ring(64, 2.5, 5, perturbation=(2, 0.1)) if closed else jaxrod.straight(64, 6.0)
+    k = jax.random.split(jax.random.PRNGKey(3), 2)
+    X = rod.X + 0.01 * jax.random.normal(k[0], rod.X.shape)
+    rod = eqx.tree_at(
+        lambda r: (r.X, r.D), rod, (X, jaxrod.rotate_triads(rod.D, 0.1 * jax.random.normal(k[1], (64, 3))))
+    )
+    a, b = loads._gradient_rows(rod, m), loads._gradient_gathered(rod, m)
+    for x, y in zip(a, b):
+        assert jnp.max(jnp.abs(x - y)) <= 1e-14 * jnp.max(jnp.abs(y))  # a reordering of O(1) sums
+    small = loads.energy_gradient(rod, m)
+    assert all(jnp.array_equal(x, y) for x, y in zip(small, b))  # 64 < ROWS_FROM: the gathered form
+    big = (
+        jaxrod.ring(loads.ROWS_FROM, 2.5, 5, perturbation=(2, 0.1))
+        if closed
+        else jaxrod.straight(loads.ROWS_FROM, 6.0)
+    )
+    assert all(
+        jnp.array_equal(x, y) for x, y in zip(loads.energy_gradient(big, m), loads._gradient_rows(big, m))
+    )
