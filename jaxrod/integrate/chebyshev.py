@@ -462,7 +462,6 @@ class RKC(AbstractQuasiStaticStepper):
                     "Reduce dt or raise max_stages.",
                     trajectory,
                 )
-
             return
         onset = np.asarray(carry.rho_onset, np.float64).ravel()
         onset = onset[np.isfinite(onset)]

@@ -96,6 +96,11 @@ def _advance(stepper: AbstractStepper, scene: Scene, dt, k):
     )
 
 
+def _pick(good, a, b):
+    """The pytree `a` where `good`, else `b` (leaf by leaf)."""
+    return jax.tree.map(lambda x, y: jnp.where(good, x, y), a, b)
+
+
 @eqx.filter_jit
 def _chunk(
     stepper: AbstractStepper, scene: Scene, state: State, v, k0, k_stop, dt, t0, frames: int, save_every: int
@@ -120,8 +125,7 @@ def _chunk(
     def first(s, v, k):
         new, v1 = _advance(stepper, scene, dt, k)(s, v)
         good = nonfinite_code(new) == 0
-        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(good, x, y), a, b)
-        return pick(new, s), pick(v1, v), jnp.where(good, k + 1, k), good
+        return _pick(good, new, s), _pick(good, v1, v), jnp.where(good, k + 1, k), good
 
     base, ok = k0, jnp.asarray(True)
     if _has_start(stepper):
@@ -136,8 +140,7 @@ def _chunk(
         body = lambda _, c: stepper.step(scene, c[0], dt, c[1])
         new, v1 = jax.lax.fori_loop(jnp.zeros((), idt), n, body, (state, v))
         good = ok & (nonfinite_code(new) == 0)
-        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(good, x, y), a, b)
-        state, v, k = pick(new, state), pick(v1, v), jnp.where(good, k + n, k)
+        state, v, k = _pick(good, new, state), _pick(good, v1, v), jnp.where(good, k + n, k)
         kept = good & (base + i * save_every < k_stop)
         return (state, v, k, good), {**_frame(scene, state, k, dt, t0), "ok": kept}
 

@@ -76,13 +76,7 @@ def _gradient_rows(rod: Rod, moduli: Moduli):
         return local_energy(*_row_inputs(Xr, dr, rod.closed), moduli, rod.ds)
 
     gx, gr = jax.grad(E, argnums=(0, 1))(vec_rows(rod.X), d)
-    gX = jnp.stack(gx, -1)
-    # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
-    gO = [
-        sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
-        for q in range(3)
-    ]
-    return gX, jnp.stack(gO, -1)
+    return jnp.stack(gx, -1), _torque(d, gr)
 
 
 def _gradient_gathered(rod: Rod, moduli: Moduli):
@@ -110,13 +104,17 @@ def _gradient_gathered(rod: Rod, moduli: Moduli):
         )
         g0 = stack(g0)
     gX, gD = pull((g0, stack(g1), stack(gd), jnp.stack(ge, -1)))
-    # Σᵢ Dⁱ × ∂E/∂Dⁱ on rows.
-    gr = rows(gD)
+    return gX, _torque(d, rows(gD))
+
+
+def _torque(d, gr):
+    """Σᵢ Dⁱ × ∂E/∂Dⁱ `(M, 3)` from the triad rows `d` and the gradient's rows `gr` (both
+    `[[(M,) for c] for i]`)."""
     gO = [
         sum(d[i][(q + 1) % 3] * gr[i][(q + 2) % 3] - d[i][(q + 2) % 3] * gr[i][(q + 1) % 3] for i in range(3))
         for q in range(3)
     ]
-    return gX, jnp.stack(gO, -1)
+    return jnp.stack(gO, -1)
 
 
 def rod_loads(rod: Rod, moduli: Moduli):

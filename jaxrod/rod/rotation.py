@@ -88,9 +88,9 @@ def rotate_triads(D: Float[Array, "M 3 3"], theta: Float[Array, "M 3"]) -> Float
             f"rotate_triads: needs D of shape (M, 3, 3) and theta of shape (M, 3); got {ds} and {ts}."
         )
     # exp(θ×)v = v + a θ×v + b θ×(θ×v) on each director, written on (M,) component arrays: the same
-    # rotation as `expmap(theta) @ D[k, i]` (to round-off), without the batched 3×3 matrix products,
-    # which XLA's CPU backend runs ~10x slower than these fused elementwise loops
-    # (`scripts/bench_peers.py`: the Dry step at 2 000 nodes spent half its time here).
+    # rotation as `expmap(theta) @ D[k, i]` (to round-off), without forming the matrices. Most of the
+    # time saved is the sine and cosine the series avoids (`_rodrigues_coefficients`: 129 → 25 µs for
+    # 2 000 triads on the 2-CPU VM); this form alone saved about 10% of the einsum's time.
     th = [theta[:, c] for c in range(3)]
     a, b = _rodrigues_coefficients(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
     cross = lambda u, v: [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
