@@ -41,10 +41,10 @@ docs: $(STAMP)
 # Re-execute the example notebooks in place; they are committed with their outputs (the docs render
 # them without executing).
 notebooks: $(STAMP)
-	$(PY) scripts/run_notebooks.py
+	$(PY) scripts/tools/run_notebooks.py
 
 bench: $(STAMP)
-	$(PY) scripts/bench_rod_loads.py
+	$(PY) scripts/bench/bench_rod_loads.py
 
 clean:
 	rm -rf $(VENV) demo site .pytest_cache

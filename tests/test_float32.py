@@ -28,7 +28,7 @@ EPS32 = float(np.finfo(np.float32).eps)  # 1.19e-7
 
 
 def run():
-    """`STEPS` jitted steps of the ring of `tests/test_simulate.py` (radius 2.5, twist 3, mode-2
+    """`STEPS` jitted steps of the ring of `tests/integrate/test_simulate.py` (radius 2.5, twist 3, mode-2
     perturbation 0.3, ex4's moduli and fluid) in JAX's default float: the final state and its energy."""
     rod = centered(jaxrod.ring(M, 2.5, 3, perturbation=(2, 0.3)), L)
     sc = jaxrod.Scene(rod, jaxrod.Moduli(A, B), jaxrod.NavierStokes(jaxrod.Grid(N, L), 1.0, 0.01))

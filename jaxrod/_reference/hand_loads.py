@@ -1,10 +1,13 @@
-"""Test helpers: a bank of random rods and moduli, and the hand-written discrete loads.
+"""The hand-written discrete loads of eqs. (84)–(89), shared by `tests/` and `scripts/`.
+
+Internal (`jaxrod._reference`): not exported from `jaxrod`, and the library never imports it.
 
 `hand_internal_loads` and `hand_rod_loads` are the *independent* check of `jaxrod.loads` (which gets
 the loads by automatic differentiation of `jaxrod.energy`). They are written out from eqs. (84)–(89)
-of the notes (`shared/seed/kirchhoff-rod-notes.md`, "Discretization of the unconstrained Kirchhoff
-rod") and use nothing from `jaxrod.energy`, `jaxrod.loads` or the layout helpers of `jaxrod.Rod`
-(edges, links): only the raw arrays `rod.X`, `rod.D`, `rod.ds` and the flag `rod.closed`.
+of Lim, Ferent, Wang & Peskin (SIAM J. Sci. Comput. 31(1), 2008; "Discretization of the
+unconstrained Kirchhoff rod", docs/model.md) and use nothing from `jaxrod.energy`, `jaxrod.loads` or the
+layout helpers of `jaxrod.Rod` (edges, links): only the raw arrays `rod.X`, `rod.D`, `rod.ds` and the
+flag `rod.closed`.
 
 Layout (see `jaxrod.rod`):
 
@@ -18,76 +21,7 @@ Layout (see `jaxrod.rod`):
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
-import numpy as np
-
-import jaxrod
-
-# --------------------------------------------------------------------------------------------------
-# Problem bank
-# --------------------------------------------------------------------------------------------------
-
-
-def random_rotation(key, dtype=jnp.float64):
-    """A random proper rotation matrix Q (QR of a Gaussian matrix, signs fixed, det Q = +1)."""
-    A = jax.random.normal(key, (3, 3), dtype)
-    Q, R = jnp.linalg.qr(A)
-    Q = Q * jnp.sign(jnp.diag(R))[None, :]
-    return Q * jnp.sign(jnp.linalg.det(Q))  # det(−Q) = −det(Q) in 3-D
-
-
-def random_rod(key, M: int, closed: bool, dtype=jnp.float64, noise: float = 0.1) -> jaxrod.Rod:
-    """A random, non-equilibrium rod configuration with exactly orthonormal triads.
-
-    * closed: a ring (`jaxrod.ring`) of radius in (0.8, 1.2), random integer twist in {−2, …, 2};
-    * open: a helix (`jaxrod.helix`) with random radius and pitch and Δs ≈ 0.2.
-
-    Then every centerline point is displaced by `noise`·Δs·(a standard normal vector), every triad
-    is rotated by `jaxrod.rotate_triads` through a random angle vector of size ~`noise` radians (a
-    finite rotation, so the triads stay orthonormal to round-off). Finally the whole configuration
-    gets a random global rotation and translation, so that no coordinate axis is special.
-
-    The random numbers come from a NumPy generator seeded by `key` (a JAX PRNG key): drawing arrays
-    of a new shape with `jax.random` costs a compilation each, which would dominate the test time.
-    """
-    seed = int(jax.random.randint(key, (), 0, 2**31 - 1))
-    rng = np.random.default_rng(seed)
-    if closed:
-        twist = int(rng.integers(-2, 3))
-        base = jaxrod.ring(M, rng.uniform(0.8, 1.2), twist, dtype=dtype)
-    else:
-        radius, pitch, stretch = rng.uniform(0.3, 1.0), rng.uniform(0.5, 2.0), rng.uniform(0.9, 1.1)
-        base = jaxrod.helix(M, radius, pitch, 0.2 * M * stretch, dtype=dtype)
-    dX = noise * rng.standard_normal(base.X.shape)
-    theta = noise * rng.standard_normal((M, 3))
-    Q = random_rotation(jax.random.fold_in(key, 1), dtype)
-    c = rng.standard_normal(3)
-    dX, theta = jnp.asarray(dX, dtype), jnp.asarray(theta, dtype)
-    X, D = _perturb(base.X, base.D, base.ds, dX, theta, Q, c)
-    return jaxrod.Rod(X, D, base.ds, closed=closed)
-
-
-@jax.jit
-def _perturb(X, D, ds, dX, theta, Q, c):
-    """The jitter and rigid motion of `random_rod` (jitted: one compilation per shape)."""
-    X = X + ds * dX
-    D = jaxrod.rotate_triads(D, theta)
-    return X @ Q.T + c, D @ Q.T
-
-
-def random_moduli(key, kappa: bool = False, dtype=jnp.float64) -> jaxrod.Moduli:
-    """Random moduli with distinct a₁, a₂, a₃ and distinct b₁, b₂, b₃ (no symmetry hides a swapped
-    index); intrinsic curvature/twist κ random in (−1, 1)³ when `kappa`, else 0."""
-    ka, kb, kk, ua, ub = jax.random.split(key, 5)
-    # Each modulus in its own interval (so they are distinct by a margin), in a random order.
-    a = jax.random.permutation(ka, jnp.array([0.5, 1.0, 1.5], dtype))
-    a = a + jax.random.uniform(ua, (3,), dtype, 0.0, 0.4)
-    b = jax.random.permutation(kb, jnp.array([10.0, 20.0, 30.0], dtype))
-    b = b + jax.random.uniform(ub, (3,), dtype, 0.0, 8.0)
-    kap = jax.random.uniform(kk, (3,), dtype, -1.0, 1.0) if kappa else jnp.zeros(3, dtype)
-    return jaxrod.Moduli(a, b, kap)
-
 
 # --------------------------------------------------------------------------------------------------
 # Hand-written loads, eqs. (84)–(89)
@@ -97,7 +31,7 @@ def random_moduli(key, kappa: bool = False, dtype=jnp.float64) -> jaxrod.Moduli:
 # Storage: inside these functions every vector field is *component-first*, shape (3, nodes), and a
 # triad field is (3, 3, nodes) with D[i] = director i+1. Dot and cross products are then written out
 # component by component as elementwise products of (nodes,) rows, which XLA fuses into a few loops:
-# this is what makes `hand_rod_loads` a fair (fast) baseline for `scripts/bench_rod_loads.py`.
+# this is what makes `hand_rod_loads` a fair (fast) baseline for `scripts/bench/bench_rod_loads.py`.
 # (`jnp.sum(u * v, -1)` on (nodes, 3) arrays lowers to one small reduction kernel per dot product
 # and `jnp.cross` to concatenations: the same formulas ran 1.5–4× slower on CPU.)
 
@@ -178,7 +112,7 @@ def hand_rod_loads(rod, moduli):
       the two end half-links s = −Δs/2, (M − ½)Δs (N = 0 at free ends, eq. 56), so n has M rows.
 
     Vectorized and jittable (no loop over nodes); it is also the baseline of
-    `scripts/bench_rod_loads.py`. **Returns:** `f` shaped like `rod.X` and `n` (M, 3).
+    `scripts/bench/bench_rod_loads.py`. **Returns:** `f` shaped like `rod.X` and `n` (M, 3).
     """
     F, N, e = _internal_loads(rod, moduli)  # component-first: (3, M), (3, links), (3, M)
     ds = rod.ds
@@ -193,17 +127,3 @@ def hand_rod_loads(rod, moduli):
         dN = Np[:, 1:] - Np[:, :-1]
     n = -dN / ds - _cross(e, F) / ds
     return f.T, n.T
-
-
-def helix_problem(radius: float = 1.0, pitch: float = 1.5, turns: float = 1.5):
-    """A straight open rod's relaxation target: `(L, moduli, chord)` for a rod of length L with
-    intrinsic curvatures (0, κ, τ) of the helix (radius, pitch) (`analytic.helix_curvatures`), whose
-    zero-energy shape is `turns` turns of that helix with end-to-end distance `chord`."""
-    c = pitch / (2 * np.pi)
-    w = np.hypot(radius, c)
-    kap, tau = jaxrod.analytic.helix_curvatures(radius, pitch)
-    L = 2 * np.pi * w * turns
-    moduli = jaxrod.Moduli(a=(1.0, 1.0, 1.0), b=100.0, kappa=(0.0, kap, tau))
-    phi = L / w
-    chord = float(np.hypot(2 * radius * np.sin(phi / 2), c * phi))
-    return L, moduli, chord

@@ -1,8 +1,9 @@
 """An independent NumPy implementation of the coupled immersed-boundary step of `jaxrod.step`, for
 Stokes and Navier–Stokes scenes (issue 16: the suite checks the coupled step against it).
 
-Nothing here comes from jaxrod: the reference is written from the notes
-(`shared/seed/kirchhoff-rod-notes.md`) and from the schemes documented in `jaxrod.step` and
+Internal (`jaxrod._reference`): not exported from `jaxrod`, and the library never imports it. Nothing
+here comes from jaxrod: the reference is written from Lim, Ferent, Wang & Peskin (SIAM J. Sci. Comput.
+31(1), 2008; docs/model.md) and from the schemes documented in `jaxrod.step` and
 `jaxrod.fluid.navier_stokes`, in float64 NumPy (`numpy.fft` for the fluid), vectorized over points.
 
 - **Rod loads** (eqs. 84–89), written analytically where jaxrod differentiates the energy of eq. (70)
@@ -431,5 +432,5 @@ class NavierStokesIB(ReferenceIB):
         return X, D, u
 
 
-# The name `scripts/bench_peers.py` times (closed rod, couples, gradient-of-delta form).
+# The name `scripts/bench/bench_peers.py` times (closed rod, couples, gradient-of-delta form).
 NumpyStokesIB = StokesIB

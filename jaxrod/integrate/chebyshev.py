@@ -33,7 +33,7 @@ explicit runs at the linear limit blow up after buckling. So every step refines 
 finite-difference power iteration, v ← (F(y + εv̂) − F(y))/ε, warm-started from the previous step's
 vector, and takes the smallest s with β(s) ≥ safety·ρΔt. The default safety 2 was measured: with 1.2 the
 Michell ring (Stokes, n = 16) at Δt = 0.4 blew up after buckling, with 2 it ran to t = 100 with a
-monotone energy at every Δt up to 3.2 (`scripts/bench_stiff.py`).
+monotone energy at every Δt up to 3.2 (`scripts/bench/bench_stiff.py`).
 
 **A fixed stage count, for gradients.** A stage count that changes from step to step is a loop of
 traced length, which reverse-mode AD cannot follow. `jaxrod.solve` and `jaxrod.fit` therefore fix s for

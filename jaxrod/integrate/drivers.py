@@ -120,7 +120,7 @@ def _chunk(
     that the result does not depend on where the calls split the run.
 
     The steps of a frame are one `lax.fori_loop` of `stepper.step` with nothing else in its body: no
-    branch and no check per step (`scripts/bench_driver.py`). Only the first step of a run from t = 0,
+    branch and no check per step (`scripts/bench/bench_driver.py`). Only the first step of a run from t = 0,
     the stepper's `start`, runs before the frames, behind one `lax.cond` per call. The state is checked
     for non-finite values at the end of each frame; a frame that ends non-finite is not kept: the chunk
     returns the state at its start, stops advancing, and the host re-runs that frame step by step
@@ -349,11 +349,11 @@ _solve_jit = eqx.filter_jit(_solve_run)
 def _default_checkpoint(scene: Scene, K, where: str, stepper: AbstractStepper | None = None) -> int:
     """`checkpoint_every`: the fluid model's default, `scene.fluid.checkpoint_every`: 4 for `Stokes` and
     `Dry` (their state is the rod alone, so checkpoints are cheap, while a segment's intermediates hold
-    grid fields: `scripts/bench_grad.py`) and 16 for `NavierStokes` (its state holds the velocity field,
+    grid fields: `scripts/bench/bench_grad.py`) and 16 for `NavierStokes` (its state holds the velocity field,
     so fewer checkpoints), in midpoint steps of two rate evaluations: a stepper that evaluates more per
     step (`stepper.evaluations_per_step`, RKC's s + 1) gets proportionally fewer steps per segment, at
     least one. For RKC at 20 stages that is 1, which made the Stokes ring's gradient 1.2x faster than 4
-    (and its memory smaller): `scripts/bench_fit.py`."""
+    (and its memory smaller): `scripts/bench/bench_fit.py`."""
     if K is None:
         per = 2.0 if stepper is None else float(stepper.evaluations_per_step)
         return max(1, round(int(scene.fluid.checkpoint_every) * 2.0 / per))
@@ -384,7 +384,7 @@ def solve(
     reverse mode stores the state at the segment boundaries (N/K states for N steps) and, while going
     back, recomputes one segment at a time storing its K steps' intermediates. Memory is
     ~ (N/K)·|state| + K·|step intermediates| + the saved frames, instead of N·|step intermediates|; the
-    price is one extra forward pass. The forward run is unaffected. `scripts/bench_grad.py` measures it.
+    price is one extra forward pass. The forward run is unaffected. `scripts/bench/bench_grad.py` measures it.
 
     **Arguments:**
 

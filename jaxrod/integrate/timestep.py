@@ -3,8 +3,8 @@
 constants `STOKES_CB` and `NS_C` of `jaxrod.scene.fluids`); the derivation is here.
 
 The elastic forces and couples are explicit in every scheme, so Δt is bounded by the fastest rod mode.
-`stable_dt(scene)` estimates that bound; `scripts/stability_limits.py` measures it by bisection (growth
-of a 10⁻⁷ perturbation over 400 steps) and the README compares the two.
+`stable_dt(scene)` estimates that bound; `scripts/validation/stability_limits.py` measures it by bisection
+(growth of a 10⁻⁷ perturbation over 400 steps) and the README compares the two.
 
 **Derivation.** Linearize the rod about a smooth state. The stiffest modes are shear/stretch waves
 (modulus b) and bend/twist waves (modulus a) along the rod, of wavenumber q. Per unit length their
@@ -28,8 +28,8 @@ X and of the triads over Δs).
 
       λ_max ≈ C_b b/(μ c²),   Δt* = 2/λ_max = 2μc²/(C_b b),
 
-  with C_b a property of the kernel, fitted to the bisection of `scripts/stability_limits.py` (Peskin
-  4-point kernel, `STOKES_CB`).
+  with C_b a property of the kernel, fitted to the bisection of `scripts/validation/stability_limits.py`
+  (Peskin 4-point kernel, `STOKES_CB`).
 - **`NavierStokes`**. Without viscous damping at the grid scale (ρc²/μ ≫ Δt) the fast modes are
   oscillations: stiffness b q² against the fluid mass ρ/q² carried by a line of width ~c, frequency
   ω ~ √(b/ρ)/c² at q ~ 1/c. The midpoint IB scheme is stable for ωΔt below a constant:
@@ -38,7 +38,7 @@ X and of the triads over Δs).
 
 `stable_dt` returns Δt*; the measured limits lie within the tolerances stated next to the constants.
 Δt* is the *linear* limit about a smooth ring. Far into a nonlinear run it can be lower: a twisted ring
-in Stokes at n = 48 (c = h) blew up at 0.8 Δt* after buckling strongly (`scripts/bench_accuracy.py`),
+in Stokes at n = 48 (c = h) blew up at 0.8 Δt* after buckling strongly (`scripts/bench/bench_accuracy.py`),
 so the warning suggests 0.5 Δt*.
 """
 
@@ -103,8 +103,8 @@ def stable_dt(scene) -> float:
 
 def perturbation_growth(scene, dt, steps: int = 400) -> float:
     """‖X(perturbed) − X‖ / ‖perturbation‖ after `steps` steps of Δt from `scene.rod` and from it plus a
-    random perturbation of 10⁻⁷Δs: the measure of stability of `scripts/stability_limits.py` (stable when
-    below 10³, i.e. an amplification per step below 1.017 over 400 steps)."""
+    random perturbation of 10⁻⁷Δs: the measure of stability of `scripts/validation/stability_limits.py`
+    (stable when below 10³, i.e. an amplification per step below 1.017 over 400 steps)."""
     return float(_growth(scene, jnp.asarray(dt, scene.rod.X.dtype), int(steps)))
 
 

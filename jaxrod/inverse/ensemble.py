@@ -199,7 +199,7 @@ def ensemble(
     - `batch_size`: members vectorized together (`jax.vmap`) on each device; a device runs its members
       in groups of `batch_size` one after the other (`jax.lax.map`). Default: all of a device's members
       at once on accelerators, and 1 on CPUs, where one member's grid fields fit in cache and a
-      vectorized batch is slower (`scripts/bench_ensemble.py` measures both).
+      vectorized batch is slower (`scripts/bench/bench_ensemble.py` measures both).
 
     **Returns:** a `Trajectory` whose arrays carry a leading batch axis (`t` `(B, T)`, `X` `(B, T, Mx, 3)`,
     …; for several rods `X` and `D` are tuples of one such array per rod), equal to a Python loop of

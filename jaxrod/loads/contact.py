@@ -55,7 +55,7 @@ in the 27 cells), filtered by the same test. When a segment has more candidates 
 not NaN, because an overflowing search silently misses contacts and the rods could pass through each
 other, which no later check would see. The distances and the barrier are then evaluated on the S ×
 `capacity` (or S × ⌊S/2⌋) pairs only, with the coordinates as three component arrays (elementwise, one
-fused loop; on CPU ~40× faster than on `(..., 3)` arrays). Measured (`scripts/bench_contact.py`, 2
+fused loop; on CPU ~40× faster than on `(..., 3)` arrays). Measured (`scripts/bench/bench_contact.py`, 2
 CPUs, float64): the pair evaluation is then cheap, and what remains dominant is the reverse-mode
 transpose of the gather of the partners' end points (an XLA scatter-add, ~35 ns per entry on CPU);
 the all-pairs evaluation is kept below 128 segments, the search above; the dense test is quadratic
@@ -83,7 +83,7 @@ SHARPNESS = 20.0
 ALL_PAIRS_UP_TO = 512
 """`method="auto"` evaluates all pairs below this many segments in all, the candidate search from it on.
 All pairs cannot overflow: below 512 segments it costs about as much as the search (at 200 nodes, 1.96 ms
-against 1.44 ms on a ring, 1.36 against 1.86 ms in self-contact, `scripts/bench_contact.py`), and the
+against 1.44 ms on a ring, 1.36 against 1.86 ms in self-contact, `scripts/bench/bench_contact.py`), and the
 search's capacity, sized from the initial rods, overflowed in the `linked-rings` preset (160 segments)
 once the rings crowded together."""
 

@@ -31,7 +31,7 @@ from ..rod.rod import Moduli, Rod
 # each a list of three component arrays (`rows(D)[i][c] = D[..., i, c]`), and a vector is a list of
 # three component arrays. This is the same arithmetic as with (..., 3, 3) arrays, but its reverse-mode
 # derivative is elementwise on (nodes,) arrays, which XLA fuses into a few loops; with einsums on
-# (M, 3, 3) arrays the gradient was 1.5-2.5x slower on CPU (scripts/bench_rod_loads.py).
+# (M, 3, 3) arrays the gradient was 1.5-2.5x slower on CPU (scripts/bench/bench_rod_loads.py).
 
 
 def rows(D):

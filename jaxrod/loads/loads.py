@@ -52,7 +52,7 @@ def energy_gradient(rod: Rod, moduli: Moduli):
     (`_gradient_gathered`: fewer, larger operations), from it on everything is on rows (`_gradient_rows`:
     no splitting and stacking of (M, 3, 3) arrays). Measured on the Dry step of the ex4 ring, 2-CPU VM,
     interleaved: at 200 nodes the gathered form took 0.5–0.8× the time of the rows form, at 2 000 nodes
-    1.3–1.45× (`scripts/bench_peers.py`).
+    1.3–1.45× (`scripts/bench/bench_peers.py`).
     """
     check_rod_moduli("energy_gradient", rod, moduli)
     _require_single(rod, "energy_gradient")

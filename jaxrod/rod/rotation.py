@@ -37,7 +37,7 @@ def _rodrigues_coefficients(t2):
     When every |θ|² is below `_SERIES` (any stable step: the rotation of a triad per step is small) the
     coefficients are their Taylor series to t2⁴, exact to round-off, and no sine or cosine is evaluated
     (XLA's CPU backend evaluates them one element at a time: they were a fifth of the Dry step at 2 000
-    nodes, `scripts/bench_peers.py`); otherwise the closed forms, with the series below |θ| = 1e-4 to
+    nodes, `scripts/bench/bench_peers.py`); otherwise the closed forms, with the series below |θ| = 1e-4 to
     avoid the 0/0 (the double `where` keeps gradients finite)."""
 
     def series(t2):

@@ -70,9 +70,9 @@ from .state import State, advance, as_rods, later, like
 ROTATIONAL_RADIUS = {"peskin4": (1.848, 1.704, 1.677), "cosine": (1.848, 1.704, 1.677)}
 
 # The stability constants of the explicit steps (derivation in `jaxrod.timestep`), fitted to
-# scripts/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400, a from 0.3 to
-# 3, Δs/h from 0.26 to 1.05, μ 0.01 and 0.1; see scripts/results/stability_limits.json). Measured limit /
-# estimate over those cases: Stokes 1.00-1.13 (the limit falls as c^2.1 from n = 16 to 32 at c = h, so
+# scripts/validation/stability_limits.py (Peskin 4-point kernel, c = h and c = 2h; b from 5.4 to 5400, a from
+# 0.3 to 3, Δs/h from 0.26 to 1.05, μ 0.01 and 0.1; see scripts/results/stability_limits.json). Measured
+# limit / estimate over those cases: Stokes 1.00-1.13 (the limit falls as c^2.1 from n = 16 to 32 at c = h, so
 # far finer grids may sit a few per cent below the estimate), NS 1.01-1.05, Dry (derived, not fitted)
 # 0.99-1.01.
 STOKES_CB = 0.0196

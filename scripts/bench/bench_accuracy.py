@@ -26,7 +26,7 @@ c the explicit Stokes Δt does not shrink with h).
 c = h Stokes reference at n = 96 needs Δt ∝ h², hours of explicit steps here), so the errors of the
 next-finest size are biased low and the orders are fitted on the coarser sizes.
 
-Usage: `python scripts/bench_accuracy.py [--models navier-stokes stokes]`.
+Usage: `python scripts/bench/bench_accuracy.py [--models navier-stokes stokes]`.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ import jaxrod  # noqa: E402
 from jaxrod import presets  # noqa: E402
 from jaxrod.integrate.drivers import _default_checkpoint, _solve  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # (sizes, reference size, run length, time of the centerline comparison). Stokes grows 2-6x faster than
 # NS here (σ ≈ 0.3-1.3), and its runs stop at t = 6, before the buckled ring's strands come close: at
 # n = 48 a run to t = 16 blew up at 0.8·stable_dt after large deformation (the linear limit measured at

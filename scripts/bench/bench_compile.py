@@ -20,7 +20,7 @@ misses; `first_call_s` and `second_call_s`, the wall time of the two calls (the 
 in memory: `first_call_s − second_call_s` is the first-call overhead), `compiles_second_call` (0
 expected), `import_s` (importing jaxrod), the process's wall time and the 1-minute load average at its
 start and end (the VM is shared: a load above its 2 CPUs slows every figure). Writes
-`scripts/results/bench_compile.json`. Usage: `python scripts/bench_compile.py [--frames 2]
+`scripts/results/bench_compile.json`. Usage: `python scripts/bench/bench_compile.py [--frames 2]
 [--presets NAME ...]` (~3 min on the 2-CPU VM).
 """
 
@@ -35,7 +35,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COMPILE = "/jax/core/compile/backend_compile_duration"
 TRACE = "/jax/core/compile/jaxpr_trace_duration"
 LOWER = "/jax/core/compile/jaxpr_to_mlir_module_duration"
@@ -133,7 +133,6 @@ def main():
         print(json.dumps(worker(args.worker, args.frames, args.cache)))
         return
 
-    sys.path.insert(0, str(ROOT / "scripts"))
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -9,11 +9,11 @@ loop, `make_rod`). Kernels:
 * `elastic+all_pairs`, `elastic+cells`: the same plus `jax.grad` of `Contact.energy` with respect to the
   rod (X and D), with the search forced to one method.
 
-Timing as in `scripts/bench_rod_loads.py`: compile = first call (trace + compile + run); run time = the
+Timing as in `scripts/bench/bench_rod_loads.py`: compile = first call (trace + compile + run); run time = the
 median over R repeats of N back-to-back calls (a repeat lasts ≥ ~50 ms), the kernels interleaved.
 Writes `scripts/results/bench_contact.json`.
 
-Usage: `python scripts/bench_contact.py [--sizes 200 2000] [--repeats 7] [--shapes ring squashed]
+Usage: `python scripts/bench/bench_contact.py [--sizes 200 2000] [--repeats 7] [--shapes ring squashed]
 [--out PATH]`.
 """
 
@@ -33,8 +33,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = Path(__file__).resolve().parents[2]
 
 from benchmarking import machine_info, per_call_time, time_repeat, write_json  # noqa: E402
 

@@ -11,7 +11,7 @@ CPU the ensemble is not slower than the loop. With several devices (GPUs, or
 `XLA_FLAGS=--xla_force_host_platform_device_count=N` on a CPU) the ensemble is sharded over them.
 Writes `scripts/results/bench_ensemble.json` (or `--out`).
 
-Usage: `python scripts/bench_ensemble.py [--members 1 4 16] [--steps 50] [--repeats 5]`.
+Usage: `python scripts/bench/bench_ensemble.py [--members 1 4 16] [--steps 50] [--repeats 5]`.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 import jaxrod  # noqa: E402
 from jaxrod import presets  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT = 0.002
 
 

@@ -22,7 +22,7 @@ fit). Fitted: a (= a₁ = a₂, `"a12"`) and a₃ from 50% off (a × 1.5, a₃ �
 
 Targets: the RKC fit ≥ 5x less wall time than the explicit one (≤ 300 s) at equal final accuracy (both
 within 1%); one gradient ≤ 5x one forward solve. Writes `scripts/results/bench_fit.json`.
-Usage: `python scripts/bench_fit.py [--iterations 30] [--repeats 5] [--skip-explicit-fit]` (~15 min).
+Usage: `python scripts/bench/bench_fit.py [--iterations 30] [--repeats 5] [--skip-explicit-fit]` (~15 min).
 """
 
 from __future__ import annotations
@@ -42,28 +42,12 @@ import optimistix as optx  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
+from jaxrod._reference.fit_ring import EVERY_T, T_OBS, case, observed  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TRUE = {"a12": 0.3, "a3": 0.2}
 START = {"a12": 0.45, "a3": 0.1}
-T_OBS, EVERY_T = 6.0, 0.5
-DT_RKC, DT_EXPLICIT, DT_REFERENCE = 0.5, 0.5 / 67, 0.002
-
-
-def case(a=0.3, a3=0.2, mu=0.01, model="stokes", rho=1.0, n=16):
-    """The ring of the module docstring as a `Stokes` (or `NavierStokes`) scene."""
-    g = jaxrod.Grid(n, 10.0)
-    rod = jaxrod.scene.centered(jaxrod.ring(48, 2.5, 5, perturbation=[(2, 0.1), (3, 0.1)]), 10.0)
-    if model == "stokes":
-        fluid = jaxrod.Stokes(g, mu, jaxrod.Delta(g.h))
-    else:
-        fluid = jaxrod.NavierStokes(g, rho, mu, jaxrod.Delta(g.h))
-    return jaxrod.Scene(rod, jaxrod.Moduli(jnp.stack(jnp.broadcast_arrays(a, a, a3)), 54.0), fluid)
-
-
-def observed(scene=None, t1=T_OBS, dt=DT_REFERENCE, every=EVERY_T):
-    scene = case() if scene is None else scene
-    return jaxrod.solve(scene, t1, dt, save_every=round(every / dt))
+DT_RKC, DT_EXPLICIT = 0.5, 0.5 / 67
 
 
 def timed(fn, *args):

@@ -13,11 +13,11 @@ NumPy computed the Stokes solve's 1/(μλ) table while tracing and the program r
 Each row also records the minor page faults per call. XLA allocates every call's output and temporary
 buffers anew, and whether glibc returns pages already mapped or fresh ones (faulted in on first
 write) depends on its malloc settings: the worker processes inherit the environment, so
-`GLIBC_TUNABLES=... python scripts/bench_fluid.py --out ...` measures another setting (the result
+`GLIBC_TUNABLES=... python scripts/bench/bench_fluid.py --out ...` measures another setting (the result
 records it under `machine.environment`).
 
 Targets (issue 3): Stokes solve ≤ 1.2× its FFTs; spread + interpolate of 200 points ≤ 10% of a Stokes
-solve at n = 64.  Usage: `python scripts/bench_fluid.py [--sizes 32 64 128] [--repeats 15]
+solve at n = 64.  Usage: `python scripts/bench/bench_fluid.py [--sizes 32 64 128] [--repeats 15]
 [--processes 3]`.
 """
 
@@ -42,7 +42,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _calibrate(fn, args, min_s):

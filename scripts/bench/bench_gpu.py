@@ -1,8 +1,9 @@
 """One command that measures a GPU (issue 19): the fluid, scene, gradient and ensemble benchmarks in float32
 and float64 at n = 64, 128 and 256, and the two H100 targets, in one JSON.
 
-Run it as `bash scripts/bench_gpu.sh [options]` (builds `.venv` as the Makefile does, installs jax's CUDA
-plugin when needed, then runs this script), or as `.venv/bin/python scripts/bench_gpu.py [options]`.
+Run it as `bash scripts/bench/bench_gpu.sh [options]` (builds `.venv` as the Makefile does, installs jax's
+CUDA plugin when needed, then runs this script), or as
+`.venv/bin/python scripts/bench/bench_gpu.py [options]`.
 **On a GPU machine** jax needs its CUDA plugin in the venv: `.venv/bin/pip install -U "jax[cuda12]"`
 (`bench_gpu.sh` does it when `nvidia-smi` exists and jax sees no GPU; see its header). Without it jax
 falls back to the CPU, and the result says so (`backend`, `device_kind`).
@@ -19,10 +20,10 @@ cache; one set by the environment, `JAX_COMPILATION_CACHE_DIR`, is recorded as `
 
 - `fluid`: one Stokes solve (`jaxrod.stokes_solve`) and one Navier–Stokes step
   (`jaxrod.navier_stokes_step`) of a random (3, n, n, n) field, with 3 + 3 `rfftn` for reference, timed
-  as `scripts/bench_fluid.py` times them (`timeit_many`: each sample a run of >= 20 ms).
+  as `scripts/bench/bench_fluid.py` times them (`timeit_many`: each sample a run of >= 20 ms).
 - `scenes`: one coupled step of ex4's twisted ring (the `michell` preset at n: 200 nodes, L = 10,
   μ = 0.01, ρ = 1, R = 2.5, a = 0.3, a₃ = 0.2, b = 54, twist 5) in quasi-static Stokes flow and in
-  Navier–Stokes, each as a jitted loop of `--steps` `jaxrod.step`s (`scripts/bench_scenes.py`'s
+  Navier–Stokes, each as a jitted loop of `--steps` `jaxrod.step`s (`scripts/bench/bench_scenes.py`'s
   `runner`, which XLA lowers to a loop like `lax.scan`), at half its `jaxrod.stable_dt`; interleaved.
 - at n = 64 only (16 with `--quick`), the two H100 targets of the issue:
   - `michell`: the preset to t = 100 (10⁴ Navier–Stokes steps of Δt = 0.01), as `jaxrod run michell`
@@ -35,7 +36,7 @@ cache; one set by the environment, `JAX_COMPILATION_CACHE_DIR`, is recorded as `
     against a loop of 32 `jaxrod.solve` calls; member-steps per second. Target: ensemble >= 8× the loop.
 - `gradient` (at `--grad-n`, default n = 64 only: its compile is the longest of all, and hardly depends
   on n): `jax.value_and_grad` of a short `jaxrod.solve` of the Stokes ring (`--grad-steps` steps at half
-  its stable Δt; the loss of `scripts/bench_grad.py`: mean squared displacement over the frames plus the
+  its stable Δt; the loss of `scripts/bench/bench_grad.py`: mean squared displacement over the frames plus the
   final energy; the gradient with respect to every inexact array of the scene) against the forward
   solve: the paired ratio, each compile time (`lower().compile()`), and XLA's account of each compiled
   function's buffers. With `--quick`, in the first of `--dtypes` only.
@@ -48,8 +49,8 @@ an estimate of its cost (the same case's last compile time plus its run time sca
 ×2 from float32 to float64); what would not fit is skipped with a note in the JSON (`skipped`); a worker
 still running at the end of the budget is stopped (what it finished is kept).
 
-Writes `scripts/results/bench_gpu.json`: `machine` (`scripts/benchmarking.py`), `device_kind`, `backend`,
-`jax`, `summary` (one row per cell), `targets` (goal, value, how, met), `cells` (every figure) and
+Writes `bench_gpu.json` in `scripts/results/`: `machine` (`jaxrod/_reference/results.py`), `device_kind`,
+`backend`, `jax`, `summary` (one row per cell), `targets` (goal, value, how, met), `cells` (every figure) and
 `skipped`.
 """
 
@@ -65,12 +66,11 @@ import time
 import traceback
 from pathlib import Path
 
-SCRIPTS = Path(__file__).resolve().parent
-sys.path.insert(0, str(SCRIPTS))  # the other scripts' helpers (scripts/ is not a package)
+from benchmarking import (
+    write_json,  # imports jax, starts no backend (a sibling: scripts/bench/ is sys.path[0])
+)
 
-from benchmarking import write_json  # noqa: E402  (imports jax, starts no backend)
-
-ROOT = SCRIPTS.parent
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "scripts" / "results"
 TARGET_N = 64
 MICHELL_GOAL_S = 60.0
@@ -260,7 +260,7 @@ def case_gradient(spec, done, left):
     dt = 0.5 * jaxrod.stable_dt(sc)
     params, static = eqx.partition(sc, eqx.is_inexact_array)
 
-    def loss(p):  # scripts/bench_grad.py's loss
+    def loss(p):  # scripts/bench/bench_grad.py's loss
         tr = jaxrod.solve(eqx.combine(p, static), steps * dt, dt, save_every=save_every)
         return jnp.mean(jnp.sum((tr.X - tr.X[0]) ** 2, -1)) + tr.energy[-1]
 
@@ -296,7 +296,7 @@ def case_ensemble(spec, done, left):
     B, steps = spec["ens_members"], spec["ens_steps"]
     scene = ring("navier-stokes", n, spec["dtype"])
     t1 = steps * ENSEMBLE_DT
-    k3 = jnp.linspace(-0.3, 0.3, B).astype(dtype)  # the twist ensemble of scripts/bench_ensemble.py
+    k3 = jnp.linspace(-0.3, 0.3, B).astype(dtype)  # the twist ensemble of scripts/bench/bench_ensemble.py
     members = [jaxrod.set_parameter(scene, "kappa3", k) for k in k3]
     fns = {
         "ensemble": lambda: jaxrod.ensemble(scene, {"kappa3": k3}, t1, ENSEMBLE_DT, save_every=steps).X,
@@ -521,7 +521,9 @@ def main():
     p.add_argument(
         "--michell-max", type=float, default=120.0, help="run the michell case when estimated <= this (120 s)"
     )
-    p.add_argument("--out", type=Path, default=None, help="result file (scripts/results/bench_gpu.json)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="result file (default: bench_gpu.json in scripts/results/)"
+    )
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.worker is not None:

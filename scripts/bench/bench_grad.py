@@ -18,7 +18,7 @@ no checkpointing, up to `--no-checkpoint-upto` steps), in a fresh process each:
 Targets (issue 5): memory at 4 000 steps ≤ 3× that at 400; gradient ≤ 5× the forward run's time.
 Writes `scripts/results/bench_grad.json`.
 
-Usage: `python scripts/bench_grad.py [--steps 400 4000] [--repeats 3] [--checkpoint-every 1 4 16]`.
+Usage: `python scripts/bench/bench_grad.py [--steps 400 4000] [--repeats 3] [--checkpoint-every 1 4 16]`.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 import jaxrod  # noqa: E402
 from jaxrod import presets  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT, SAVE_EVERY = 0.0015, 10
 
 

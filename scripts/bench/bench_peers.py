@@ -1,9 +1,9 @@
 """Against peers (issue 6 §5): jaxrod's step next to a plain NumPy implementation of the same Stokes IB
 step, and jaxrod's dry rod mechanics next to PyElastica, in one run.
 
-**1. NumPy, same method.** `NumpyStokesIB` (`tests/reference_ib.py`: the independent implementation
-that `tests/test_reference_ib.py` checks the coupled step against) is a from-scratch NumPy
-implementation of `jaxrod.step` for a `Stokes` scene, here with `couples=True`: the explicit
+**1. NumPy, same method.** `NumpyStokesIB` (`jaxrod/_reference/reference_ib.py`: the independent
+implementation that `tests/integrate/test_reference_ib.py` checks the coupled step against) is a from-scratch
+NumPy implementation of `jaxrod.step` for a `Stokes` scene, here with `couples=True`: the explicit
 midpoint rule with the triads turned by exact rotations (Rodrigues); the forces ∂E/∂X and couples
 τ = Σᵢ Dⁱ × ∂E/∂Dⁱ of the energy of eq. (70), written analytically from eqs. (84)–(89) (F of eq. 86 at
 the triads, N of eqs. 87–89 on the links: ∂E/∂X[k] = F_k − F_{k+1}, τ_k = F_k × e_k + N_{k−½} − N_{k+½})
@@ -14,7 +14,7 @@ one scatter (`np.bincount` per component); the FFT Stokes solve with the central
 points, no Python loop over them. It is validated against jaxrod (one and ten steps, X and D) before it
 is timed.
 
-Scene: IBAMR ex4's ring (as `scripts/bench_scenes.py`): `Grid(n, 10)`, `Stokes(grid, 0.01)`, a 200-node
+Scene: IBAMR ex4's ring (as `scripts/bench/bench_scenes.py`): `Grid(n, 10)`, `Stokes(grid, 0.01)`, a 200-node
 ring of radius 2.5 with 5 turns of twist and a mode-2 out-of-plane perturbation of 0.01, centred in the
 box, `Moduli([0.3, 0.3, 0.2], 54)`, Δt = 0.0002 (64/n)² (`stokes_dt`: the explicit step needs Δt ∝ h²;
 at 0.002 this ring blows up within 20 steps at n = 64). jaxrod: a jitted `lax.fori_loop` of `--steps`
@@ -36,7 +36,7 @@ Timing: every competitor is called once first (compile / numba JIT), then the co
 interleaved repeat by repeat (`bench_fluid.timeit_many`) and the median per step is reported with the
 paired ratio (median over repeats of the ratio within a repeat). Writes `scripts/results/bench_peers.json`.
 
-Usage: `python scripts/bench_peers.py [--n 32 64] [--steps 10] [--nodes 200 2000] [--dry-steps 500]
+Usage: `python scripts/bench/bench_peers.py [--n 32 64] [--steps 10] [--nodes 200 2000] [--dry-steps 500]
 [--repeats 15]`.
 """
 
@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
-import sys
 import time
 from pathlib import Path
 
@@ -62,10 +61,9 @@ import jaxrod  # noqa: E402
 from jaxrod.integrate.step import State, step  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the NumPy implementation lives with the tests that check it
+ROOT = Path(__file__).resolve().parents[2]
 
-from reference_ib import NumpyStokesIB, cross, rotate  # noqa: E402
+from jaxrod._reference.reference_ib import NumpyStokesIB, cross, rotate  # noqa: E402
 
 L, MU = 10.0, 0.01
 A, B = [0.3, 0.3, 0.2], 54.0

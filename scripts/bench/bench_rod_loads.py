@@ -1,7 +1,7 @@
 """Benchmark: `jaxrod.rod_loads` (automatic differentiation of the energy, eq. 70) against the
-hand-written eqs. (84)–(89) of `tests/helpers.py::hand_rod_loads`, both jitted, in float64.
+hand-written eqs. (84)–(89) of `jaxrod/_reference/hand_loads.py::hand_rod_loads`, both jitted, in float64.
 
-Closed rings (`tests/helpers.random_rod`: a ring with random twist, jittered points, randomly
+Closed rings (`jaxrod._reference.problems.random_rod`: a ring with random twist, jittered points, randomly
 rotated triads) at M = 200, 2 000, 20 000 triads, in one run:
 
 * compile time of each kernel: the first call (trace + compile + one run), to `block_until_ready`;
@@ -12,7 +12,7 @@ rotated triads) at M = 200, 2 000, 20 000 triads, in one run:
 Prints a table with the ratio autodiff / hand and writes `scripts/results/bench_rod_loads.json`
 (with the machine: processor, number of CPUs, jax version, device). Target: ratio ≤ 1.25 at every M.
 
-Usage: `python scripts/bench_rod_loads.py [--sizes 200 2000 20000] [--repeats 11] [--processes 5]
+Usage: `python scripts/bench/bench_rod_loads.py [--sizes 200 2000 20000] [--repeats 11] [--processes 5]
 [--out PATH]`. By default the measurement is repeated in 5 fresh processes and the verdict uses the
 median ratio over them: at M = 2000 the ratio varied from 1.06 to 1.41 between processes (thread
 scheduling of XLA's CPU runtime on 2 cores) while the repeats within one process agree closely.
@@ -34,13 +34,13 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = Path(__file__).resolve().parents[2]
 
 from benchmarking import machine_info, per_call_time, time_repeat, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
-from tests.helpers import hand_rod_loads, random_moduli, random_rod  # noqa: E402
+from jaxrod._reference.hand_loads import hand_rod_loads  # noqa: E402
+from jaxrod._reference.problems import random_moduli, random_rod  # noqa: E402
 
 TARGET = 1.25
 MIN_REPEAT_S = 0.05
@@ -153,7 +153,7 @@ def main(argv=None):
     print(f"target autodiff/hand ≤ {TARGET}: {verdict}")
 
     result = {
-        "benchmark": "jaxrod.rod_loads (autodiff) vs tests/helpers.py::hand_rod_loads",
+        "benchmark": "jaxrod.rod_loads (autodiff) vs jaxrod/_reference/hand_loads.py::hand_rod_loads",
         "dtype": "float64",
         "rod": "closed ring, random twist, jittered points (0.1 ds), rotated triads (0.1 rad)",
         "timing": (

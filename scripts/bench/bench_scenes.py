@@ -7,11 +7,11 @@ compilation; the variants are interleaved repeat by repeat and the median per st
 the ratio to the full NS step of the same repeat (paired medians). Also times the bare fluid solve each
 variant needs (one NS step; two Stokes solves) for reference. Writes `scripts/results/bench_scenes.json`.
 
-Usage: `python scripts/bench_scenes.py [--n 32 64] [--steps 20] [--repeats 7]`.
+Usage: `python scripts/bench/bench_scenes.py [--n 32 64] [--steps 20] [--repeats 7]`.
 
 Comparing two source trees (before and after a refactor, in the same run):
 
-    python scripts/bench_scenes.py --baseline-tree /tmp/before [--n 32 64] [--steps 20] [--repeats 7]
+    python scripts/bench/bench_scenes.py --baseline-tree /tmp/before [--n 32 64] [--steps 20] [--repeats 7]
 
 starts two persistent worker processes with the same interpreter, each running this script in its
 (internal) `--worker` mode: one with `PYTHONPATH=<baseline tree>`, one with `PYTHONPATH=<current tree>`
@@ -54,7 +54,7 @@ from benchmarking import machine_info, write_json  # noqa: E402
 # jaxrod is imported inside the functions: the parent of a tree comparison never imports it (each worker
 # imports its own tree's).
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "scripts" / "results"
 
 

@@ -16,14 +16,13 @@ Each variant is a jitted `lax.fori_loop` of `--steps` steps of `jaxrod.step`, ti
 variants are interleaved repeat by repeat, and the ratio to `none` of the same repeat is reported
 (median, min–max). Writes `scripts/results/bench_terms.json`.
 
-Usage: `python scripts/bench_terms.py [--n 32] [--steps 20] [--repeats 9]`.
+Usage: `python scripts/bench/bench_terms.py [--n 32] [--steps 20] [--repeats 9]`.
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -34,8 +33,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
+ROOT = Path(__file__).resolve().parents[2]
 
 from benchmarking import machine_info, write_json  # noqa: E402
 

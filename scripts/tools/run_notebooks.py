@@ -5,7 +5,7 @@ documentation site (mkdocs-jupyter renders them without executing) sees every fi
 re-executes them from top to bottom with the project's kernel and writes them back; the tests execute
 them too (`tests/test_notebooks.py`, with the slow studies).
 
-Usage: `python scripts/run_notebooks.py [NOTEBOOK ...]` (default: every `notebooks/*.ipynb`).
+Usage: `python scripts/tools/run_notebooks.py [NOTEBOOK ...]` (default: every `notebooks/*.ipynb`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 import nbformat
 from nbclient import NotebookClient
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(path: Path) -> float:

@@ -4,16 +4,15 @@
   errors of R_eq, F and the tilt of D³ at n = 25, 50, 100, 200 and the fitted orders;
 * an open rod with intrinsic curvature (0, κ, τ) relaxed from straight to its helix: error of the
   end-to-end distance at n = 40, 80, 160 and the fitted order;
-* autodiff loads against the hand-written eqs. (84)–(89) (tests/helpers.py) on random rods: the
+* autodiff loads against the hand-written eqs. (84)–(89) (jaxrod/_reference/hand_loads.py) on random rods: the
   largest relative difference, and the net force and torque of a closed rod.
 
-Writes `scripts/results/validation_summary.json`.  Usage: `python scripts/validation_summary.py`.
+Writes `scripts/results/validation_summary.json`.  Usage: `python scripts/tools/validation_summary.py`.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import jax
@@ -24,12 +23,12 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.stats import linregress  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = Path(__file__).resolve().parents[2]
 
 import jaxrod  # noqa: E402
 from jaxrod import analytic  # noqa: E402
-from tests.helpers import hand_rod_loads, helix_problem, random_moduli, random_rod  # noqa: E402
+from jaxrod._reference.hand_loads import hand_rod_loads  # noqa: E402
+from jaxrod._reference.problems import helix_problem, random_moduli, random_rod  # noqa: E402
 
 R, A, A3, B = 2.5, 0.3, 0.2, 54.0
 

@@ -1,5 +1,5 @@
 """Fitting in fluid (issue 18): noise, standard errors and identifiability on the rings of
-`scripts/bench_fit.py`.
+`scripts/bench/bench_fit.py`.
 
 **Stokes, noise.** The ex4 ring at n = 16 with 48 nodes (`bench_fit.case`), observed every 0.5 for
 t = 0.5 … 6 (12 frames; the initial rod is the scene's) from the explicit midpoint step at Δt = 0.002.
@@ -18,7 +18,7 @@ noise-free fit of (a, a₃, μ) from (1.5, 0.5, 1.5)× and its correlation matri
 Δt = 0.0025, fitted at Δt = 0.01: (a, a₃) from 50% off noise-free, then (a, a₃, μ) from (1.5, 0.5, 1.5)×
 noise-free and with σ = 1% (standard errors and correlations).
 
-Writes `scripts/results/fit_in_fluid.json`. Usage: `python scripts/fit_in_fluid.py [--samples 6]
+Writes `scripts/results/fit_in_fluid.json`. Usage: `python scripts/validation/fit_in_fluid.py [--samples 6]
 [--skip-ns]` (~20 min on 2 cores).
 """
 
@@ -34,12 +34,12 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 import optimistix as optx  # noqa: E402
-from bench_fit import case, observed  # noqa: E402
-from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
+from jaxrod._reference.fit_ring import case, observed  # noqa: E402
+from jaxrod._reference.results import machine_info, write_json  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 R = 2.5
 TRUE = {"a12": 0.3, "a3": 0.2, "mu": 0.01}
 OFF = {"a12": 1.5, "a3": 0.5, "mu": 1.5}

@@ -1,15 +1,15 @@
 """How the error of `jaxrod.fit` grows with noise in the observations.
 
-The synthetic problem of `tests/test_fit.py` and `notebooks/03_fit_moduli.ipynb`: a 16-node ring (radius 1,
-twist 2 + 0.3 cos θ, modes 2 and 3, stretched 3%) relaxing in a `Dry` scene with IBAMR ex4's moduli
+The synthetic problem of `tests/inverse/test_fit.py` and `notebooks/03_fit_moduli.ipynb`: a 16-node ring
+(radius 1, twist 2 + 0.3 cos θ, modes 2 and 3, stretched 3%) relaxing in a `Dry` scene with IBAMR ex4's moduli
 (a = 0.3, a3 = 0.2, b = 54) for t = 0.3 (Δt = 1e-3, a frame every 10 steps). Gaussian noise of standard
 deviation σ (in units of the radius) is added to the observed points (and to the triad entries when
 they are fitted too); the fit starts 50% off (a × 1.5, a3 × 0.5, b × 0.5) and runs `--steps` L-BFGS
 iterations. For each σ and each of `--seeds` noise samples the relative errors of a, a3 and the worst
 component of b are recorded; the median and maximum over samples are reported.
 
-Writes `scripts/results/fit_noise.json`. Usage: `python scripts/fit_noise.py [--sigmas 0 0.003 0.01 0.03]
-[--seeds 2] [--steps 40]`.
+Writes `scripts/results/fit_noise.json`. Usage: `python scripts/validation/fit_noise.py [--sigmas 0 0.003
+0.01 0.03] [--seeds 2] [--steps 40]`.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 import optax  # noqa: E402
-from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
+from jaxrod._reference.results import machine_info, write_json  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TRUE = {"a12": 0.3, "a3": 0.2, "b": 54.0}
 
 

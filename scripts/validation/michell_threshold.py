@@ -6,8 +6,8 @@ circular equilibrium loses stability at n = 50, 100, 200, 400 triads next to
 Δs → 0, and the dependence on b at fixed n (finite-b correction). Writes
 `scripts/results/michell_threshold.json`.
 
-    .venv/bin/python scripts/michell_threshold.py            # the full table (several minutes)
-    .venv/bin/python scripts/michell_threshold.py --quick    # n = 50, 100 only
+    .venv/bin/python scripts/validation/michell_threshold.py            # the full table (several minutes)
+    .venv/bin/python scripts/validation/michell_threshold.py --quick    # n = 50, 100 only
 """
 
 from __future__ import annotations
@@ -32,7 +32,9 @@ R, A, A3, B = 2.5, 0.3, 0.2, 54.0
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="n = 50, 100 only")
-    p.add_argument("--out", default=str(Path(__file__).parent / "results" / "michell_threshold.json"))
+    p.add_argument(
+        "--out", default=str(Path(__file__).resolve().parents[1] / "results" / "michell_threshold.json")
+    )
     args = p.parse_args()
     exact = jaxrod.analytic.michell_twist(A, A3, 2)
     ns = [50, 100] if args.quick else [50, 100, 200, 400]

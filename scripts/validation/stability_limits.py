@@ -10,7 +10,7 @@ bisection to 1% from a bracket around the estimate. Varied: b from 5.4 to 5 400,
 24, 32 with Δs/h ≈ 0.52), the node spacing at fixed grid, the delta width c = 2h, μ.
 
 Writes `scripts/results/stability_limits.json` (measured, estimated, measured/estimated per case).
-Usage: `python scripts/stability_limits.py [--models dry stokes navier-stokes] [--steps 400]`.
+Usage: `python scripts/validation/stability_limits.py [--models dry stokes navier-stokes] [--steps 400]`.
 """
 
 from __future__ import annotations
@@ -25,12 +25,11 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from benchmarking import machine_info, write_json  # noqa: E402
-
 import jaxrod  # noqa: E402
+from jaxrod._reference.results import machine_info, write_json  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BASE = dict(n=16, nodes=48, a=0.3, a3=0.2, b=54.0, mu=0.01, cells=1)
 
 

@@ -15,7 +15,7 @@ H) and with the continuum value `analytic.michell_twist`.
 interpolate; eqs. 93–98). About an equilibrium the dynamics are δẋ = −M·H·δx, and M·H has as many
 negative eigenvalues as H (M^½·H·M^½ is congruent to H), so σ changes sign exactly where the lowest
 eigenvalue of H does; at the threshold the critical pair of H (cos 2θ and sin 2θ) is the null space of
-M·H. `tests/test_threshold_agreement.py` asserts the agreement to 0.5% at CI size.
+M·H. `tests/statics/test_threshold_agreement.py` asserts the agreement to 0.5% at CI size.
 
 **How the members start** (`--start`):
 
@@ -32,8 +32,9 @@ M·H. `tests/test_threshold_agreement.py` asserts the agreement to 0.5% at CI si
   perturbation's shape, not the base state.)
 
 Writes `<out>.json`, `<out>.png` (growth rate against excess twist) and `<out>.h5` (the ensemble:
-`jaxrod.io.save_ensemble`), `<out>` = `scripts/results/sweep_twist`. Usage: `python
-scripts/sweep_twist.py [--members 16] [--n 16] [--nodes 48] [--t1 16] [--width 0.3] [--start critical]`.
+`jaxrod.io.save_ensemble`), `<out>` = `sweep_twist` in `scripts/results/`. Usage:
+`python scripts/validation/sweep_twist.py [--members 16] [--n 16] [--nodes 48] [--t1 16] [--width 0.3]
+[--start critical]`.
 """
 
 from __future__ import annotations
@@ -53,14 +54,14 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod import diagnostics, presets  # noqa: E402
+from jaxrod._reference.results import machine_info, write_json  # noqa: E402
 from jaxrod.rod import tangent  # noqa: E402
 from jaxrod.scene import centered  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TWIST, R, A, A3, B = 3, 2.5, 0.3, 0.2, 54.0
 
 

@@ -4,7 +4,7 @@ A straight elastic rod, clamped at s = 0 to a motor turning at ω about its axis
 (stays straight and spins) below a critical rate and whirls (bends and precesses about the axis) above.
 With local resistive drag (ζ for translation, ζ_r for rotation about the tangent) the steady twirling
 state carries the twisting moment N(s) = ζ_r ω (L − s), and the small transverse displacement
-u = x + iy obeys (the linearization of Kirchhoff's equations, docs/validation-whirl.md)
+u = x + iy obeys (the linearization of Kirchhoff's equations, docs/terms.md)
 
     (ζ − ζ_r ∂_s²) ∂_t u = −A u'''' + i ζ_r ω ((L − s) u'')',
     u(0) = u'(0) = 0,   u''(L) = 0,   A u'''(L) = ζ_r ∂_t u'(L).
@@ -19,8 +19,8 @@ The simulation: `jaxrod.Dry(ζ, ζ_r)`, a `Tether` of the base point and a `Moto
 displacement of 10⁻³L as the initial perturbation; the growth rate is the slope of log |u_tip| over the
 second part of the run. The sweep over Γ, interpolated to zero growth, gives the measured Γ_c.
 
-    .venv/bin/python scripts/validate_whirl.py            # sweep, convergence checks, figure, JSON
-    .venv/bin/python scripts/validate_whirl.py --quick    # the sweep at n = 32 only
+    .venv/bin/python scripts/validation/validate_whirl.py            # sweep, convergence checks, figure, JSON
+    .venv/bin/python scripts/validation/validate_whirl.py --quick    # the sweep at n = 32 only
 """
 
 from __future__ import annotations
@@ -35,126 +35,28 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-import scipy.linalg  # noqa: E402
-from scipy.optimize import brentq  # noqa: E402
 
-import jaxrod  # noqa: E402
-
-# The simulated rod, in units L = A = ζ = 1 (time in bending times ζL⁴/A).
-L, A, A3 = 1.0, 1.0, 1.0
-ZETA, EPS = 1.0, 0.02  # ζ_r = ε ζ L²: thin-rod values are ε ~ 10⁻³; 0.02 keeps ω_c = Γ_c/ε moderate
-SETTINGS = dict(n=32, b=800.0, kr=500.0, k=1e4, dt=1e-3, t1=0.6, fit_from=0.25, delta=1e-3)
-OFFSET = np.array([2.0, 2.0, 0.0])  # the base point (any: Dry has no box)
-
-
-# --------------------------------------------------------------------------------------------------
-# The reference: linear stability of the twirling state (NumPy).
-
-
-def _cheb(N):
-    """Chebyshev differentiation matrix and points on [−1, 1] (Trefethen, Spectral Methods in MATLAB)."""
-    x = np.cos(np.pi * np.arange(N + 1) / N)
-    c = np.r_[2.0, np.ones(N - 1), 2.0] * (-1.0) ** np.arange(N + 1)
-    dX = x[:, None] - x[None, :]
-    D = np.outer(c, 1 / c) / (dX + np.eye(N + 1))
-    return D - np.diag(D.sum(1)), x
-
-
-def eigenvalues(Gamma, eps=0.0, N=48):
-    """The eigenvalues λ (units A/(ζL⁴)) of the linearized twirling rod at Γ = ζ_r ω L²/A, ε = ζ_r/(ζL²),
-    sorted by decreasing real part (module docstring; finite ones only)."""
-    D, x = _cheb(N)
-    s = (1 - x) / 2  # s = 0 (the clamp) at x = 1, s = 1 (the free end) at x = −1
-    D1 = -2 * D
-    D2 = D1 @ D1
-    D3, D4 = D2 @ D1, D2 @ D2
-    eye = np.eye(N + 1)
-    Lop = (-D4 + 1j * Gamma * (D1 @ np.diag(1 - s) @ D2)).astype(complex)
-    Bop = (eye - eps * D2).astype(complex)
-    i0, i1 = 0, N  # rows replaced by the boundary conditions: 0, 1 at the clamp, N, N − 1 at the free end
-    for row, op, bop in (
-        (i0, eye[i0], 0.0),  # u(0) = 0
-        (i0 + 1, D1[i0], 0.0),  # u'(0) = 0
-        (i1, D2[i1], 0.0),  # u''(L) = 0
-        (i1 - 1, D3[i1], eps * D1[i1]),  # u'''(L) = ε λ u'(L)
-    ):
-        Lop[row], Bop[row] = op, bop
-    lam = scipy.linalg.eig(Lop, Bop, right=False)
-    lam = lam[np.isfinite(lam) & (np.abs(lam) < 1e8)]
-    return lam[np.argsort(-lam.real)]
-
-
-def reference_threshold(eps=0.0, N=48):
-    """`(Γ_c, |Im λ| at Γ_c)`: the Hopf threshold of the linearized twirling rod and the precession rate
-    of the critical mode (units A/(ζL⁴))."""
-    Gc = brentq(lambda G: eigenvalues(G, eps, N)[0].real, 6.0, 11.0, xtol=1e-7)
-    return Gc, abs(eigenvalues(Gc, eps, N)[0].imag)
-
-
-# --------------------------------------------------------------------------------------------------
-# The simulation (jaxrod, Dry).
-
-
-def whirl_scene(Gamma, *, n, b, kr, k, delta, eps=EPS, fluid=None):
-    """The motor-driven rod at Γ: `(scene, ω)`. Its tip is displaced by δL in x along u = δ (s/L)²
-    (the triads are left along z: the shear this leaves relaxes at rate ~4b/(ζΔs²), in the start-up)."""
-    rod = jaxrod.straight(n, L)
-    s = np.asarray(rod.X[:, 2])
-    X = np.asarray(rod.X) + OFFSET
-    X[:, 0] += delta * L * (s / L) ** 2
-    rod = jaxrod.Rod(jnp.asarray(X), rod.D, rod.ds, closed=False)
-    omega = Gamma * A / (eps * ZETA * L**2)
-    motor = jaxrod.Motor(0, omega, kr, rod_at=rod)
-    tether = jaxrod.Tether((0,), jnp.asarray(X[:1]), k)
-    fluid = jaxrod.Dry(ZETA, eps * ZETA * L**2) if fluid is None else fluid
-    return jaxrod.Scene(rod, jaxrod.Moduli([A, A, A3], b), fluid, terms=(motor, tether)), omega
-
-
-def tip_signal(tr):
-    """u_tip(t) = x + iy of the free end relative to the axis."""
-    X = np.asarray(tr.X)
-    return (X[:, -1, 0] - OFFSET[0]) + 1j * (X[:, -1, 1] - OFFSET[1])
-
-
-def growth(t, u, fit_from):
-    """`(Re λ, |Im λ|)`: least-squares slopes of log|u| and of the unwrapped phase of u, t ≥ fit_from."""
-    sel = t >= fit_from
-    rate = np.polyfit(t[sel], np.log(np.abs(u[sel])), 1)[0]
-    freq = np.polyfit(t[sel], np.unwrap(np.angle(u[sel])), 1)[0]
-    return float(rate), float(abs(freq))
-
-
-def run(Gamma, **over):
-    """Simulate at Γ with `SETTINGS` (overridden by `over`): a dict of the growth rate, the precession rate,
-    the motor's lag and the wall time."""
-    cfg = {**SETTINGS, **over}
-    scene, omega = whirl_scene(Gamma, n=cfg["n"], b=cfg["b"], kr=cfg["kr"], k=cfg["k"], delta=cfg["delta"])
-    steps = round(cfg["t1"] / cfg["dt"])
-    t0 = time.perf_counter()
-    tr = jaxrod.simulate(
-        scene, steps * cfg["dt"], cfg["dt"], save_every=10, progress=False, stepper=jaxrod.RKC(max_stages=600)
-    )
-    wall = time.perf_counter() - t0
-    t, u = np.asarray(tr.t), tip_signal(tr)
-    rate, freq = growth(t, u, cfg["fit_from"])
-    return dict(
-        Gamma=Gamma, omega=omega, rate=rate, precession=freq, tip_final=float(abs(u[-1])), seconds=wall
-    )
-
-
-def zero_crossing(G, r):
-    """Γ where the growth rate crosses zero: linear interpolation between the bracketing sweep points."""
-    G, r = np.asarray(G), np.asarray(r)
-    j = int(np.nonzero((r[:-1] < 0) & (r[1:] >= 0))[0][0])
-    return float(G[j] - r[j] * (G[j + 1] - G[j]) / (r[j + 1] - r[j]))
+from jaxrod._reference.whirl import (  # noqa: E402
+    A3,
+    EPS,
+    SETTINGS,
+    ZETA,
+    A,
+    L,
+    eigenvalues,
+    reference_threshold,
+    run,
+    zero_crossing,
+)
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="the sweep at n = 32 only")
-    p.add_argument("--out", default=str(Path(__file__).parent / "results" / "validate_whirl.json"))
+    p.add_argument(
+        "--out", default=str(Path(__file__).resolve().parents[1] / "results" / "validate_whirl.json")
+    )
     args = p.parse_args()
     start = time.perf_counter()
 
@@ -216,7 +118,7 @@ def main():
             precession_with_tilt_drag=fe,
             published_context="Wolgemuth, Powers & Goldstein, PRL 84, 1623 (2000): Hopf bifurcation "
             "twirling -> whirling in Gamma = zeta_r omega L^2 / A; their number (recalled as about 8.9) was "
-            "not retrieved by search, see docs/validation-whirl.md",
+            "not retrieved by search, see docs/terms.md",
         ),
         sweep=sweep,
         Gamma_c_measured=Gc_sim,

@@ -130,7 +130,7 @@ def test_michell_twist_and_errors():
     # The published criterion (Michell 1889; Zajac 1962): mode m of a closed inextensible ring with
     # a1 = a2 = a buckles at sqrt(m^2 - 1) a/a3 turns of excess twist. This pins the function to the
     # literature value; the check against the discrete equations (the relaxed ring's Hessian changing
-    # sign there as n and b grow) is tests/test_stability.py.
+    # sign there as n and b grow) is tests/statics/test_stability.py.
     assert analytic.michell_twist(0.3, 0.2) == pytest.approx(np.sqrt(3) * 1.5, rel=1e-15)
     assert analytic.michell_twist(1.0, 1.0, mode=3) == pytest.approx(np.sqrt(8), rel=1e-15)
     with pytest.raises(ValueError, match="mode must be an integer ≥ 2"):

@@ -153,7 +153,7 @@ def test_second_process_loads_its_programs_from_the_cache(preset, settings, tmp_
     """Two `jaxrod run` processes of a preset with `JAXROD_CACHE_DIR` in tmp_path: the first compiles and
     writes the cache; the second loads every program it needs from it (hits = compilations, no miss) and
     spends ≤ 1 s in XLA compilation, the issue's target. Measured on the 2-CPU VM
-    (scripts/bench_compile.py): relax, 55 programs, 4.3 s compiling in a first process, 0.20 s loading
+    (scripts/bench/bench_compile.py): relax, 55 programs, 4.3 s compiling in a first process, 0.20 s loading
     in a second; the 1 s bound leaves room for a loaded machine (0.6 s at a load average of 10). RKC's
     step holds no host callback (which JAX does not write to the cache), so its chunk is cached too (its
     load takes longer: see the bound below)."""

@@ -58,7 +58,7 @@ def stokes_michell():
 def test_spectral_radius_is_the_explicit_limit():
     """ρ from `spectral_radius` against 2/`stable_dt`. Dry: the estimate is exact (derived from the
     node-alternating mode), so ρ·stable_dt/2 = 1 to 2% (30 power iterations from a generic vector).
-    Stokes (n = 16, 48 nodes): the bisection of scripts/stability_limits.py puts the true limit at
+    Stokes (n = 16, 48 nodes): the bisection of scripts/validation/stability_limits.py puts the true limit at
     0.998-1.125x the fitted estimate, i.e. ρ·stable_dt/2 in [0.89, 1.0]; allowed [0.85, 1.02]."""
     rod = jaxrod.ring(64, 2.5, 0, perturbation=(2, 0.01))
     dry = jaxrod.Scene(rod, jaxrod.Moduli([0.3, 0.3, 0.2], 54.0), jaxrod.Dry(1.0, 1.0))

@@ -1,7 +1,8 @@
 """The coupled step against an independent implementation (issue 16): `jaxrod.step` for Stokes
 and Navier–Stokes scenes, with and without couple exchange, agrees to round-off with the NumPy
-reference of `tests/reference_ib.py`, which is written from the notes (loads of eqs. 84–89 by hand,
-the interaction of eqs. 93–98, the fluid of eqs. 99–101 with `numpy.fft`) and shares no code with jaxrod.
+reference of `jaxrod/_reference/reference_ib.py`, which is written from the notes (loads of eqs. 84–89
+by hand, the interaction of eqs. 93–98, the fluid of eqs. 99–101 with `numpy.fft`) and shares no code
+with jaxrod.
 
 The scene is a non-equilibrium twisted ring (twist 3, a mode-2 out-of-plane perturbation, every point
 jittered and every triad turned at random), with distinct moduli in all six directions and an intrinsic
@@ -22,9 +23,9 @@ reference). Each test also checks that the state moved by ≫ the tolerance (max
 import jax
 import numpy as np
 import pytest
-import reference_ib as ref
 
 import jaxrod
+import jaxrod._reference.reference_ib as ref
 from jaxrod.integrate.step import State, step
 from jaxrod.scene import ROTATIONAL_RADIUS, centered
 

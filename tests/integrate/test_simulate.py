@@ -34,7 +34,7 @@ def fluid(kind, n=N):
     return jaxrod.Dry(1.0, 1.0)
 
 
-@pytest.mark.slow  # ~35 s on 2 cores; both couple forms are also checked in tests/test_reference_ib.py
+@pytest.mark.slow  # ~35 s on 2 cores; both couple forms are also in tests/integrate/test_reference_ib.py
 def test_couple_support_equals_curl_then_interpolate():
     """The gradient-of-delta couple terms equal eqs. (95) and (98) as written (curl on the grid) to
     round-off: they are the same sums rearranged by summation by parts (eq. 97)."""

@@ -1,8 +1,8 @@
 """The stability limit of the explicit step (`jaxrod.stable_dt`, `jaxrod.timestep`) and the Δt check of
 `simulate`.
 
-Stability is measured as in `scripts/stability_limits.py`: the growth of a 10⁻⁷Δs perturbation of an
-untwisted ring (all physical modes decay) over 400 steps."""
+Stability is measured as in `scripts/validation/stability_limits.py`: the growth of a 10⁻⁷Δs perturbation of
+an untwisted ring (all physical modes decay) over 400 steps."""
 
 import warnings
 
@@ -27,8 +27,8 @@ growth = jaxrod.timestep.perturbation_growth
 def test_dry_limit_is_the_derived_bound(b):
     """Dry: the bound 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_rΔs²)) is derived from the node-alternating mode
     of the discrete energy, so the true limit lies at it: 0.97× is stable (the perturbation decays),
-    1.08× grows by orders of magnitude (the bisection of scripts/stability_limits.py puts the limit at
-    0.994-1.014× the bound for b = 5.4 to 5400 and a up to 30; the margins cover that spread and the
+    1.08× grows by orders of magnitude (the bisection of scripts/validation/stability_limits.py puts the
+    limit at 0.994-1.014× the bound for b = 5.4 to 5400 and a up to 30; the margins cover that spread and the
     1% resolution of the bisection)."""
     scene = ring_scene(jaxrod.Dry(1.0, 1.0), 64, b)
     est = jaxrod.stable_dt(scene)
@@ -41,9 +41,9 @@ def test_dry_limit_is_the_derived_bound(b):
 @pytest.mark.parametrize("kind", ["stokes", "ns"])
 def test_grid_limit_within_the_fitted_band(kind):
     """n = 16, c = h, 48 nodes. Stokes: Δt* = 2μc²/(C_b b); NS: Δt* = C c²√(ρ/b), constants
-    fitted to the bisection of scripts/stability_limits.py, whose measured/estimate ratios over b, a, h, c
-    and μ lie in the band of `jaxrod.timestep` (README). 0.9× the estimate is stable; 1.4× is not (both
-    outside that band)."""
+    fitted to the bisection of scripts/validation/stability_limits.py, whose measured/estimate ratios over b,
+    a, h, c and μ lie in the band of `jaxrod.timestep` (README). 0.9× the estimate is stable; 1.4× is not
+    (both outside that band)."""
     g = jaxrod.Grid(16, 10.0)
     fluid = jaxrod.Stokes(g, 0.01) if kind == "stokes" else jaxrod.NavierStokes(g, 1.0, 0.01)
     scene = ring_scene(fluid, 48)

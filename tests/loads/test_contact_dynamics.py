@@ -1,18 +1,11 @@
-"""Contact in motion (scripts/validate_contact.py, docs/terms.md): a twisted ring that writhes into
+"""Contact in motion (scripts/validation/validate_contact.py, docs/terms.md): a twisted ring that writhes into
 self-contact, and two linked rings that both buckle, keep their linking numbers while contact holds their
 strands apart; the energy, contact included, never rises in Stokes."""
-
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-_spec = importlib.util.spec_from_file_location(
-    "validate_contact", Path(__file__).parents[2] / "scripts" / "validate_contact.py"
-)
-vc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(vc)
+from jaxrod._reference import contact as vc
 
 
 def assert_falls(E):
@@ -33,7 +26,7 @@ def test_self_contact_keeps_the_linking_number_of_a_ten_turn_ring():
     drops from 10 to 2 near t = 30 with or without contact, and no strands meet (smallest distance of
     non-neighbours 0.64 with contact): the rotation between neighbouring triads grows past 90°, where
     the discrete twist energy ½a₃(sin ψ/Δs)² of eq. (68) peaks, to 180°, and the triads slip by whole
-    turns (measured by scripts/validate_contact.py). That is a resolution limit of the rod, not a
+    turns (measured by scripts/validation/validate_contact.py). That is a resolution limit of the rod, not a
     strand passage; without contact, the 144-node ring's strands come to 0.10 apart (a sixth of d), and
     its writhe reaches 4.8 instead of 2.9."""
     tr = vc.run(vc.self_contact_scene(144, True), 60.0)

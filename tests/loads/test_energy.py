@@ -4,9 +4,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import random_moduli, random_rod
 
 import jaxrod
+from jaxrod._reference.problems import random_moduli, random_rod
 
 # Identities between sums of the same O(1) terms: float64 round-off.
 RTOL = 1e-12

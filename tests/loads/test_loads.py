@@ -1,6 +1,6 @@
 """The autodiff loads of `jaxrod.loads` against the hand-written eqs. (84)–(89) of
-`tests/helpers.py`, and against identities every correct set of loads satisfies: covariance under
-rigid motions (zero net internal load), the virtual-work identity (eq. 83), finite differences of
+`jaxrod/_reference/hand_loads.py`, and against identities every correct set of loads satisfies: covariance
+under rigid motions (zero net internal load), the virtual-work identity (eq. 83), finite differences of
 the energy, and closed forms for a straight rod and a circular ring.
 
 All in float64 (`tests/conftest.py`). Tolerances are *relative to the size of the reference*
@@ -19,15 +19,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import (
-    hand_internal_loads,
-    hand_rod_loads,
-    random_moduli,
-    random_rod,
-    random_rotation,
-)
 
 import jaxrod
+from jaxrod._reference.hand_loads import hand_internal_loads, hand_rod_loads
+from jaxrod._reference.problems import random_moduli, random_rod, random_rotation
 
 EPS = float(jnp.finfo(jnp.float64).eps)
 # Round-off bound for O(10–100) flops on O(1) numbers: 100·eps ≈ 2e-14 at worst; 1e-12 leaves ×50.

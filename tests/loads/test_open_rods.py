@@ -4,9 +4,9 @@
 The rod is `jaxrod.straight(20, 4)` centred in the box L = 10, n = 16 (it stays ≥ 4h away from the
 box faces, so its periodic images hardly interact). Checked along the run:
 
-- **the coupled step for an open rod** agrees with the NumPy reference of `tests/reference_ib.py`
+- **the coupled step for an open rod** agrees with the NumPy reference of `jaxrod/_reference/reference_ib.py`
   (its own end terms: F = 0 beyond the end triads and N = 0 at the end half-links, eqs. 46, 56) over
-  the first 10 steps, to 1e-12 relative (the round-off argument of `tests/test_reference_ib.py`);
+  the first 10 steps, to 1e-12 relative (the round-off argument of `tests/integrate/test_reference_ib.py`);
 - **energy**: the elastic energy E (Stokes) or E + ½ρΣ|u|²h³ (Navier–Stokes) never rises, at any step,
   by more than round-off (1e-13 E₀: the energies are sums of ~10³ positive terms, so their round-off is
   ~1e-14 E₀), and it falls substantially (measured: E to 5% of E₀ in Stokes; E + K to 15% in NS);
@@ -18,7 +18,7 @@ box faces, so its periodic images hardly interact). Checked along the run:
   the fluid is conserved: the fluid momentum Σ_x u h³ stays zero (the force density has the rod's net
   force as its integral, as Σ_x δ_c h³ = 1 and the couple term is a curl); and at the start and the end
   the loads at every point, the end points and end triads included, equal the hand-written eqs. (84)–(85)
-  of `tests/helpers.py`, which pad F and N with zeros beyond the ends.
+  of `jaxrod/_reference/hand_loads.py`, which pad F and N with zeros beyond the ends.
 """
 
 import equinox as eqx
@@ -26,10 +26,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-import reference_ib as ref
-from helpers import hand_rod_loads
 
 import jaxrod
+import jaxrod._reference.reference_ib as ref
+from jaxrod._reference.hand_loads import hand_rod_loads
 from jaxrod.integrate.step import State, elastic_energy, fluid_energy, step
 from jaxrod.scene import centered
 

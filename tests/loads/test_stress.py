@@ -1,6 +1,6 @@
 """Stress tests of the explicit step (issue 6 §3), run with the slow studies: a strongly over-twisted ring,
 a stiff shear/stretch penalty, a rod close to self-contact, and float32 against float64 over a long run.
-(The 10⁵-step test is `tests/test_simulate.py::test_triads_stay_orthonormal_over_1e5_steps`.)
+(The 10⁵-step test is `tests/integrate/test_simulate.py::test_triads_stay_orthonormal_over_1e5_steps`.)
 
 All in Stokes flow, n = 16, L = 10, μ = 0.01, 48 nodes, ex4's moduli unless stated, at a fraction of
 `jaxrod.stable_dt`. The Stokes scheme is a gradient flow of the elastic energy, so E must not rise

@@ -246,9 +246,9 @@ def test_energy_never_rises_for_two_rods_with_passive_terms():
 def test_stable_dt_includes_the_springs_of_the_terms():
     """A stiff tether raises the rate of its point: in Dry the estimate is 2/(4b/(ζΔs²) + k/(ζΔs) + ...)
     (`effective_moduli`), and the measured limit (perturbation growth over 400 steps, the measure of
-    scripts/stability_limits.py) lies within 25 % above it when k dominates 4b/Δs (measured 1.1–1.2×: the
-    sum k + 4b/Δs is the worst case, the stiffest stretch mode is not all at the tethered point). Without
-    the term's spring the estimate would be 3.8× too large (k = 4000 against 4b/Δs = 1440)."""
+    scripts/validation/stability_limits.py) lies within 25 % above it when k dominates 4b/Δs (measured
+    1.1–1.2×: the sum k + 4b/Δs is the worst case, the stiffest stretch mode is not all at the tethered
+    point). Without the term's spring the estimate would be 3.8× too large (k = 4000 against 4b/Δs = 1440)."""
     rod = open_rod()
     k = 4000.0
     scene = jaxrod.Scene(rod, EX4, jaxrod.Dry(), terms=(jaxrod.Tether((7,), rod.X[7:8], k),))

@@ -8,11 +8,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import helix_problem
 from scipy.stats import linregress
 
 import jaxrod
 from jaxrod import analytic
+from jaxrod._reference.problems import helix_problem
 
 R, A, A3, B = 2.5, 0.3, 0.2, 54.0  # IBAMR ex4's moduli
 

@@ -105,7 +105,7 @@ def test_michell_threshold_approaches_analytic_as_n_and_b_grow():
 @pytest.mark.slow
 def test_michell_threshold_self_convergence_is_second_order():
     # Long study (CI runs it when time allows): successive differences of the discrete threshold at
-    # n = 50, 100, 200 fall by 4 (measured order 2.02 in scripts/michell_threshold.py); [1.8, 2.2].
+    # n = 50, 100, 200 fall by 4 (measured order 2.02 in scripts/validation/michell_threshold.py); [1.8, 2.2].
     t = [jaxrod.michell_threshold(n, R, A, A3, B, rounds=3).excess_twist for n in (50, 100, 200)]
     order = np.log2((t[0] - t[1]) / (t[1] - t[2]))
     assert 1.8 <= order <= 2.2, (t, order)

@@ -16,10 +16,10 @@ of the same ring, up to the errors of measuring the crossing, bounded below.
 
 How the members start. Each starts at its relaxed circle perturbed along the critical (lowest) eigenpair
 of H, oriented so that its out-of-plane displacement is ∝ cos 2θ. A bare out-of-plane bump
-z = ε cos 2θ on the unrelaxed circle (what `scripts/sweep_twist.py` did before) is not the unstable mode:
-it also excites slowly decaying stable mode-2 modes, so over the fitting window the fitted rate is that
-of a transient, not σ. Measured on the sweep's ring at its linear threshold, 2.639 turns, where σ = 0:
-the fitted rate over t ∈ [4, 16] was −0.0096, and the local slope of log A₂ was still drifting, −0.0105
+z = ε cos 2θ on the unrelaxed circle (what `scripts/validation/sweep_twist.py` did before) is not the
+unstable mode: it also excites slowly decaying stable mode-2 modes, so over the fitting window the fitted
+rate is that of a transient, not σ. Measured on the sweep's ring at its linear threshold, 2.639 turns, where
+σ = 0: the fitted rate over t ∈ [4, 16] was −0.0096, and the local slope of log A₂ was still drifting, −0.0105
 at t = 8, −0.0069 at 16, −0.0050 at 40 (the same from the relaxed circle: the unrelaxed start is not
 the cause); with σ' ≈ 0.19 per turn that moved the zero crossing to 2.691 turns, 2% off. Along the
 critical pair the transient's amplitude vanishes at the threshold itself, so it cannot shift the crossing.

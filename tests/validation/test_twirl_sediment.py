@@ -1,13 +1,12 @@
-"""Twirling line and sedimenting ring (scripts/validate_twirl.py, scripts/validate_sediment.py).
+"""Twirling line and sedimenting ring (scripts/validation/validate_twirl.py,
+scripts/validation/validate_sediment.py).
 
 Fast: exact facts of the periodic line problems and of the slender-body operator. Slow: the measured
-rotational line radius a_ℓ/c against the figures of docs/validation-terms.md, its convergence to the
+rotational line radius a_ℓ/c against the figures of docs/terms.md, its convergence to the
 continuum limit 8/(3√π), the motor steady state, and the ring's settling mobility against slender-body
 theory."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -15,20 +14,8 @@ import numpy as np
 import pytest
 
 import jaxrod
+from jaxrod._reference import sediment, twirl
 from jaxrod.rod.rotation import rotate_triads
-
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-twirl = _load("validate_twirl")
-sediment = _load("validate_sediment")
 
 
 def test_twirl_line_is_axial_uniform_and_linear():
@@ -64,7 +51,7 @@ def test_keller_rubinow_ring_matrix_closed_form():
 
 @pytest.mark.slow
 def test_twirl_line_radius_and_its_convergence():
-    """a_ℓ/c at L/h = 32 as in docs/validation-terms.md (1.72438, 1.56161, 1.53015 for c/h = 1, 2, 3),
+    """a_ℓ/c at L/h = 32 as in docs/terms.md (1.72438, 1.56161, 1.53015 for c/h = 1, 2, 3),
     independent of the box once the images' uniform counter-rotation is removed (L/h = 16 and 32 agree
     to 2e-4 where the uncorrected radius moves by 1.5 % at c = 2h), and converging to the continuum
     limit 8/(3√π) at second order in h/c (measured orders 1.94, 1.97)."""
@@ -105,7 +92,7 @@ def test_sedimenting_ring_against_slender_body_theory(mode):
     """A ring R = 6h (ε = a_ℓ/R = 0.17, λ = ln(8R/a_ℓ) = 3.83) at L/h = 48, corrected for the periodic
     images to O(1/L) (Hasimoto), settles at the slender-body mobility with a = a_ℓ = 1.042h within 5 %.
     The tolerance: slender-body theory's own error O(ε² ln ε) ≈ 5 % at this ε, the immersed ring not
-    being a no-slip torus, and the O((R/L)³) box remainder (docs/validation-terms.md: the corrected
+    being a no-slip torus, and the O((R/L)³) box remainder (docs/terms.md: the corrected
     mobilities at L/h = 32, 48, 64 differ by less than that)."""
     force = (0.0, 0.0, -1.0) if mode == "broadside" else (-1.0, 0.0, 0.0)
     r = sediment.ring_velocity(48, 6.0, 1, force)

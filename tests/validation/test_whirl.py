@@ -1,5 +1,5 @@
-"""The twirling–whirling transition of a motor-driven rod in local drag (scripts/validate_whirl.py,
-docs/validation-whirl.md).
+"""The twirling–whirling transition of a motor-driven rod in local drag (scripts/validation/validate_whirl.py,
+docs/terms.md).
 
 The reference is the linear stability of the twirling state of Wolgemuth, Powers & Goldstein's model with
 the tilt drag of jaxrod's `Dry` added (ε = ζ_r/(ζL²) = 0.02): the Hopf threshold Γ_c = ζ_r ω_c L²/A =
@@ -7,20 +7,12 @@ the tilt drag of jaxrod's `Dry` added (ε = ζ_r/(ζL²) = 0.02): the Hopf thres
 profile set by the rotational drag) against its closed form.
 """
 
-import importlib.util
-from pathlib import Path
-
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxrod
-
-_spec = importlib.util.spec_from_file_location(
-    "validate_whirl", Path(__file__).parents[2] / "scripts" / "validate_whirl.py"
-)
-whirl = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(whirl)
+from jaxrod._reference import whirl
 
 
 def test_reference_threshold():
@@ -75,7 +67,7 @@ def test_twirling_below_whirling_above_the_threshold():
     """At 0.8 Γ_c the perturbation decays, at 1.25 Γ_c it grows, and the zero of the growth rate,
     interpolated between Γ = 8.5 and 9.0, is the reference Γ_c = 8.703 to 2.5%.
 
-    The tolerance: the measured settings effects at n = 32, b = 800 (scripts/validate_whirl.py) are
+    The tolerance: the measured settings effects at n = 32, b = 800 (scripts/validation/validate_whirl.py) are
     n → 64: +0.9%, b → 3200: −0.5%, k_r × 4: +0.3%, Δt/2 and δ/10: < 0.05%; their sum in absolute value,
     1.7%, plus the interpolation over the bracket (the rate is nearly linear in Γ there: < 0.2%), rounded
     up. Beside the reference, the rates themselves: the linear theory gives −4.6 and +9.0 at 0.8 and 1.25
