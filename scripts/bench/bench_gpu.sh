@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # One command that measures a GPU (issue 19): builds .venv from pyproject.toml as the Makefile does (on a
-# fresh machine with only the repository), makes jax see the GPU, and runs scripts/bench_gpu.py, which
-# writes scripts/results/bench_gpu.json (its docstring says what it measures).
+# fresh machine with only the repository), makes jax see the GPU, and runs scripts/bench/bench_gpu.py, which
+# writes bench_gpu.json in scripts/results/ (its docstring says what it measures).
 #
-#   bash scripts/bench_gpu.sh [bench_gpu.py options]     e.g. --quick, --budget 300, --n 64 128
+#   bash scripts/bench/bench_gpu.sh [bench_gpu.py options]     e.g. --quick, --budget 300, --n 64 128
 #
 # On a machine with an NVIDIA GPU, jax needs its CUDA plugin in the venv:
 #
@@ -18,7 +18,7 @@
 # A failed install (offline, no wheel for this machine) prints a message, and the benchmark runs on
 # whatever backend jax has: bench_gpu.json records it (backend, device_kind).
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
+cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 
 PYTHON=${PYTHON:-python3}
 VENV=.venv
@@ -55,4 +55,4 @@ fi
 
 "$PY" -c 'import jax; d = jax.devices()[0]
 print(f"bench_gpu.sh: jax {jax.__version__}, backend {jax.default_backend()}, device {d.device_kind}")'
-exec "$PY" scripts/bench_gpu.py "$@"
+exec "$PY" scripts/bench/bench_gpu.py "$@"

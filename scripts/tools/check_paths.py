@@ -5,13 +5,14 @@ A path is a word that starts with one of the repository's top folders (`tests/`,
 
 - the pages `docs/**/*.md` and `README.md`;
 - the text of every Python file under `jaxrod/`, `tests/` and `scripts/` (docstrings, comments);
+- the shell scripts `scripts/**/*.sh`, the `Makefile` and the CI entry point `.ci/run`;
 - the Markdown cells of `notebooks/*.ipynb`.
 
 Patterns (`scripts/bench/bench_*.py`, `scripts/results/<name>.json`, `{name}`) are not paths and are
 skipped. Prints each missing path with the file and line that names it; exits 1 if there is one, 0
 otherwise. With `--fix`, a missing path whose file name belongs to exactly one file under the same top
 folder (a file that moved, e.g. `tests/<name>.py` → `tests/<folder>/<name>.py`) is
-rewritten in place, in the pages and the Python files (not in notebooks); the others are listed.
+rewritten in place (not in notebooks); the others are listed.
 
     python scripts/tools/check_paths.py [--fix]
 """
@@ -40,6 +41,9 @@ def sources():
         yield path, path.read_text()
     for top in ("jaxrod", "tests", "scripts"):
         for path in sorted((ROOT / top).rglob("*.py")):
+            yield path, path.read_text()
+    for path in [*sorted((ROOT / "scripts").rglob("*.sh")), ROOT / "Makefile", ROOT / ".ci" / "run"]:
+        if path.exists():
             yield path, path.read_text()
     for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
         cells = json.loads(path.read_text())["cells"]
