@@ -1,0 +1,76 @@
+"""Reading `simulate`'s HDF5 files (`jaxrod.io`): the saved `Trajectory`, the fluid snapshots, and the
+attributes and datasets of any HDF5 file.
+"""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+
+from .. import _checks
+from .layout import _flat, _frame_datasets, _good_frames, _open, _read, _restart, _several
+from .trajectory import Trajectory
+
+
+def load(path) -> Trajectory:
+    """The `Trajectory` saved in an HDF5 file by `simulate` (every complete frame; also a file left by a
+    killed run). `u` is the newest restart velocity of an NS run, or `None`. A file of several rods
+    (`/rods/<j>`) gives a several-rod trajectory: `X`, `D`, `ds`, `closed` tuples, one entry per rod.
+
+    **Raises:** `FileNotFoundError`; `FileFormatError` for a file that is not HDF5, was not written by
+    `jaxrod.simulate`, or holds no complete frame. A damaged file (frames not completely written) gives
+    its complete frames before the first damaged one, with a `DamagedFileWarning`: never frames of
+    zeros."""
+    with _open(path, "load") as f:
+        T = _good_frames(f, path, "load")
+        names = _frame_datasets(f)
+        fields = {
+            k: _read(f, name, slice(0, T)) if all(n in f for n in _flat(name)) else np.zeros(T)
+            for k, name in names.items()
+        }
+        if _several(f):
+            groups = [f[f"rods/{j}"].attrs for j in range(len(names["X"]))]
+            ds = tuple(np.asarray(g["ds"]) for g in groups)
+            closed = tuple(bool(g["closed"]) for g in groups)
+        else:
+            ds, closed = np.asarray(f.attrs["rod.ds"]), bool(f.attrs["rod.closed"])
+        return Trajectory(**fields, ds=ds, u=_restart(f)[1], closed=closed)
+
+
+def velocity(path, i: int = -1) -> np.ndarray:
+    """Fluid snapshot `i` of `/fluid/u` in jaxrod's `(3, n, n, n)` layout (u[c, i, j, k] at x_i, y_j, z_k)."""
+    with _open(path, "velocity") as f:
+        if "fluid/u" not in f:
+            raise ValueError(
+                f"velocity: {path} holds no velocity snapshots (simulate(..., save_fluid=True))."
+            )
+        Tu = f["fluid/u"].shape[0]
+        i = _checks.integer("velocity", "i", i, -Tu, Tu - 1) if Tu else 0
+        if not Tu:
+            raise ValueError(f"velocity: {path} holds no velocity snapshot yet.")
+        return np.swapaxes(f["fluid/u"][i], 1, 3)
+
+
+def attributes(path) -> dict:
+    """The root attributes of a file (scene and run parameters, versions, command line); for a file of
+    several rods also those of each rod's group, as `rods/<j>/<name>` (`rods/0/ds`, …)."""
+    show = lambda v: v.tolist() if isinstance(v, np.ndarray) else v
+    with _open(path, "attributes", jaxrod_file=False) as f:
+        out = {k: show(v) for k, v in f.attrs.items()}
+        if _several(f) and "rods" in f:
+            for j in f["rods"]:
+                out.update({f"rods/{j}/{k}": show(v) for k, v in f[f"rods/{j}"].attrs.items()})
+        return out
+
+
+def datasets(path) -> dict:
+    """`{name: (shape, dtype)}` of every dataset in a file."""
+    out = {}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            out[name] = (obj.shape, str(obj.dtype))
+
+    with _open(path, "datasets", jaxrod_file=False) as f:
+        f.visititems(visit)
+    return out

@@ -1,0 +1,213 @@
+"""The checks of `simulate(resume=...)` (`jaxrod.io`): whether a file can be continued exactly by a scene
+and run, its last complete frame, and the rewrite of a killed run's file to its complete frames.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..scene import Scene
+from .layout import (
+    FileFormatError,
+    _frame_datasets,
+    _frame_names,
+    _good_frames,
+    _open,
+    _read,
+    _restart,
+    _several,
+)
+from .writer import rod_attrs, scene_attrs
+
+
+class ResumeError(ValueError):
+    """`simulate(resume=...)` with a file that the run cannot continue exactly: the file was written by
+    another scene or run (the message names each differing attribute with both values), or `t1` lies
+    before the file's last frame."""
+
+
+def read_restart(path, where: str = "resume"):
+    """`(frames, X, D, step, t, u)`: the last complete frame of a file for `simulate(resume=...)`. For NS
+    the frame is the one of the newest complete restart state, and `u` its velocity. For a several-rod
+    file `X` and `D` are tuples, one array per rod."""
+    with _open(path, where) as f:
+        T = _good_frames(f, path, where)
+        u = None
+        if "state/frames" in f:
+            frames, u = _restart(f)
+            if u is None:
+                raise FileFormatError(f"{where}: {path} holds no complete restart state of the fluid yet.")
+            T = min(T, frames)
+        i = T - 1
+        names = _frame_datasets(f)
+        X, D = (_read(f, names[k], i) for k in "XD")
+        return T, X, D, int(f["step"][i]), float(f["t"][i]), u
+
+
+def _differences(file_attrs: dict, want: dict, of: str = "") -> list[str]:
+    """`"name: file X, this run Y"` (`"name<of>: ..."`, e.g. `of=" of rod 1"`) for each attribute of
+    `want` that the file lacks or holds otherwise (numbers to 1e-12 relative: the file stores the run's
+    values in float64)."""
+    out = []
+    for k, v in want.items():
+        if k not in file_attrs:
+            out.append(f"{k}{of}: not in the file, this run {_fmt(v)}")
+            continue
+        f = file_attrs[k]
+        if isinstance(v, str) or isinstance(f, (str, bytes)):
+            same = str(f.decode() if isinstance(f, bytes) else f) == str(v)
+        else:
+            a, b = np.asarray(f, np.float64), np.asarray(v, np.float64)
+            same = a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=0)
+        if not same:
+            out.append(f"{k}{of}: file {_fmt(f)}, this run {_fmt(v)}")
+    return out
+
+
+def _fmt(v) -> str:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, np.ndarray):
+        return repr(v.tolist())
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (np.floating, float)):
+        return f"{float(v):.12g}"
+    return repr(v.decode() if isinstance(v, bytes) else v)
+
+
+def _term_differences(file_attrs: dict, terms: dict, scene: Scene) -> list[str]:
+    """The differences of the energy terms: their number (`terms.count`, 0 when absent: a file without
+    terms), then, for as many as both have, every `terms.<i>.*` attribute in either."""
+    n_file, n_run = int(file_attrs.get("terms.count", 0)), len(scene.terms)
+    if n_file != n_run:
+        kinds = lambda ks: " (" + ", ".join(ks) + ")" if ks else ""
+        file_kinds = [str(_fmt(file_attrs.get(f"terms.{i}.kind", "?"))).strip("'") for i in range(n_file)]
+        run_kinds = [type(term).__name__ for term in scene.terms]
+        return [f"terms.count: file {n_file}{kinds(file_kinds)}, this run {n_run}{kinds(run_kinds)}"]
+    out = _differences(file_attrs, {k: v for k, v in terms.items() if k != "terms.count"})
+    extra = [k for k in file_attrs if k.startswith("terms.") and k != "terms.count" and k not in terms]
+    return out + [f"{k}: file {_fmt(file_attrs[k])}, not in this run" for k in extra]
+
+
+# Attributes that describe the software, not the physics or the run: not compared by `resume`.
+_NOT_COMPARED = ("jaxrod.version", "jax.version")
+
+
+def check_resume(path, scene: Scene, run: dict, where: str = "resume"):
+    """Check that `simulate(scene, ..., resume=path)` can continue the file exactly, and return
+    `read_restart(path)` (for a scene of several rods, with `X` and `D` tuples). `run` holds the run's
+    `run.*` attributes (`run.t1`, `run.dt`, `run.save_every`, `run.method`).
+
+    Compared: `run.dt`, `run.save_every`, `run.method` and the stepper's settings `run.<method>.*`
+    (when the file has them); every scene attribute of `scene_attrs` (the
+    node count, closedness and Δs, the moduli a, b and κ, the fluid model and its parameters, the grid,
+    the delta's width and kind, the couples switch, the dtype); the energy terms (their number and each
+    one's `attributes()`); and the initial rod (frame 0) with `scene.rod`. For several rods: their
+    number, and for each rod j the attributes of `/rods/<j>` (`rod_attrs`) and its initial rod, each
+    difference named with the rod's index. `run.t1` must be no earlier than the file's last frame.
+    **Raises:** `ResumeError` naming each differing attribute with the file's and the run's values;
+    `FileNotFoundError`, `FileFormatError` for a missing, foreign or damaged file."""
+    with _open(path, where) as f:
+        file_attrs = dict(f.attrs)
+        want = {k: v for k, v in scene_attrs(scene).items() if k not in _NOT_COMPARED}
+        terms = {k: want.pop(k) for k in list(want) if k.startswith("terms.")}
+        file_several = _several(f)
+        diffs = []
+        if file_several != scene.several:  # one layout against the other: the per-rod attributes differ
+            count = lambda n: f"{n} rods (a tuple of rods)" if n != 1 else "a tuple of one rod"
+            diffs.append(
+                "scene.rods: file "
+                + (count(int(file_attrs["scene.rods"])) if file_several else "a single rod (not a tuple)")
+                + ", this run "
+                + (count(len(scene.rods)) if scene.several else "a single rod (not a tuple)")
+            )
+            per_rod = ("rod.", "moduli.", "scene.rods")
+            want = {k: v for k, v in want.items() if not k.startswith(per_rod)}
+        # The stepper's settings (`run.<method>.*`) are compared when the file has them: files of jaxrod
+        # 0.1.0 recorded the method alone.
+        want.update({k: v for k, v in run.items() if k != "run.t1" and (k.count(".") < 2 or k in file_attrs)})
+        diffs += _differences(file_attrs, want)
+        diffs += _term_differences(file_attrs, terms, scene)
+        if file_several and scene.several:
+            n = min(int(file_attrs["scene.rods"]), len(scene.rods))
+            for j, mine in enumerate(rod_attrs(scene)[:n]):
+                diffs += _differences(dict(f[f"rods/{j}"].attrs), mine, f" of rod {j}")
+        if not diffs and f["t"].shape[0]:
+            names = _frame_datasets(f)
+            for j, rod in enumerate(scene.rods):
+                for key, mine in (("X", rod.X), ("D", rod.D)):
+                    name = names[key][j] if scene.several else names[key]
+                    if not f[name].shape[0]:
+                        continue
+                    a, b = np.asarray(f[name][0], np.float64), np.asarray(mine, np.float64)
+                    if a.shape != b.shape or not np.allclose(
+                        a, b, rtol=0, atol=1e-12 * max(1.0, np.abs(b).max())
+                    ):
+                        err = np.abs(a - b).max() if a.shape == b.shape else np.inf
+                        what = (
+                            f"initial {key} of rod {j} (the file's frame 0 against scene.rods[{j}])"
+                            if scene.several
+                            else f"initial rod.{key} (the file's frame 0 against scene.rod)"
+                        )
+                        diffs.append(f"{what}: max difference {err:.3g}")
+    if diffs:
+        raise ResumeError(
+            f"{where}: {path} was written by another scene or run, so it cannot be continued exactly: "
+            + "; ".join(diffs)
+            + "."
+        )
+    restart = read_restart(path, where)
+    t_last, t1 = restart[4], float(run["run.t1"])
+    if t1 < t_last * (1 - 1e-12):
+        raise ResumeError(
+            f"{where}: t1 = {t1:g} is before the last frame of {path} (t = {t_last:g}); give t1 ≥ {t_last:g}."
+        )
+    return restart
+
+
+def truncate(path, frames: int):
+    """Rewrite the file with its first `frames` frames (before resuming a killed run).
+
+    A process killed while writing in SWMR mode leaves the file marked as open for writing, so it can be
+    read but not reopened for writing; the file is therefore copied (every attribute, group and
+    dataset, the frame datasets cut to `frames`) to a temporary file that then replaces it atomically."""
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".resume-tmp")
+    with h5py.File(path, "r", libver="latest", swmr=True) as src, h5py.File(tmp, "w", libver="latest") as dst:
+        for k, v in src.attrs.items():
+            dst.attrs[k] = v
+        frame_names = set(_frame_names(src))
+
+        def copy(name, obj):
+            if isinstance(obj, h5py.Group):  # a rod's group (`/rods/<j>`) and its attributes
+                g = dst.require_group(name)
+                for k, v in obj.attrs.items():
+                    g.attrs[k] = v
+                return
+            if not isinstance(obj, h5py.Dataset):
+                return
+            if name == "complete_frames":
+                dst.create_dataset(name, data=np.array([frames], np.int64))
+                return
+            if name == "state/frames":  # a restart state of a later frame than those kept is dropped
+                fr = obj[...]
+                dst.create_dataset(name, data=np.where(fr <= frames, fr, 0))
+                return
+            data = obj[:frames] if name in frame_names else obj[...]
+            resizable = obj.maxshape[0] is None
+            dst.create_dataset(
+                name,
+                data=data,
+                maxshape=(None,) + obj.shape[1:] if resizable else None,
+                chunks=obj.chunks if resizable else None,
+                fillvalue=obj.fillvalue if resizable else None,
+            )
+
+        src.visititems(copy)
+    os.replace(tmp, path)

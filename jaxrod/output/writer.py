@@ -1,0 +1,230 @@
+"""Writing `simulate`'s HDF5 files (`jaxrod.io`): the checks of the output path and the attributes, the
+attributes of a scene, and the streaming `Writer`.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import h5py
+import jax
+import numpy as np
+
+from .. import _checks
+from ..scene import Scene
+from .layout import FRAMES, _flat, _frame_count, _frame_datasets, _path, _version
+
+
+def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
+    """The checks on an output path before any computing: its folder exists, it is not a folder, and an
+    existing file is only replaced with `overwrite=True` (`FileExistsError` otherwise)."""
+    path = _path(path, where)
+    overwrite = _checks.boolean(where, "overwrite", overwrite)
+    if path.is_dir():
+        raise IsADirectoryError(f"{where}: out = {path} is a directory; give a file name such as run.h5.")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"{where}: the folder of out = {path} does not exist: {path.parent}")
+    if path.exists() and not overwrite:
+        raise FileExistsError(
+            f"{where}: out = {path} exists; pass overwrite=True (CLI: --force) to replace it, or "
+            f"resume={str(path)!r} (CLI: jaxrod resume) to continue it."
+        )
+    return path
+
+
+def check_attrs(attrs, where: str = "simulate") -> dict:
+    """`attrs` as a dict of HDF5-storable attributes (str keys; numbers, strings, booleans or numeric
+    arrays as values)."""
+    if attrs is None:
+        return {}
+    _checks.instance(where, "attrs", attrs, dict, "dict of HDF5 attributes")
+    for k, v in attrs.items():
+        if not isinstance(k, str) or not k:
+            raise TypeError(f"{where}: attrs keys must be non-empty strings; got {_checks.show(k)}.")
+        ok = isinstance(v, (str, bytes, bool, int, float, np.bool_, np.number))
+        if not ok:
+            try:
+                a = np.asarray(v)
+                ok = a.dtype != object and (np.issubdtype(a.dtype, np.number) or a.dtype.kind in "bSU")
+            except Exception:
+                ok = False
+        if not ok:
+            raise TypeError(
+                f"{where}: attrs[{k!r}] must be a number, string, boolean or numeric array (an HDF5 "
+                f"attribute); got {type(v).__name__} {_checks.show(v)}."
+            )
+    return dict(attrs)
+
+
+def scene_attrs(scene: Scene) -> dict:
+    """The scene's parameters as a flat dict of HDF5 attributes of `/`: for a scene of several rods
+    without the per-rod ones (`rod_attrs`), with `scene.rods`; with the terms' (`term_attrs`) when the
+    scene has terms."""
+    fl, rod = scene.fluid, scene.rods[0]
+    a = {"scene.kind": scene.kind, "scene.couples": scene.couples}
+    if scene.several:
+        a["scene.rods"] = len(scene.rods)
+    else:  # rod.closed, rod.M, rod.ds, moduli.a, moduli.b, moduli.kappa
+        one = _one_rod_attrs(scene.rod, scene.moduli)
+        a.update({k if k.startswith("moduli.") else f"rod.{k}": v for k, v in one.items()})
+    a.update({"dtype": str(rod.X.dtype), "jaxrod.version": _version(), "jax.version": jax.__version__})
+    a.update(fl.attributes())  # each fluid model names its own parameters
+    a.update(term_attrs(scene))
+    return a
+
+
+def _one_rod_attrs(rod, m) -> dict:
+    return {
+        "closed": rod.closed,
+        "M": rod.n_triads,
+        "ds": float(rod.ds),
+        "moduli.a": np.asarray(m.a, np.float64),
+        "moduli.b": np.asarray(m.b, np.float64),
+        "moduli.kappa": np.asarray(m.kappa, np.float64),
+    }
+
+
+def rod_attrs(scene: Scene) -> list[dict]:
+    """The attributes of each rod's group `/rods/<j>` of a several-rod file: `closed`, `M`, `ds`,
+    `moduli.a`, `moduli.b`, `moduli.kappa`."""
+    return [_one_rod_attrs(r, m) for r, m in zip(scene.rods, scene.moduli_list)]
+
+
+def term_attrs(scene: Scene) -> dict:
+    """The scene's energy terms as attributes: `terms.count` and `terms.<i>.<name>` for each entry of
+    term i's `attributes()` (lists as arrays); empty for a scene without terms."""
+    if not scene.terms:
+        return {}
+    a = {"terms.count": len(scene.terms)}
+    for i, term in enumerate(scene.terms):
+        for k, v in term.attributes().items():
+            if isinstance(v, (list, tuple)):
+                v = np.asarray(v, np.float64 if any(isinstance(x, float) for x in v) else np.int64)
+            a[f"terms.{i}.{k}"] = v
+    return a
+
+
+def command_line() -> str:
+    """The current process's command line, for the `command` attribute."""
+    return json.dumps(sys.argv)
+
+
+class Writer:
+    """Streaming HDF5 writer of `simulate` (see `jaxrod.io`). Use as a context manager."""
+
+    def __init__(self, path, scene: Scene, attrs: dict | None = None, *, fluid_snapshots=False, resume=False):
+        self.path = Path(path)
+        self.ns = scene.u is not None  # a fluid state to restart from (NavierStokes)
+        dt = scene.rods[0].X.dtype
+        if resume:
+            # Attributes can only change before SWMR writing starts (`attrs`: e.g. a later run.t1).
+            self.f = h5py.File(self.path, "r+", libver="latest")
+            for k, v in (attrs or {}).items():
+                self.f.attrs[k] = v
+            if "complete_frames" not in self.f:  # a file of an earlier version
+                self.f.create_dataset("complete_frames", data=np.array([_frame_count(self.f)], np.int64))
+            self.f.swmr_mode = True
+            return
+        self.f = f = h5py.File(self.path, "w", libver="latest")
+        # Unwritten or lost chunks read as the fill value: NaN (and step −1), never as zeros, so that a
+        # damaged file is detected (`complete_frames`).
+        mk = lambda name, shape, dtype=dt: f.create_dataset(
+            name,
+            shape=(0,) + shape,
+            maxshape=(None,) + shape,
+            dtype=dtype,
+            chunks=(max(1, 4096 // max(1, int(np.prod(shape)))),) + shape,
+            fillvalue=-1 if np.issubdtype(dtype, np.integer) else np.nan,
+        )
+        f.create_dataset("complete_frames", data=np.zeros(1, np.int64))
+        mk("t", ())
+        mk("step", (), np.int64)
+        if scene.several:  # one group per rod, its layout and moduli as the group's attributes
+            for j, (rod, a) in enumerate(zip(scene.rods, rod_attrs(scene))):
+                mk(f"rods/{j}/X", (rod.X.shape[0], 3))
+                mk(f"rods/{j}/D", (rod.n_triads, 3, 3))
+                for k, v in a.items():
+                    f[f"rods/{j}"].attrs[k] = v
+        else:
+            mk("rod/X", (scene.rod.X.shape[0], 3))
+            mk("rod/D", (scene.rod.n_triads, 3, 3))
+        mk("energy", ())
+        if self.ns:
+            mk("fluid/kinetic_energy", ())
+        grid = getattr(scene.fluid, "grid", None)
+        n = grid.n if grid is not None else 0
+        if fluid_snapshots and n:
+            f.create_dataset(
+                "fluid/u",
+                shape=(0, 3, n, n, n),
+                maxshape=(None, 3, n, n, n),
+                dtype=dt,
+                chunks=(1, 3, n, n, n),
+            )
+            mk("fluid/t", ())
+        if self.ns:
+            f.create_dataset("state/u", shape=(2, 3, n, n, n), dtype=dt)
+            f.create_dataset("state/frames", data=np.zeros(2, np.int64))
+        for k, v in {**scene_attrs(scene), **(attrs or {})}.items():
+            f.attrs[k] = v
+        f.swmr_mode = True
+        f.flush()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        if self.f.id.valid:
+            self.f.flush()
+            self.f.close()
+
+    @property
+    def frames(self) -> int:
+        return int(self.f["t"].shape[0])
+
+    def append(self, chunk: dict):
+        """Append frames (a dict of arrays with leading frame axis) and flush."""
+        T0, T = self.frames, len(chunk["t"])
+        if T == 0:
+            return
+        # Every dataset but /t first, then /t: a reader (or `read_restart`) takes the frame count from
+        # the shortest dataset, so a frame is complete once /t has it.
+        names = _frame_datasets(self.f)
+        for key in list(FRAMES)[1:] + ["t"]:
+            values = chunk[key] if isinstance(names[key], tuple) else (chunk[key],)
+            for name, value in zip(_flat(names[key]), values):
+                if name not in self.f:  # kinetic energy: NS only
+                    continue
+                ds = self.f[name]
+                ds.resize(T0 + T, axis=0)
+                ds[T0:] = np.asarray(value)
+        self.f.flush()
+        # The count of complete frames, written once the frames are on disk.
+        self.f["complete_frames"][0] = T0 + T
+        self.f.flush()
+
+    def write_state(self, u, frames: int):
+        """The NS restart state after `frames` frames, double-buffered (see `jaxrod.io`)."""
+        fr = self.f["state/frames"]
+        slot = int(np.argmin(fr[...]))
+        fr[slot] = -1  # this slot is being overwritten: not a valid restart state until its count is set
+        self.f.flush()
+        self.f["state/u"][slot] = np.asarray(u)
+        self.f.flush()
+        fr[slot] = frames
+        self.f.flush()
+
+    def snapshot(self, t, u):
+        """Append a fluid velocity snapshot (when the file was opened with `fluid_snapshots=True`)."""
+        if "fluid/u" not in self.f:
+            return
+        for name, v in (("fluid/u", np.asarray(u)[None]), ("fluid/t", np.asarray([t]))):
+            ds = self.f[name]
+            ds.resize(ds.shape[0] + 1, axis=0)
+            ds[-1:] = np.swapaxes(v, 2, 4) if name == "fluid/u" else v
+        self.f.flush()
