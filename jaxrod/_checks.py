@@ -193,22 +193,6 @@ def float_dtype(where: str, dtype):
     return d
 
 
-def grid_field(where: str, name: str, u, grid, *, vector: bool = True):
-    """`TypeError`/`ValueError` unless `grid` is a `jaxrod.Grid` and `u` an array of shape `(3, n, n, n)`
-    (`vector`) or `(n, n, n)` on it (shapes are static: the check costs nothing inside `jit`)."""
-    from .fluid.grid import Grid
-
-    instance(where, "grid", grid, Grid, "jaxrod.Grid")
-    n = grid.n
-    want = (3, n, n, n) if vector else (n, n, n)
-    shape = getattr(u, "shape", None)
-    if shape is None:
-        raise TypeError(f"{where}: {name} must be an array of shape {want}; got {type(u).__name__}.")
-    if tuple(shape) != want:
-        raise ValueError(f"{where}: {name} must have shape {want} on this grid; got {tuple(shape)}.")
-    return u
-
-
 def point_array(where: str, name: str, X, count: int | None = None):
     """`ValueError` unless `X` has shape `(P, 3)` (and P = `count` if given)."""
     shape = tuple(getattr(X, "shape", np.shape(X)))

@@ -24,7 +24,7 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from .. import _checks
-from ..fluid.grid import Grid, curl
+from ..fluid.grid import Grid, curl, grid_field
 from .delta import Delta
 
 
@@ -100,7 +100,7 @@ def support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Support:
 def interpolate(grid: Grid, delta: Delta, u, points, *, supp: Support | None = None):
     """U_p = Σ_x u(x) δ_c(x − X_p) h³ (eq. 93). `u`: `(3, n, n, n)` (or `(n, n, n)`); returns
     `(P, 3)` (or `(P,)`)."""
-    _checks.grid_field("interpolate", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
+    grid_field("interpolate", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
     supp = support(grid, delta, points) if supp is None else supp
     flat = u.reshape(u.shape[:-3] + (-1,))
     vals = flat[..., supp.index]  # (3, P, S)
@@ -181,7 +181,7 @@ def couple_support(grid: Grid, delta: Delta, points: Float[Array, "P 3"]) -> Cou
 
 def couple_interpolate(grid: Grid, u, supp: CoupleSupport) -> Float[Array, "P 3"]:
     """Ω_p = ½ Σ_x u(x) × G_p(x): the angular velocity of eq. (95) without a curl on the grid."""
-    _checks.grid_field("couple_interpolate", "u", u, grid)
+    grid_field("couple_interpolate", "u", u, grid)
     vals = u.reshape(3, -1)[:, supp.index]  # (3, P, S)
     w, dw = supp.axes, supp.daxes
     # T[j][c, p] = Σ_x u_c(x) G_p,j(x), each G_j a tensor product of 1D factors

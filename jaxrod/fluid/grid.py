@@ -105,6 +105,20 @@ class Grid(eqx.Module):
         return d, inv_dd.astype(dt), inv_lap.astype(dt)
 
 
+def grid_field(where: str, name: str, u, grid, *, vector: bool = True):
+    """`TypeError`/`ValueError` unless `grid` is a `jaxrod.Grid` and `u` an array of shape `(3, n, n, n)`
+    (`vector`) or `(n, n, n)` on it (shapes are static: the check costs nothing inside `jit`)."""
+    _checks.instance(where, "grid", grid, Grid, "jaxrod.Grid")
+    n = grid.n
+    want = (3, n, n, n) if vector else (n, n, n)
+    shape = getattr(u, "shape", None)
+    if shape is None:
+        raise TypeError(f"{where}: {name} must be an array of shape {want}; got {type(u).__name__}.")
+    if tuple(shape) != want:
+        raise ValueError(f"{where}: {name} must have shape {want} on this grid; got {tuple(shape)}.")
+    return u
+
+
 def project_hat(grid: Grid, gh, scale=None):
     """The Fourier projection onto discretely divergence-free fields, ĝ − d (d·ĝ)/|d|² (0 where
     |d| = 0), for `rfftn` coefficients `gh` `(3, n, n, n/2+1)`, times an optional real `scale`
@@ -131,19 +145,19 @@ def _dc(f, axis, h):
 
 def gradient(grid: Grid, p: Float[Array, "n n n"]) -> Float[Array, "3 n n n"]:
     """∇_h p, central differences: `(3, n, n, n)`."""
-    _checks.grid_field("gradient", "p", p, grid, vector=False)
+    grid_field("gradient", "p", p, grid, vector=False)
     return jnp.stack([_dc(p, a, grid.h) for a in range(-3, 0)])
 
 
 def divergence(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "n n n"]:
     """∇_h · u, central differences: `(n, n, n)`."""
-    _checks.grid_field("divergence", "u", u, grid)
+    grid_field("divergence", "u", u, grid)
     return sum(_dc(u[i], -3 + i, grid.h) for i in range(3))
 
 
 def curl(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
     """∇_h × u, central differences (the operator of eqs. 95 and 98): `(3, n, n, n)`."""
-    _checks.grid_field("curl", "u", u, grid)
+    grid_field("curl", "u", u, grid)
     h = grid.h
     d = lambda f, a: _dc(f, -3 + a, h)
     return jnp.stack([d(u[2], 1) - d(u[1], 2), d(u[0], 2) - d(u[2], 0), d(u[1], 0) - d(u[0], 1)])
@@ -151,6 +165,6 @@ def curl(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
 
 def laplacian(grid: Grid, u):
     """Δ_h, the 7-point Laplacian, on scalar `(n, n, n)` or vector `(3, n, n, n)` fields."""
-    _checks.grid_field("laplacian", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
+    grid_field("laplacian", "u", u, grid, vector=getattr(u, "ndim", 0) == 4)
     h2 = grid.h**2
     return sum(jnp.roll(u, 1, a) + jnp.roll(u, -1, a) - 2 * u for a in range(-3, 0)) / h2

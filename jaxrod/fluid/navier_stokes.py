@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .. import _checks
-from .grid import Grid, project_hat
+from .grid import Grid, grid_field, project_hat
 
 
 def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
@@ -33,7 +33,7 @@ def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]
     (S_h(u)u)_i = ½ Σ_j [u_j D_j u_i + D_j(u_j u_i)], D_j the central difference. The field is padded
     periodically by one point once, so that every shifted value is a slice of the padded array and XLA
     fuses the whole stencil into one loop (1.7× faster on CPU than `jnp.roll`, the same numbers)."""
-    _checks.grid_field("advection", "u", u, grid)
+    grid_field("advection", "u", u, grid)
     n = grid.n
     up = jnp.pad(u, ((0, 0), (1, 1), (1, 1), (1, 1)), mode="wrap")  # (3, n+2, n+2, n+2)
 
@@ -59,9 +59,9 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
     `False` drops S_h(u)u (unsteady Stokes). The mean of u changes by Δt⟨f⟩/ρ (periodic box).
     """
     where = "navier_stokes_step"
-    _checks.grid_field(where, "u", u, grid)
+    grid_field(where, "u", u, grid)
     if f is not None:
-        _checks.grid_field(where, "f", f, grid)
+        grid_field(where, "f", f, grid)
     for name, v in (("rho", rho), ("mu", mu), ("dt", dt)):
         _checks.positive_scalar(where, name, v)
     advect = _checks.boolean(where, "advect", advect)
@@ -94,7 +94,7 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
 
 def kinetic_energy(grid: Grid, u, rho=1.0):
     """½ ρ Σ_x |u|² h³."""
-    _checks.grid_field("kinetic_energy", "u", u, grid)
+    grid_field("kinetic_energy", "u", u, grid)
     return 0.5 * rho * jnp.sum(u * u) * grid.h**3
 
 
@@ -109,7 +109,7 @@ def navier_stokes_solve(grid: Grid, u0, rho, mu, dt, steps: int, *, forcing=None
     `(steps,)`.
     """
     steps = _checks.integer("navier_stokes_solve", "steps", steps, 1)
-    _checks.grid_field("navier_stokes_solve", "u0", u0, grid)
+    grid_field("navier_stokes_solve", "u0", u0, grid)
     if forcing is not None and not callable(forcing):
         raise TypeError(
             f"navier_stokes_solve: forcing must be None or a function t -> f; got {type(forcing).__name__}."

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .. import _checks
-from .grid import Grid, project_hat
+from .grid import Grid, grid_field, project_hat
 
 
 def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 n n n"]:
@@ -29,7 +29,7 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
     **Arguments:** `grid`, `f` the force density `(3, n, n, n)`, `mu` the viscosity (an array or float;
     differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
     """
-    _checks.grid_field("stokes_solve", "f", f, grid)
+    grid_field("stokes_solve", "f", f, grid)
     _checks.positive_scalar("stokes_solve", "mu", mu)
     n = grid.n
     _, _, inv_lap = grid.projection_factors()  # constants: n, L static
