@@ -58,7 +58,6 @@ from .fluid.navier_stokes import kinetic_energy as kinetic_energy
 from .fluid.navier_stokes import navier_stokes_solve as navier_stokes_solve
 from .fluid.navier_stokes import navier_stokes_step as navier_stokes_step
 from .fluid.stokes import stokes_solve as stokes_solve
-from .frontends import presets as presets
 
 # Time integration: the step, the steppers, stability, the drivers.
 from .integrate import chebyshev as chebyshev
@@ -140,7 +139,18 @@ from .statics.linear_stability import stability as stability
 from .statics.relax import RelaxInfo as RelaxInfo
 from .statics.relax import relax as relax
 
-for _module in (analytic, chebyshev, diagnostics, io, parameters, presets, timestep, topology):
+
+def __getattr__(name: str):
+    """`jaxrod.presets` loads on first use (PEP 562): `import jaxrod` needs no front end. `import
+    jaxrod.presets` and `from jaxrod import presets` find `jaxrod/presets.py`, which is that module."""
+    if name == "presets":
+        import importlib
+
+        return importlib.import_module(f"{__name__}.presets")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+for _module in (analytic, chebyshev, diagnostics, io, parameters, timestep, topology):
     _sys.modules.setdefault(f"{__name__}.{_module.__name__.rsplit('.', 1)[1]}", _module)
 del _module
 
