@@ -442,13 +442,13 @@ def _message(e: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status (see the module
     docstring): 0, 1 (a non-finite run, an internal error), 2 (a usage or input error), 130 (Ctrl-C)."""
-    from ..integrate.drivers import NonFiniteError
-
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser().parse_args(argv)
     except SystemExit as e:  # --help, --version, usage errors (argparse prints them)
         return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
+    from ..integrate.drivers import NonFiniteError  # after the parser: --help and usage errors need no run
+
     args.argv = argv
     name = f"jaxrod {args.command}"
     debug = os.environ.get("JAXROD_DEBUG", "") not in ("", "0")
