@@ -46,8 +46,8 @@ current restart state, is flushed, and only then is its frame count written (and
 process killed at any point leaves a file whose frames and restart state agree (`read_restart` uses
 the slot with the larger complete frame count and truncates frames written after it).
 
-**Modules.** This module gathers the public names of the file modules of `jaxrod.output` (the only ones
-that import h5py), one noun each:
+**Modules.** The names of this module come from the file modules of `jaxrod.output` (the only modules
+that import h5py), one part of the files each:
 
 | module | what |
 |---|---|
