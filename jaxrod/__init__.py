@@ -1,7 +1,8 @@
 """jaxrod: a differentiable JAX solver for generalized Kirchhoff rods with bend and twist in fluid.
 
-The model is that of Lim, Ferent, Wang & Peskin, SIAM J. Sci. Comput. 31(1):273–302 (2008); equation
-numbers in the docstrings refer to Peskin's notes (`shared/seed/kirchhoff-rod-notes.md`).
+The model is that of Lim, Ferent, Wang & Peskin, *Dynamics of a closed rod with twist and bend in
+fluid*, SIAM J. Sci. Comput. 31(1):273–302 (2008). The equations that the docstrings cite by number are
+stated, with those numbers, on the docs' model page (`docs/model.md`).
 
 The subpackages follow the data flow of one time step, rod → loads → spread → fluid → interpolate →
 rod update:
@@ -26,7 +27,7 @@ modules `jaxrod.io`, `jaxrod.presets`, `jaxrod.diagnostics`, `jaxrod.topology`, 
 """
 
 import sys as _sys
-from importlib.metadata import PackageNotFoundError, version
+from importlib import metadata as _metadata
 
 # The public modules, by their short names (`import jaxrod.io`, `from jaxrod.timestep import ...`).
 from . import scene as scene
@@ -145,6 +146,6 @@ for _module in (analytic, chebyshev, diagnostics, io, parameters, presets, times
 del _module
 
 try:
-    __version__ = version("jaxrod")
-except PackageNotFoundError:  # pragma: no cover
+    __version__ = _metadata.version("jaxrod")
+except _metadata.PackageNotFoundError:  # pragma: no cover
     __version__ = "0.0.0"
