@@ -25,7 +25,7 @@ def _trajectory(where: str, tr, closed: bool = False) -> Trajectory:
     _checks.instance(where, "tr", tr, Trajectory, "jaxrod.Trajectory")
     _one_rod(where, tr)
     if closed and not tr.closed:
-        raise ValueError(f"{where}: needs a closed rod's trajectory (writhe, twist and linking of a ring).")
+        raise ValueError(f"{where}: tr must be a closed rod's trajectory (writhe, twist, linking of a ring).")
     if np.ndim(tr.t) != 1:
         raise ValueError(
             f"{where}: needs one trajectory with t of shape (T,); got t of shape {np.shape(tr.t)} (an "
@@ -132,7 +132,8 @@ def mutual_linking_series(tr: Trajectory, i: int, j: int) -> np.ndarray:
     for k in (i, j):
         if not tr.closed[k]:
             raise ValueError(
-                f"{where}: rod {k} is open; the linking number is defined for closed rods (rings)."
+                f"{where}: rod {k} (of i = {i}, j = {j}) is open; the linking number is defined for closed "
+                "rods (rings)."
             )
     X, Y = jnp.asarray(tr.X[i]), jnp.asarray(tr.X[j])
     return np.asarray(jax.jit(jax.vmap(linking_number))(X, Y))
@@ -168,13 +169,16 @@ def growth_rate(t, amplitude, *, upto=None, skip=0.2) -> float:
         end = int(over[0]) if over.size else len(A)
     start = int(skip * end)
     if end - start < 3:
-        raise ValueError(f"{where}: fewer than 3 frames in the fitting window (frames {start} to {end}).")
+        raise ValueError(
+            f"{where}: t and amplitude have fewer than 3 frames in the fitting window (frames {start} to "
+            f"{end})."
+        )
     window = A[start:end]
     if not np.all(np.isfinite(window) & (window > 0)):
         i = start + int(np.flatnonzero(~(np.isfinite(window) & (window > 0)))[0])
         raise ValueError(
             f"{where}: amplitude must be positive and finite in the fitting window (its logarithm is "
-            f"fitted); got {A[i]!r} at index {i}."
+            f"fitted); got {float(A[i])!r} at index {i}."
         )
     return float(np.polyfit(t[start:end], np.log(A[start:end]), 1)[0])
 

@@ -112,7 +112,7 @@ def interpolate(grid: Grid, delta: Delta, u, points, *, supp: Support | None = N
 def spread(grid: Grid, delta: Delta, points, values, *, supp: Support | None = None):
     """f(x) = Σ_p v_p δ_c(x − X_p): point values `(P, 3)` onto a `(3, n, n, n)` field (the adjoint of
     `interpolate` under the h³-weighted sum)."""
-    supp = support(grid, delta, points) if supp is None else supp
+    supp = support(grid, delta, _checks.point_array("spread", "points", points)) if supp is None else supp
     _checks.point_array("spread", "values", values, supp.index.shape[0])
     return scatter(grid, supp.index, spread_values(supp, values, grid.h))
 

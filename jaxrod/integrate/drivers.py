@@ -52,7 +52,7 @@ def stepper_for(where: str, stepper=None, method: str | None = None, tol: float 
     if isinstance(stepper, str):
         stepper, method = None, stepper
     if method is not None:
-        _checks.choice(where, "method", method, tuple(ALIASES))
+        _checks.choice(where, "method (or stepper, given as a string)", method, tuple(ALIASES))
     if stepper is None:
         return ALIASES[method or Midpoint.name](tol)
     kinds = "jaxrod.AbstractStepper (jaxrod.Midpoint(), RKC(...), Adaptive(...))"

@@ -795,7 +795,10 @@ def fit(
     for name in params:
         check_name(scene, name, where="fit")
         if name == "rod":
-            raise ValueError("fit: the initial rod is not a fitted parameter (the observed frame 0 is it).")
+            raise ValueError(
+                "fit: params must not hold 'rod': the initial rod is not a fitted parameter (the observed "
+                "frame 0 is it)."
+            )
     _checks.instance("fit", "scene", scene, Scene, "jaxrod.Scene")
     _check_identifiable(scene, params)
     steps = _checks.integer("fit", "steps", steps, 0)

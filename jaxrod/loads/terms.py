@@ -95,7 +95,8 @@ def _check_range(where: str, name: str, idx, size: int, rod: int, what: str):
 def _check_rod(where: str, rod: int, rods):
     if rod >= len(rods):
         raise ValueError(
-            f"{where}: rod must be in [0, {len(rods) - 1}] (the scene has {len(rods)} rods); got {rod}."
+            f"{where}: terms must name rods in [0, {len(rods) - 1}] (the scene has {len(rods)} rods); got "
+            f"{rod}."
         )
 
 

@@ -90,7 +90,7 @@ def _open(path, where: str, *, jaxrod_file: bool = True):
     `FileFormatError` for a file that is not HDF5 or (with `jaxrod_file`) not written by `simulate`."""
     path = _path(path, where)
     if not path.exists():
-        raise FileNotFoundError(f"{where}: no such file: {path}")
+        raise FileNotFoundError(f"{where}: no such file at path {path}")
     if path.is_dir():
         raise IsADirectoryError(f"{where}: {path} is a directory, not an HDF5 file.")
     size, stored = path.stat().st_size, _stored_eof(path)
@@ -104,13 +104,13 @@ def _open(path, where: str, *, jaxrod_file: bool = True):
     except OSError as e:
         if "signature" in str(e) or "truncated" in str(e):
             raise FileFormatError(
-                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+                f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
         try:  # a file still open for writing, or left so by a killed run: read it as SWMR does
             f = h5py.File(path, "r", libver="latest", swmr=True)
         except OSError as e:
             raise FileFormatError(
-                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+                f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
     if jaxrod_file and not _is_jaxrod(f):
         f.close()
@@ -167,7 +167,7 @@ def _first_line(e) -> str:
 def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
     """The checks on an output path before any computing: its folder exists, it is not a folder, and an
     existing file is only replaced with `overwrite=True` (`FileExistsError` otherwise)."""
-    path = _path(path, where)
+    path = _path(path, f"{where}: out")
     overwrite = _checks.boolean(where, "overwrite", overwrite)
     if path.is_dir():
         raise IsADirectoryError(f"{where}: out = {path} is a directory; give a file name such as run.h5.")
@@ -551,7 +551,7 @@ def _term_differences(file_attrs: dict, terms: dict, scene: Scene) -> list[str]:
 _NOT_COMPARED = ("jaxrod.version", "jax.version")
 
 
-def check_resume(path, scene: Scene, run: dict, where: str = "resume"):
+def check_resume(path, scene: Scene, run: dict, where: str = "simulate: resume"):
     """Check that `simulate(scene, ..., resume=path)` can continue the file exactly, and return
     `read_restart(path)` (for a scene of several rods, with `X` and `D` tuples). `run` holds the run's
     `run.*` attributes (`run.t1`, `run.dt`, `run.save_every`, `run.method`).

@@ -94,7 +94,7 @@ class Rod(eqx.Module):
         if bad.size:
             k = int(bad[0])
             raise ValueError(
-                f"Rod: triad at node {k % M} is not orthonormal: max |DᵢDⱼᵀ − δᵢⱼ| = {err[k]:.3e} "
+                f"Rod: D: triad at node {k % M} is not orthonormal: max |DᵢDⱼᵀ − δᵢⱼ| = {err[k]:.3e} "
                 f"(tolerance {tol:g})."
             )
         det = np.linalg.det(Dn)
@@ -102,7 +102,7 @@ class Rod(eqx.Module):
         if bad.size:
             k = int(bad[0])
             raise ValueError(
-                f"Rod: triad at node {k % M} is left-handed (det = {det[k]:.3f}); need D¹ × D² = D³."
+                f"Rod: D: triad at node {k % M} is left-handed (det = {det[k]:.3f}); need D¹ × D² = D³."
             )
 
     @property
