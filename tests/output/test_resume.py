@@ -3,9 +3,9 @@
 
 The facts asserted: a mismatching file raises `ResumeError` naming the attribute and both values; a
 resumed run reaches the uninterrupted run's final state to round-off (the same deterministic steps); a
-damaged file gives its complete frames and never frames of zeros; an existing output is never
-overwritten unless asked; the frames reach the file in calls of about `FLUSH_SECONDS` without changing
-the result.
+damaged file gives its complete frames and never frames of zeros, and a file cut short is refused as a
+whole; an existing output is never overwritten unless asked; the frames reach the file in calls of
+about `FLUSH_SECONDS` without changing the result.
 """
 
 import shutil
@@ -79,7 +79,13 @@ DRY_MISMATCHES = [
         "float64",
         "float32",
     ),
-    ("initial rod.X", lambda: (dry(amp=0.12), T1, DT, {}), "", ""),
+    # the initial rods differ: the message gives the largest |ΔX| between the two, computed here apart
+    (
+        "initial rod.X",
+        lambda: (dry(amp=0.12), T1, DT, {}),
+        "the file's frame 0",
+        f"max difference {np.abs(np.asarray(rod(amp=0.12).X) - np.asarray(rod().X)).max():.3g}",
+    ),
     ("scene.kind", lambda: (stokes(), T1, DT, {}), "'dry'", "'stokes'"),
 ]
 
@@ -140,8 +146,8 @@ def test_resume_extends_a_finished_run_exactly(dry_file, tmp_path):
 
 
 def _zero_tail(path, frames):
-    """Damage the last `frames` frames as a copy cut short does: their chunks read back as the fill
-    value (here written explicitly as NaN, the fill value of the frame datasets)."""
+    """Damage the last `frames` frames as a lost chunk does: they read back as the fill value (here
+    written explicitly as NaN, the fill value of the frame datasets)."""
     with h5py.File(path, "r+", libver="latest") as f:
         assert f["rod/X"].fillvalue != f["rod/X"].fillvalue  # NaN: lost chunks never read as zeros
         f["rod/X"][-frames:] = np.nan
@@ -159,35 +165,43 @@ def test_damaged_file_loads_only_complete_frames(dry_file, tmp_path):
 
 def test_damaged_file_resumes_from_the_last_complete_frame(dry_file, tmp_path):
     """The resumed run continues from the last complete frame before the damage and ends where the
-    uninterrupted run ends (round-off, 1e-13)."""
+    uninterrupted run ends (round-off, 1e-13); the file is whole again afterwards."""
     path = _copy(dry_file, tmp_path)
     _zero_tail(path, 4)
+    with pytest.warns(DamagedFileWarning, match=r"damaged: frame 7 of 11 .*using the 7 complete frames"):
+        assert len(jaxrod.load(path)) == 7  # the damage is there: frames 7 to 10 are lost
     with pytest.warns(DamagedFileWarning):
         resumed = jaxrod.simulate(dry(), T1, DT, save_every=EVERY, resume=path, progress=False)
     full = jaxrod.load(dry_file)
     assert len(resumed) == len(full)
     np.testing.assert_allclose(resumed.X, full.X, rtol=0, atol=1e-13)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DamagedFileWarning)  # no frame of the resumed file is damaged
+        repaired = jaxrod.load(path)
+    np.testing.assert_allclose(repaired.X, full.X, rtol=0, atol=1e-13)
 
 
-def test_file_cut_short_never_gives_zeros(dry_file, tmp_path):
-    """A file truncated on disk either fails to open with one clear error naming it, or loads only
-    frames that are finite and on the time axis t = step·dt (no frames of zeros)."""
+def test_file_cut_short_is_refused_as_a_whole(dry_file, tmp_path):
+    """A file truncated on disk (a copy cut short) is refused by `load` and by `simulate(resume=...)`,
+    never read as frames of zeros: the superblock records where the file ends, so the one-line error
+    names the file, the bytes that are there and the bytes it had. A refused resume leaves the file as
+    it was."""
     size = dry_file.stat().st_size
+    resume = lambda p: jaxrod.simulate(dry(), T1, DT, save_every=EVERY, resume=p, progress=False)
     for frac in (0.9, 0.6, 0.3):
         path = _copy(dry_file, tmp_path, f"cut{frac}.h5")
         with open(path, "r+b") as f:
             f.truncate(int(frac * size))
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DamagedFileWarning)
-                tr = jaxrod.load(path)
-        except FileFormatError as e:
-            assert str(path) in str(e)
-            continue
-        t, step = np.asarray(tr.t), np.asarray(tr.step)
-        assert np.all(np.isfinite(tr.X)) and np.allclose(t, step * DT, rtol=1e-12, atol=0)
-        assert np.all(np.diff(step) > 0)
-        assert not np.any(np.all(np.asarray(tr.X) == 0, axis=(1, 2)))
+        cut = path.stat().st_size
+        assert cut == int(frac * size) < size  # the copy really is cut short
+        before = path.read_bytes()
+        for call in (jaxrod.load, resume):
+            with pytest.raises(FileFormatError) as info:
+                call(path)
+            msg = str(info.value)
+            assert str(path) in msg and f"cut short ({cut} of its {size} bytes are there)" in msg, msg
+            assert "\n" not in msg
+        assert path.read_bytes() == before
 
 
 def test_foreign_files_give_one_clear_line(tmp_path):
