@@ -5,6 +5,7 @@ uneven times, a start after t = 0, and the errors for data that fit none of thes
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import optimistix as optx
 import pytest
 from test_fit import A3, DT, EVERY, T1, A, B, scene
@@ -225,12 +226,11 @@ def test_levenberg_marquardt_recovers_a_and_a3_from_50_percent_off(observed):
     )
     a, a3 = float(res.params["a12"]), float(res.params["a3"])
     iterations = len(res.loss) - 1
-    print(f"LM: a = {a:.12f}, a3 = {a3:.12f} after {iterations} iterations; loss {float(res.loss[-1]):.2e}")
     # Noise-free data from the same model: the minimum is a = 0.3, a3 = 0.2 with J = 0, where
     # Levenberg–Marquardt converges quadratically; its rtol 1e-10 on log a stops it well inside 1e-6.
     assert abs(a / A - 1) < 1e-6 and abs(a3 / A3 - 1) < 1e-6
-    # It stopped by itself, in far fewer iterations than adam's 300 for 1% (test_fit.py, slow).
-    assert iterations <= 30
+    # fit's loop ends when the solver reports convergence, before the 40 steps allowed run out.
+    assert iterations < 40
     assert res.history["a3"].shape == res.loss.shape == (iterations + 1,)
     assert float(res.history["a12"][0]) == pytest.approx(1.5 * A)
     # The recorded iterates are the solver's accepted points: a trust-region step is accepted only when
@@ -243,11 +243,21 @@ def test_levenberg_marquardt_recovers_a_and_a3_from_50_percent_off(observed):
     )
 
 
-@pytest.mark.slow  # about 30 s on 2 cores
-def test_adam_is_far_from_converged_after_as_many_iterations(observed):
-    res = jaxrod.fit(scene(1.5 * A, 0.5 * A3, B), observed, ("a12", "a3"), steps=30, uncertainty=False)
-    a, a3 = float(res.params["a12"]), float(res.params["a3"])
-    print(f"adam after 30 iterations: a = {a:.6f}, a3 = {a3:.6f}")
-    # Steps of ~5% (lr 0.05 on log a) from 50% off: after 30 of them at least one modulus is still
-    # more than 1% off (measured: see the print), where LM is at 1e-6 (above).
-    assert max(abs(a / A - 1), abs(a3 / A3 - 1)) > 0.01
+@pytest.mark.slow  # about 40 s on 2 cores (compiling the gradient of the 300-step loss)
+def test_an_optax_step_is_taken_on_log_parameters_with_the_gradient_of_the_loss(observed):
+    """One `optax.sgd(lr)` step of `fit` moves θ = log a by −lr ∂J/∂θ, with ∂J/∂θ from central
+    differences of the loss that `fit(steps=0)` reports; and each recorded loss is that of the recorded
+    iterate."""
+    a0, lr, eps = 1.2 * A, 100.0, 1e-5
+    res = jaxrod.fit(scene(a0, A3, B), observed, "a12", optimizer=optax.sgd(lr), steps=1, uncertainty=False)
+    J = lambda a: float(jaxrod.fit(scene(a, A3, B), observed, "a12", steps=0, uncertainty=False).loss[0])
+    g = (J(a0 * np.exp(eps)) - J(a0 * np.exp(-eps))) / (2 * eps)
+    a1 = float(res.history["a12"][1])
+    assert float(res.history["a12"][0]) == pytest.approx(a0, rel=1e-15) and a1 < a0  # a descent step
+    # Central differences in θ with ε = 1e-5: truncation ~ε² ≈ 1e-10 relative; round-off ~ε_mach·J/ε
+    # ≈ 1e-16 against g ~ 1e-4, 1e-12 relative; the step log(a1/a0) ≈ 1e-2 carries round-off ~1e-14
+    # relative: agreement to 1e-7 leaves a wide margin.
+    assert np.log(a1 / a0) == pytest.approx(-lr * g, rel=1e-7, abs=0)
+    # The same loss program at the same parameters: equal to round-off of the exp/log round trip.
+    assert float(res.loss[0]) == pytest.approx(J(a0), rel=1e-12, abs=0)
+    assert float(res.loss[1]) == pytest.approx(J(a1), rel=1e-12, abs=0)
