@@ -105,16 +105,15 @@ def test_second_simulate_of_the_same_structure_compiles_nothing(first, second, t
 
 
 # The child process of test_second_process_loads_its_programs_from_the_cache: the command line in-process,
-# with listeners that sum the compile time and count the cache hits and misses; the totals are the last
-# line of stdout, as JSON.
+# with listeners that count the compilations and the cache hits and misses; the counts are the last line
+# of stdout, as JSON.
 CHILD = """
 import json, sys
 from jax import monitoring
-stats = {"compiles": 0, "compile_s": 0.0, "hits": 0, "misses": 0}
+stats = {"compiles": 0, "hits": 0, "misses": 0}
 def duration(event, seconds, **kw):
     if event == "/jax/core/compile/backend_compile_duration":
         stats["compiles"] += 1
-        stats["compile_s"] += seconds
 def count(event, **kw):
     if event == "/jax/compilation_cache/cache_hits":
         stats["hits"] += 1
@@ -150,31 +149,23 @@ SECOND = [
 
 @pytest.mark.parametrize("preset, settings", SECOND, ids=["relax", "michell-stokes"])
 def test_second_process_loads_its_programs_from_the_cache(preset, settings, tmp_path):
-    """Two `jaxrod run` processes of a preset with `JAXROD_CACHE_DIR` in tmp_path: the first compiles and
-    writes the cache; the second loads every program it needs from it (hits = compilations, no miss) and
-    spends ≤ 1 s in XLA compilation, the issue's target. Measured on the 2-CPU VM
-    (scripts/bench_compile.py): relax, 55 programs, 4.3 s compiling in a first process, 0.20 s loading
-    in a second; the 1 s bound leaves room for a loaded machine (0.6 s at a load average of 10). RKC's
-    step holds no host callback (which JAX does not write to the cache), so its chunk is cached too (its
-    load takes longer: see the bound below)."""
+    """Two `jaxrod run` processes of a preset with `JAXROD_CACHE_DIR` in tmp_path. The first finds an
+    empty cache: every compilation is a miss, and each compiled program is written to the folder (`jaxrod
+    run` caches every program, `min_compile_time_secs = 0`; RKC's step holds no host callback, which JAX
+    would not cache), one entry per compilation, the chunk's among them. The second compiles the same
+    programs and loads each of them: as many hits as compilations, no miss, nothing new written. Counts,
+    not times: what a load saves is measured by scripts/bench_compile.py."""
     cache = tmp_path / "cache"
     env = {**os.environ, "JAXROD_CACHE_DIR": str(cache)}
     argv = ["run", preset, *settings, "--no-progress"]
     first = _child([*argv, "--out", str(tmp_path / "1.h5")], env)
-    assert first["rc"] == 0 and first["compiles"] >= 1 and first["hits"] == 0, first
     entries = sorted(p.name for p in cache.iterdir())
+    assert first["rc"] == 0 and first["hits"] == 0, first
+    assert first["misses"] == first["compiles"] == len(entries) >= 1, (first, entries)
     assert any(name.startswith("jit__chunk") for name in entries), entries  # the chunk is there
     second = _child([*argv, "--out", str(tmp_path / "2.h5")], env)
     assert second["rc"] == 0 and second["misses"] == 0, second
-    assert second["hits"] == second["compiles"] >= 1, second  # every compilation a load from the cache
-    if preset == "relax":
-        assert second["compile_s"] <= 1.0, second
-    else:
-        # RKC's chunk is a 600 kB executable (Stokes rates at three call sites, the start-up branch) that
-        # takes ~1 s to load alone (1.5 s at n = 16, 1.7 s with another test running): over the issue's
-        # 1 s, as the docs say. What is asserted is that the second process loads rather than compiles:
-        # a load is < 10% of the first process's compiling (measured 1.5 s of 17.6 s); a quarter bounds it.
-        assert second["compile_s"] <= 0.25 * first["compile_s"], (first, second)
+    assert second["hits"] == second["compiles"] == first["compiles"], (first, second)  # each one loaded
     assert sorted(p.name for p in cache.iterdir()) == entries  # nothing new written
 
 
