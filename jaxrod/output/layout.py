@@ -35,7 +35,7 @@ def _open(path, where: str, *, jaxrod_file: bool = True):
     `FileFormatError` for a file that is not HDF5 or (with `jaxrod_file`) not written by `simulate`."""
     path = _path(path, where)
     if not path.exists():
-        raise FileNotFoundError(f"{where}: no such file: {path}")
+        raise FileNotFoundError(f"{where}: no such file at path {path}")
     if path.is_dir():
         raise IsADirectoryError(f"{where}: {path} is a directory, not an HDF5 file.")
     size, stored = path.stat().st_size, _stored_eof(path)
@@ -49,13 +49,13 @@ def _open(path, where: str, *, jaxrod_file: bool = True):
     except OSError as e:
         if "signature" in str(e) or "truncated" in str(e):
             raise FileFormatError(
-                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+                f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
         try:  # a file still open for writing, or left so by a killed run: read it as SWMR does
             f = h5py.File(path, "r", libver="latest", swmr=True)
         except OSError as e:
             raise FileFormatError(
-                f"{where}: {path} is not a readable HDF5 file ({_first_line(e)})."
+                f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
     if jaxrod_file and not _is_jaxrod(f):
         f.close()

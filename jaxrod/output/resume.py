@@ -97,7 +97,7 @@ def _term_differences(file_attrs: dict, terms: dict, scene: Scene) -> list[str]:
 _NOT_COMPARED = ("jaxrod.version", "jax.version")
 
 
-def check_resume(path, scene: Scene, run: dict, where: str = "resume"):
+def check_resume(path, scene: Scene, run: dict, where: str = "simulate: resume"):
     """Check that `simulate(scene, ..., resume=path)` can continue the file exactly, and return
     `read_restart(path)` (for a scene of several rods, with `X` and `D` tuples). `run` holds the run's
     `run.*` attributes (`run.t1`, `run.dt`, `run.save_every`, `run.method`).

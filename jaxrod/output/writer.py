@@ -20,7 +20,7 @@ from .layout import FRAMES, _flat, _frame_count, _frame_datasets, _path, _versio
 def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
     """The checks on an output path before any computing: its folder exists, it is not a folder, and an
     existing file is only replaced with `overwrite=True` (`FileExistsError` otherwise)."""
-    path = _path(path, where)
+    path = _path(path, f"{where}: out")
     overwrite = _checks.boolean(where, "overwrite", overwrite)
     if path.is_dir():
         raise IsADirectoryError(f"{where}: out = {path} is a directory; give a file name such as run.h5.")
