@@ -28,9 +28,11 @@
    `results[n=64,dtype=float64].stokes_s` (the element of a list whose fields match),
    `results[*].ratio`, `results[model=dry,*].ratio` or `groups.*.none.median` (every element or
    every match: a list), `["a.b"]` for a key with a dot.
-   A list-valued path takes `agg=`: "min", "max", "range" (min–max), "last", "first", or "maxabs".
-   FMT is a format spec (`.3g`, `.2f`, `.1e`, `,.0f` with thin-space thousands), optionally followed by
-   a unit that scales the value: `".3g ms"` (×10³, "ms" appended), `µs`, `s`, `MiB`, `%` (×100), `×`.
+   A list-valued path takes `agg=`: "min", "max", "median", "range" (min–max), "last", "first", or
+   "maxabs" (a list of lists is flattened first); `median` is also a name of the expressions.
+   FMT is a format spec (`.3g`, keeping its zeros: 0.530; `.2f`; `.1e`; `,.0f` with thin-space
+   thousands), optionally followed by a unit that scales the value: `".3g ms"` (×10³, "ms" appended),
+   `µs`, `ns`, `s`, `MiB`, `%` (×100), `×`.
    The machine is the file's `machine` field (its `cpu_model` and core count, the jax version, the
    backend); the date is the git commit date of the results file (`git log -1 --format=%cs`), or its
    modification date when it is not committed; the script is found under `scripts/` by the file's stem.
@@ -63,6 +65,7 @@ import json
 import logging
 import os
 import re
+import statistics
 import sys
 from pathlib import Path
 
@@ -194,6 +197,7 @@ RESULTS = ROOT / "scripts" / "results"
 _EXPR = re.compile(r"\{\{(.+?)\}\}", re.DOTALL)
 _UNITS = {"s": 1.0, "ms": 1e3, "µs": 1e6, "us": 1e6, "ns": 1e9, "MiB": 2.0**-20, "%": 100.0, "×": 1.0}
 _AGG = {
+    "median": statistics.median,
     "min": min,
     "max": max,
     "first": lambda xs: xs[0],
@@ -259,8 +263,14 @@ def _lookup(node, segments: list[str], where: str):
                     raise FigureError(f"{here}: index {k} outside {_show(node)}")
                 node = node[k]
                 continue
-            every = "*" in inner.split(",")
-            wanted = dict(kv.split("=", 1) for kv in inner.split(",") if kv != "*")
+            parts: list[str] = []
+            for piece in inner.split(","):  # a value may hold a comma: "variant=stokes, no couples"
+                if parts and "=" not in piece and piece != "*":
+                    parts[-1] += "," + piece
+                else:
+                    parts.append(piece)
+            every = "*" in parts
+            wanted = dict(kv.split("=", 1) for kv in parts if kv != "*")
             hits = [
                 x
                 for x in node
@@ -282,7 +292,11 @@ def _lookup(node, segments: list[str], where: str):
 def _number(x, spec: str) -> str:
     if not isinstance(x, (int, float)) or isinstance(x, bool):
         raise FigureError(f"format {spec!r} needs a number, found {x!r:.80}")
+    if re.search(r"\.\d+g$", spec) and "#" not in spec:  # significant figures keep their zeros: 0.530, 34.0
+        spec = "#" + spec
     text = format(x, spec).replace(",", "\u2009")
+    if spec.endswith("g") and text.endswith("."):  # 204., the alternate form's point without digits
+        text = text[:-1]
     if "e" in text and "e" in spec.lower():  # 2.5e-15, not 2.5e-015 or 2.5e+00
         m, _, e = text.partition("e")
         text = f"{m}e{int(e)}"
@@ -455,7 +469,18 @@ def _namespace() -> dict:
         return files[stem](path, spec, agg)
 
     return {
-        "__builtins__": {"min": min, "max": max, "abs": abs, "round": round, "len": len, "sum": sum},
+        "__builtins__": {
+            "min": min,
+            "max": max,
+            "abs": abs,
+            "round": round,
+            "len": len,
+            "sum": sum,
+            "dict": dict,
+            "all": all,
+            "any": any,
+        },
+        "median": statistics.median,
         "result": result,
         "sources": sources,
         "f": fmt,
