@@ -22,10 +22,12 @@
      sentence "measured on MACHINE, DATE (`SCRIPT`)" to show once per table or figure;
    - `result("bench_fit.json", PATH, FMT)`, the same by file name; `f(x, FMT)` formats a computed number;
      `sources(bench_fit, bench_grad, ...)` is one sentence for a table from several files, each machine
-     named once, each script with its date.
+     named once, each script with its date; `down(x, 3)` and `up(x, 3)` round a bound the safe way
+     ("≥ 0.625" for 0.62589).
 
    PATH is a dotted path into the JSON: `cases.Hopf link, contact.min_distance`, `results[0].n`,
-   `results[n=64,dtype=float64].stokes_s` (the element of a list whose fields match),
+   `results[n=64,dtype=float64].stokes_s` (the element of a list whose fields match, compared as text:
+   `[offset_h=[0.0, 0.0]]`, `[variant=stokes, no couples]`),
    `results[*].ratio`, `results[model=dry,*].ratio` or `groups.*.none.median` (every element or
    every match: a list), `["a.b"]` for a key with a dot.
    A list-valued path takes `agg=`: "min", "max", "median", "range" (min–max), "last", "first", or
@@ -63,6 +65,7 @@ import importlib
 import io
 import json
 import logging
+import math
 import os
 import re
 import statistics
@@ -223,7 +226,11 @@ def _segments(path: str) -> list[str]:
             if key:
                 out.append(key)
             key = ""
-            j = path.index("]", i)
+            depth, j = 0, i
+            for j in range(i, len(path)):  # the matching bracket: a value may be a list, [0.0, 0.0]
+                depth += {"[": 1, "]": -1}.get(path[j], 0)
+                if depth == 0:
+                    break
             inner = path[i + 1 : j]
             if inner[:1] in "\"'":
                 out.append(inner[1:-1])
@@ -292,11 +299,15 @@ def _lookup(node, segments: list[str], where: str):
 def _number(x, spec: str) -> str:
     if not isinstance(x, (int, float)) or isinstance(x, bool):
         raise FigureError(f"format {spec!r} needs a number, found {x!r:.80}")
+    if x == 0 and spec[-1:] in "eEgG":  # an exact zero, not 0e0 or 0.00
+        return "0"
     if re.search(r"\.\d+g$", spec) and "#" not in spec:  # significant figures keep their zeros: 0.530, 34.0
         spec = "#" + spec
     text = format(x, spec).replace(",", "\u2009")
     if spec.endswith("g") and text.endswith("."):  # 204., the alternate form's point without digits
         text = text[:-1]
+    if text.startswith("-"):  # the minus sign of the pages, not a hyphen
+        text = "\u2212" + text[1:]
     if "e" in text and "e" in spec.lower():  # 2.5e-15, not 2.5e-015 or 2.5e+00
         m, _, e = text.partition("e")
         text = f"{m}e{int(e)}"
@@ -441,6 +452,16 @@ class ResultsFile:
         return f"measured on {self.machine}, {self.date} (`{self.script}` → `scripts/results/{self.name}`)"
 
 
+def down(x: float, digits: int) -> float:
+    """`x` rounded down to `digits` decimals, for a bound "≥ x" that must stay true when printed."""
+    return math.floor(x * 10**digits) / 10**digits
+
+
+def up(x: float, digits: int) -> float:
+    """`x` rounded up to `digits` decimals, for a bound "≤ x"."""
+    return math.ceil(x * 10**digits) / 10**digits
+
+
 def sources(*files: ResultsFile) -> str:
     """One sentence for a table from several results files, each machine named once: "measured on
     M1: `scripts/a.py` (DATE), `scripts/b.py` (DATE); on M2: ..."."""
@@ -483,6 +504,8 @@ def _namespace() -> dict:
         "median": statistics.median,
         "result": result,
         "sources": sources,
+        "down": down,
+        "up": up,
         "f": fmt,
         **files,
     }
