@@ -594,7 +594,9 @@ def on_config(config):
         readme = render_readme()
     except (FigureError, OSError) as e:
         raise PluginError(f"docs/hooks.py: README.in.md: {e}") from None
-    if (ROOT / "README.md").read_text(encoding="utf-8") != readme:
+    if _git_date(ROOT / "README.in.md") is None:  # no git history (an export): the dates cannot be read
+        log.info("docs/hooks.py: not a git checkout; README.md is not compared with README.in.md")
+    elif (ROOT / "README.md").read_text(encoding="utf-8") != readme:
         raise PluginError(
             "docs/hooks.py: README.md is not README.in.md rendered with the results files (a figure "
             "changed, or README.md was edited by hand): edit README.in.md, then run "
