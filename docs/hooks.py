@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import ast
 import contextlib
+import functools
 import importlib
 import io
 import json
@@ -355,11 +356,20 @@ def _machine(meta) -> str:
 
 
 def _git_date(path: Path) -> str | None:
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        stamp = None
+    return _git_date_cached(str(path), stamp)
+
+
+@functools.cache
+def _git_date_cached(path: str, stamp) -> str | None:
     import subprocess
 
     try:
         out = subprocess.run(
-            ["git", "log", "-1", "--format=%cs", "--", str(path)],
+            ["git", "log", "-1", "--format=%cs", "--", path],
             cwd=ROOT,
             capture_output=True,
             text=True,
