@@ -21,7 +21,7 @@ order), `--repeats` times (default 9):
 
 Each ratio is the median over repeats of the ratio within a repeat (paired; the machine is noisy), with
 the min–max over repeats. Target: both ratios ≤ 1.05. Writes `scripts/results/bench_driver.json`.
-Usage: `python scripts/bench_driver.py [--repeats 9] [--scenes dry stokes]`.
+Usage: `python scripts/bench/bench_driver.py [--repeats 9] [--scenes dry stokes]`.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ b = 54, μ = 0.01, twist 5, mode-2 perturbation 0.01). Runs, each compiled ahead
 The speed-up is the wall time of the explicit run at the limit over that of the largest RKC Δt whose σ
 is within 1% of the reference. `--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
 time to t = 100 is extrapolated from a run to t = 10 (labelled so in the JSON).
-Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench_stiff.py [--stiff]` (~5 min).
+Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench/bench_stiff.py [--stiff]` (~5 min).
 """
 
 from __future__ import annotations
