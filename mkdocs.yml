@@ -74,7 +74,7 @@ plugins:
   - search
   - mkdocs-jupyter:
       include: ["*.ipynb"]
-      execute: false # committed with their outputs (scripts/run_notebooks.py executes them in place)
+      execute: false # committed with their outputs (scripts/tools/run_notebooks.py executes them in place)
       include_source: true # a download link to the .ipynb on each notebook page
       cache: false
   - mkdocstrings:
