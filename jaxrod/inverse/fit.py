@@ -90,7 +90,7 @@ from ..integrate.drivers import _default_checkpoint, _solve_run, stepper_for
 from ..integrate.steppers import AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
-from .parameters import _FLUID, _component, _parse, _set, check_name, get_parameter, is_positive
+from .parameters import _component, _fit_log, _parse, _set, check_name, get_parameter
 
 if TYPE_CHECKING:
     import optimistix as optx
@@ -378,12 +378,14 @@ def _match_rods(scene, X, D, match, triads, where="fit"):
 # The problem
 
 
-def _to_theta(name, v):
-    return jnp.log(v) if is_positive(name) else v
+def _to_theta(scene, name, v):
+    """θ of parameter `name`: its logarithm where the declaration says so (`jaxrod.Parameter.fit_log`,
+    the positive moduli a, b), the value itself otherwise."""
+    return jnp.log(v) if _fit_log(scene, name) else v
 
 
-def _from_theta(name, v):
-    return jnp.exp(v) if is_positive(name) else v
+def _from_theta(scene, name, v):
+    return jnp.exp(v) if _fit_log(scene, name) else v
 
 
 class _Problem(eqx.Module):
@@ -409,7 +411,7 @@ class _Problem(eqx.Module):
 
     def scene(self, scene, theta):
         for n in self.params:
-            scene = _set(scene, n, _from_theta(n, theta[n]))
+            scene = _set(scene, n, _from_theta(scene, n, theta[n]))
         return scene
 
     def run(self, scene, theta):
@@ -552,22 +554,13 @@ def _lsq_value(state):
 # Identifiability
 
 
-def _energy_scales(term):
-    """The fields of an energy term that its energy is proportional to (scaling them by λ scales it by
-    λ), or `None` for a term of another kind (whose energy need not scale)."""
-    from ..loads.contact import Contact
-    from ..loads.terms import BodyForce, Motor, Tether
-
-    if type(term) is Tether:
-        return (("stiffness",) if term.points else ()) + (("rotational_stiffness",) if term.triads else ())
-    return {Motor: ("stiffness",), BodyForce: ("force",), Contact: ("stiffness",)}.get(type(term))
-
-
 def _check_identifiable(scene, params, where="fit"):
     """`ValueError` when `params` cover the scaling direction of a gradient-flow scene (module docstring):
-    every modulus a_i, b_i of every rod, every energy scale of the terms and every mobility parameter."""
-    kind = type(scene.fluid).__name__
-    mobility = tuple(n for n, kinds in _FLUID.items() if kind in kinds)
+    every modulus a_i, b_i of every rod, every energy scale of the terms (`AbstractTerm.energy_scales`)
+    and every mobility parameter of the fluid model (`AbstractFluid.mobility_scales`, the parameters it
+    declares with `scaling=True`)."""
+    fluid = scene.fluid
+    mobility = fluid.mobility_scales()
     if not mobility or not all(m in params for m in mobility):
         return
     n_rods = len(scene.rods)
@@ -589,20 +582,20 @@ def _check_identifiable(scene, params, where="fit"):
                     return
     # The terms' energies must scale too: a term whose energy scale is not fitted breaks the invariance.
     for k, term in enumerate(scene.terms):
-        scales = _energy_scales(term)
+        scales = term.energy_scales()
         if scales is None or any(f"terms[{k}].{f}" not in params for f in scales):
             return
     why = (
-        "the momentum equation scales as a whole"
-        if kind == "NavierStokes"
-        else "the rod follows a gradient flow whose mobility is inversely proportional to them"
+        "the rod follows a gradient flow whose mobility is inversely proportional to them"
+        if fluid.quasi_static
+        else "the momentum equation scales as a whole"
     )
     terms = ", every energy scale of the terms" if scene.terms else ""
     raise ValueError(
-        f"{where}: params {tuple(params)} cannot all be fitted together: in a {kind} scene scaling every "
-        f"modulus a_i, b_i{terms} and {' and '.join(mobility)} by the same factor λ leaves the rod's "
-        f"velocities, hence the trajectory and the loss, unchanged ({why}), so the data cannot tell them "
-        f"apart; fix one of them (e.g. leave {mobility[0]!r} out of params, at its known value)."
+        f"{where}: params {tuple(params)} cannot all be fitted together: in a {type(fluid).__name__} scene "
+        f"scaling every modulus a_i, b_i{terms} and {' and '.join(mobility)} by the same factor λ leaves the "
+        f"rod's velocities, hence the trajectory and the loss, unchanged ({why}), so the data cannot tell "
+        f"them apart; fix one of them (e.g. leave {mobility[0]!r} out of params, at its known value)."
     )
 
 
@@ -635,7 +628,7 @@ def _noise(noise, triads, where="fit"):
 _RCOND = 1e-7
 
 
-def _covariance(problem, params, theta, r, jac, data, noise):
+def _covariance(problem, params, theta, r, jac, data, noise, scene):
     """(stderr dict, covariance `(P, P)`, noise used) in natural units (module docstring)."""
     Xo = data[0]
     NX = int(np.prod(Xo.shape))
@@ -691,7 +684,7 @@ def _covariance(problem, params, theta, r, jac, data, noise):
     jac_p = np.concatenate(
         [
             np.broadcast_to(
-                np.exp(np.asarray(theta[n])) if is_positive(n) else 1.0, np.shape(theta[n])
+                np.exp(np.asarray(theta[n])) if _fit_log(scene, n) else 1.0, np.shape(theta[n])
             ).ravel()
             for n in params
         ]
@@ -892,8 +885,8 @@ def fit(
         triad_rods,
     )
     data = (Xo, Do, scale, sigma)
-    theta0 = {n_: _to_theta(n_, jnp.asarray(get_parameter(scene, n_), dtype)) for n_ in params}
-    values = lambda theta: {n_: _from_theta(n_, theta[n_]) for n_ in params}
+    theta0 = {n_: _to_theta(scene, n_, jnp.asarray(get_parameter(scene, n_), dtype)) for n_ in params}
+    values = lambda theta: {n_: _from_theta(scene, n_, theta[n_]) for n_ in params}
 
     losses, hist = [], {n_: [] for n_ in params}
     bar = None
@@ -986,7 +979,7 @@ def fit(
     fitted = values(theta)
     stderr = covariance = noise_used = None
     if uncertainty:
-        stderr, covariance, noise_used = _covariance(problem, params, theta, r, jac, data, noise)
+        stderr, covariance, noise_used = _covariance(problem, params, theta, r, jac, data, noise, scene)
     return FitResult(
         params=fitted,
         scene=problem.scene(scene, theta),

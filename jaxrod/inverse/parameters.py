@@ -7,10 +7,11 @@
 | `"a12"`, `"b12"` | a₁ = a₂ (bend) or b₁ = b₂ (shear) tied: one value sets both | `()` | yes |
 | `"mu"`, `"rho"` | the fluid's viscosity and density (`Stokes`, `NavierStokes`) | `()` | yes |
 | `"drag"`, `"rotational_drag"` | the `Dry` drag coefficients | `()` | yes |
+| `"<field>"` | a parameter a fluid model of your own declares (`jaxrod.Parameter`) | declared | declared |
 | `"rod"` | the initial configuration (a `jaxrod.Rod`; a tuple of rods for several) | — | — |
 | `"moduli[i].a3"`, `"moduli[i].a"`, … | a moduli name above, for rod i alone | as above | a, b |
 | `"rod[i]"` | the initial configuration of rod i (a `jaxrod.Rod`) | — | — |
-| `"terms[k].stiffness"`, `"terms[k].rate"`, … | an array parameter of term k | the term's | below |
+| `"terms[k].stiffness"`, `"terms[k].rate"`, … | a declared parameter of term k | declared | declared |
 
 **Several rods.** In a scene of a tuple of rods (`Scene((rod0, rod1), ...)`), `"moduli[i].<name>"`
 addresses rod i's moduli alone (`"moduli[1].a12"`: the bend modulus of rod 1), following `scene.moduli[i]`;
@@ -29,8 +30,9 @@ only finite. A concrete new value is also checked against the rods by the term's
 
 `get_parameter(scene, name)` reads one (for a tied pair, the mean of the two); `set_parameter(scene, name,
 value)` returns the scene with it replaced (`eqx.tree_at`, so it works on traced values inside `jit`, `grad`
-and `vmap`). The positive parameters (moduli a, b, the fluid coefficients, the terms' stiffnesses and
-distances) are those `jaxrod.fit` optimizes as logarithms. `names(scene)` lists every name a scene accepts.
+and `vmap`). `jaxrod.fit` optimizes the positive moduli a, b and the declared parameters with
+`Parameter.fit_log` (by default the positive ones: the fluid coefficients, the terms' stiffnesses and
+distances) as logarithms. `names(scene)` lists every name a scene accepts.
 """
 
 from __future__ import annotations
@@ -43,12 +45,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
+from .._declare import Parameter, find, present
 from ..rod.rod import Rod
-from ..scene import Scene
+from ..scene import Dry, NavierStokes, Scene, Stokes
+from ..scene.fluids import AbstractFluid
 
 _VECTORS = ("a", "b", "kappa")
-_FLUID = {"mu": ("Stokes", "NavierStokes"), "rho": ("NavierStokes",), "drag": ("Dry",)}
-_FLUID["rotational_drag"] = ("Dry",)
 
 
 def _component(name: str):
@@ -68,17 +70,21 @@ def _component(name: str):
 
 
 _MODULI = ("a", "b", "kappa", "a1", "a2", "a3", "b1", "b2", "b3", "kappa1", "kappa2", "kappa3", "a12", "b12")
-NAMES = _MODULI + ("mu", "rho", "drag", "rotational_drag", "rod")
-"""Every name of a single-rod scene without terms (see the module docstring); `names(scene)` adds the
-indexed names of a scene's rods and terms."""
+NAMES = (
+    _MODULI
+    + tuple(dict.fromkeys(p.field for m in (Stokes, NavierStokes, Dry) for p in m.parameters))
+    + ("rod",)
+)
+"""Every name of a single-rod scene of the built-in fluid models without terms (see the module
+docstring); `names(scene)` gives those of a scene: its fluid model's declared names, and the indexed
+names of its rods and terms."""
 
-_POSITIVE_FIELDS = ("stiffness", "rotational_stiffness", "distance", "sharpness")
 _INDEXED = re.compile(r"(moduli|rod|terms)\[(\d+)\](?:\.([A-Za-z_]\w*))?")
 
 
 class _Name(NamedTuple):
     """A parsed name: `kind` "moduli", "fluid", "rod" or "term"; `index` the rod (moduli, rod) or term
-    (None: every rod, or the scene's rod as it is); `key` the moduli name, fluid name or term field."""
+    (None: every rod, or the scene's rod as it is); `key` the moduli name, fluid field or term field."""
 
     kind: str
     index: int | None
@@ -86,15 +92,17 @@ class _Name(NamedTuple):
 
 
 def _parse(name) -> _Name | None:
-    """The parsed name, or None when it follows none of the forms (the scene is not consulted)."""
+    """The parsed name, or None when it follows none of the forms. The scene is not consulted: a bare
+    identifier that is no moduli name nor `"rod"` parses as a fluid parameter, which `check_name` then
+    looks up in the scene's fluid model's declaration."""
     if not isinstance(name, str):
         return None
     if name in _MODULI:
         return _Name("moduli", None, name)
-    if name in _FLUID:
-        return _Name("fluid", None, name)
     if name == "rod":
         return _Name("rod", None, None)
+    if name.isidentifier():
+        return _Name("fluid", None, name)
     m = _INDEXED.fullmatch(name)
     if m is None:
         return None
@@ -108,29 +116,58 @@ def _parse(name) -> _Name | None:
     return None
 
 
-def term_fields(term) -> tuple[str, ...]:
-    """The names of the array parameters of an energy term that `"terms[k].<field>"` addresses (module
-    docstring): the physical parameters of the built-in terms, every floating array field of others."""
-    from ..loads.contact import Contact
-    from ..loads.terms import BodyForce, Motor, Tether
+def _fluid_names(fluid) -> tuple[str, ...]:
+    """The names of the declared parameters of a fluid model that hold a value."""
+    return tuple(p.field for p in present(fluid))
 
-    known = {
-        Tether: ("stiffness", "rotational_stiffness", "targets"),
-        Motor: ("rate", "stiffness"),
-        BodyForce: ("force",),
-        Contact: ("distance", "stiffness", "sharpness"),
-    }
-    fields = known.get(type(term))
-    if fields is None:
-        fields = tuple(f for f in getattr(term, "__dataclass_fields__", ()))
-    return tuple(f for f in fields if eqx.is_inexact_array(getattr(term, f, None)))
+
+def term_fields(term) -> tuple[str, ...]:
+    """The names of the parameters of an energy term that `"terms[k].<field>"` addresses: those its class
+    declares (`AbstractTerm.parameters`) that hold a value (a `Contact`'s `sharpness` only when given)."""
+    return tuple(p.field for p in present(term))
+
+
+def _declaring(field: str) -> list[type]:
+    """The fluid model classes defined so far that declare `field` themselves (not by inheritance), for
+    the messages and for the scene-less queries (`is_positive`, `shape`)."""
+    out, todo = [], list(AbstractFluid.__subclasses__())
+    while todo:
+        cls = todo.pop(0)
+        todo.extend(cls.__subclasses__())
+        own = cls.__dict__.get("parameters", ())
+        if any(p.field == field for p in own) and not any(
+            find(b, field) for b in cls.__bases__ if hasattr(b, "parameters")
+        ):
+            out.append(cls)
+    return list(dict.fromkeys(out))
+
+
+def _declaration(name: str, scene: Scene | None, where: str) -> Parameter | None:
+    """The `Parameter` declaration behind a fluid or term name (`None` for the moduli and rod names).
+    Without a scene a fluid name is looked up among the fluid classes that declare it (they must agree);
+    a term name needs the scene."""
+    p = _parse(name)
+    if p is None or p.kind in ("moduli", "rod"):
+        return None
+    if scene is not None:
+        return find(scene.fluid, p.key) if p.kind == "fluid" else find(scene.terms[p.index], p.key)
+    if p.kind == "term":
+        raise ValueError(
+            f"{where}: the term parameter {name!r} is declared by the term's class; give the scene."
+        )
+    decls = {find(cls, p.key) for cls in _declaring(p.key)}
+    if len(decls) != 1:
+        raise ValueError(
+            f"{where}: parameter {name!r} is declared by {len(decls)} different fluid models; give the scene."
+        )
+    return decls.pop()
 
 
 def names(scene: Scene) -> tuple[str, ...]:
-    """Every parameter name `scene` accepts: `NAMES` (the fluid names of its fluid model only), and for
-    several rods `"moduli[i].<name>"` and `"rod[i]"` of each rod, and `"terms[k].<field>"` of each term."""
-    kind = type(scene.fluid).__name__
-    out = [n for n in NAMES if n not in _FLUID or kind in _FLUID[n]]
+    """Every parameter name `scene` accepts: the moduli names, its fluid model's declared parameters and
+    `"rod"`, and for several rods `"moduli[i].<name>"` and `"rod[i]"` of each rod, and `"terms[k].<field>"`
+    of each term."""
+    out = [*_MODULI, *_fluid_names(scene.fluid), "rod"]
     if scene.several:
         for i in range(len(scene.rods)):
             out += [f"moduli[{i}].{n}" for n in _MODULI] + [f"rod[{i}]"]
@@ -140,10 +177,10 @@ def names(scene: Scene) -> tuple[str, ...]:
 
 
 def _accepted_names(scene) -> str:
-    """The accepted names for an error message: `NAMES`, and the scene's indexed names in short."""
-    text = ", ".join(NAMES)
+    """The accepted names for an error message: the bare names, and the scene's indexed names in short."""
     if not isinstance(scene, Scene):
-        return text
+        return ", ".join(NAMES)
+    text = ", ".join([*_MODULI, *_fluid_names(scene.fluid), "rod"])
     if scene.several:
         n = len(scene.rods)
         text += (
@@ -160,16 +197,23 @@ def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
     if not isinstance(name, str):
         raise TypeError(f"{where}: a parameter name must be a string; got {_checks.show(name)}.")
     p = _parse(name)
+    if p is not None and p.kind == "fluid":
+        _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+        own = _fluid_names(scene.fluid)
+        if name in own:
+            return
+        kind = type(scene.fluid).__name__
+        others = [c.__name__ for c in _declaring(name)]
+        has = f"whose parameters are {', '.join(own)}" if own else "which declares no parameters"
+        if others:
+            raise ValueError(
+                f"{where}: parameter {name!r} belongs to {' or '.join(others)} scenes; this scene's fluid is "
+                f"{kind}, {has}."
+            )
+        p = None  # a name no fluid model declares
     if p is None:
         raise ValueError(f"{where}: unknown parameter {name!r}; accepted names: {_accepted_names(scene)}.")
-    if p.kind == "fluid":
-        kind = type(scene.fluid).__name__
-        if kind not in _FLUID[name]:
-            raise ValueError(
-                f"{where}: parameter {name!r} belongs to {' or '.join(_FLUID[name])} scenes; this scene's "
-                f"fluid is {kind}."
-            )
-    elif p.index is not None and p.kind in ("moduli", "rod"):
+    if p.index is not None and p.kind in ("moduli", "rod"):
         _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
         n = len(scene.rods)
         if p.index >= n:
@@ -192,15 +236,23 @@ def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
             )
 
 
+def _value(scene: Scene, p: _Name):
+    return getattr(scene.fluid, p.key) if p.kind == "fluid" else getattr(scene.terms[p.index], p.key)
+
+
 def shape(name: str, scene: Scene | None = None) -> tuple:
-    """The shape of one (unbatched) value of parameter `name`: `(3,)` for a vector, `()` otherwise; for a
-    term's parameter (`"terms[k].<field>"`) that of the term's value in `scene`, which is then needed."""
+    """The shape of one (unbatched) value of parameter `name`: `(3,)` for a moduli vector, `()` for a
+    component; for a fluid's or a term's parameter the declared shape (`jaxrod.Parameter`), or that of
+    its value in `scene` where the declaration leaves it open. A term's parameter needs the scene."""
     p = _parse(name)
-    if p is not None and p.kind == "term":
-        if scene is None:
-            raise ValueError(f"shape: the shape of the term parameter {name!r} needs the scene.")
-        return tuple(np.shape(getattr(scene.terms[p.index], p.key)))
-    return (3,) if p is not None and p.kind == "moduli" and p.key in _VECTORS else ()
+    if p is None or p.kind in ("moduli", "rod"):
+        return (3,) if p is not None and p.kind == "moduli" and p.key in _VECTORS else ()
+    decl = _declaration(name, scene, "shape")
+    if decl is not None and decl.shape is not None:
+        return tuple(decl.shape)
+    if scene is None:
+        raise ValueError(f"shape: the shape of parameter {name!r} is that of its value; give the scene.")
+    return tuple(np.shape(_value(scene, p)))
 
 
 def _is_vector(name: str) -> bool:
@@ -210,7 +262,7 @@ def _is_vector(name: str) -> bool:
 
 def accepted(name: str, scene: Scene | None = None) -> str:
     """What parameter `name` accepts, in words (for error messages; a term's parameter needs `scene`)."""
-    what = "positive, finite" if is_positive(name) else "finite"
+    what = "positive, finite" if is_positive(name, scene) else "finite"
     if _is_vector(name):
         return f"a {what} vector (3 components, or one for all three)"
     s = shape(name, scene)
@@ -248,7 +300,7 @@ def check_value(scene: Scene, name: str, value, *, where: str = "set_parameter",
             f"{where}: parameter {name!r} takes {accepted(name, scene)}; {per} has shape "
             f"{v.shape[len(lead) :]} (got {_checks.show(value)})."
         )
-    positive = is_positive(name)
+    positive = is_positive(name, scene)
     bad = ~jnp.isfinite(v) | ((v <= 0) if positive else False)
     if _checks.is_traced(v):
         msg = f"{where}: parameter {name!r} must be {accepted(name, scene)}."
@@ -267,18 +319,28 @@ def check_value(scene: Scene, name: str, value, *, where: str = "set_parameter",
     return v
 
 
-def is_positive(name: str) -> bool:
-    """Whether the parameter must stay positive (moduli a, b, the fluid coefficients, and the terms'
-    fields `stiffness`, `rotational_stiffness`, `distance`, `sharpness`)."""
+def is_positive(name: str, scene: Scene | None = None) -> bool:
+    """Whether the parameter must stay positive: the moduli a, b, and the fluid's and terms' parameters
+    declared `positive` (`jaxrod.Parameter`; the built-in fluid coefficients, the terms' stiffnesses and
+    `Contact`'s distance and sharpness). A term's parameter needs the scene."""
     p = _parse(name)
-    if p is None:
+    if p is None or p.kind == "rod":
         return False
-    if p.kind == "fluid":
-        return True
-    if p.kind == "term":
-        return p.key in _POSITIVE_FIELDS
-    comp = _component(name)
-    return comp is not None and comp[0] in ("a", "b")
+    if p.kind == "moduli":
+        comp = _component(name)
+        return comp is not None and comp[0] in ("a", "b")
+    decl = _declaration(name, scene, "is_positive")
+    return decl is not None and decl.positive
+
+
+def _fit_log(scene: Scene, name: str) -> bool:
+    """Whether `jaxrod.fit` optimizes parameter `name` as its logarithm: the positive moduli a, b, and the
+    declared parameters with `Parameter.fit_log` (by default the positive ones)."""
+    p = _parse(name)
+    if p is not None and p.kind in ("fluid", "term"):
+        decl = _declaration(name, scene, "fit")
+        return decl is not None and decl.fit_log
+    return is_positive(name, scene)
 
 
 def get_parameter(scene: Scene, name: str):
@@ -288,10 +350,8 @@ def get_parameter(scene: Scene, name: str):
     p = _parse(name)
     if p.kind == "rod":
         return scene.rod if p.index is None else scene.rods[p.index]
-    if p.kind == "fluid":
-        return getattr(scene.fluid, name)
-    if p.kind == "term":
-        return getattr(scene.terms[p.index], p.key)
+    if p.kind in ("fluid", "term"):
+        return _value(scene, p)
     mods = scene.moduli_list if p.index is None else (scene.moduli_list[p.index],)
     values = [_read(m, p.key) for m in mods]
     return values[0] if len(values) == 1 else jnp.mean(jnp.stack(values), axis=0)
@@ -321,12 +381,14 @@ def set_parameter(scene: Scene, name: str, value) -> Scene:
     """`scene` with parameter `name` replaced by `value` (converted to the scene's dtype).
 
     The value goes through the checks of the constructors (`check_value`): a vector parameter takes 3
-    components or one for all three, a component a scalar, a term's parameter the shape of its value;
-    moduli a, b, the fluid coefficients and the terms' stiffnesses and distances must be positive and
-    finite, κ, rates, forces and targets finite. Concrete values raise `ValueError` naming the parameter
-    (and for a term's parameter the term's own check against the rods); traced values (inside `jit`) are
-    checked with `eqx.error_if`. `"rod"` takes a `jaxrod.Rod` of the scene's rod's shape and kind (for a
-    several-rod scene a tuple of them), `"rod[i]"` one of rod i's; a bare moduli name sets every rod's."""
+    components or one for all three, a component a scalar, a fluid's or a term's parameter its declared
+    shape (`jaxrod.Parameter`; that of its value where the declaration leaves it open); moduli a, b and
+    the declared positive parameters (the fluid coefficients, the terms' stiffnesses and distances) must
+    be positive and finite, κ, rates, forces and targets finite. Concrete values raise `ValueError`
+    naming the parameter (and for a term's parameter the term's own check against the rods); traced
+    values (inside `jit`) are checked with `eqx.error_if`. `"rod"` takes a `jaxrod.Rod` of the scene's
+    rod's shape and kind (for a several-rod scene a tuple of them), `"rod[i]"` one of rod i's; a bare
+    moduli name sets every rod's."""
     check_name(scene, name, where="set_parameter")
     p = _parse(name)
     if p.kind == "rod":
@@ -367,12 +429,9 @@ def _set(scene: Scene, name: str, value) -> Scene:
         if p.index is None or not scene.several:
             return eqx.tree_at(lambda s: s.rod, scene, value)
         return eqx.tree_at(lambda s: s.rod[p.index], scene, value)
-    if p.kind == "fluid":
-        old = getattr(scene.fluid, name)
-        return eqx.tree_at(lambda s: getattr(s.fluid, name), scene, jnp.asarray(value, old.dtype))
-    if p.kind == "term":
-        old = getattr(scene.terms[p.index], p.key)
-        where = lambda s: getattr(s.terms[p.index], p.key)
+    if p.kind in ("fluid", "term"):
+        old = _value(scene, p)
+        where = lambda s: _value(s, p)
         return eqx.tree_at(where, scene, jnp.asarray(value, old.dtype))
     vec, idx = _component(p.key)
     rods = range(len(scene.rods)) if p.index is None else (p.index,)

@@ -74,6 +74,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _checks
+from .._declare import Parameter
 from ..rod.rod import Rod
 from .terms import AbstractTerm, _check_rod, _indices
 
@@ -381,6 +382,13 @@ class Contact(AbstractTerm):
     method: str = eqx.field(static=True)
     rods: tuple[int, ...] | None = eqx.field(static=True)
 
+    # E is proportional to k; d and β are lengths (β: per length), not scales of the energy.
+    parameters = (
+        Parameter("distance", positive=True),
+        Parameter("stiffness", positive=True, scaling=True),
+        Parameter("sharpness", positive=True),
+    )
+
     def __init__(
         self,
         distance,
@@ -401,12 +409,6 @@ class Contact(AbstractTerm):
         self.capacity = None if capacity is None else _checks.integer(w, "capacity", capacity, 1)
         self.method = _checks.choice(w, "method", method, _METHODS)
         self.rods = None if rods is None else _indices(w, "rods", rods)
-
-    def __check_init__(self):
-        _checks.finite_values("Contact", "distance", self.distance, positive=True)
-        _checks.finite_values("Contact", "stiffness", self.stiffness, positive=True)
-        if self.sharpness is not None:
-            _checks.finite_values("Contact", "sharpness", self.sharpness, positive=True)
 
     # --- parameters --------------------------------------------------------------------------------
 
@@ -559,10 +561,8 @@ class Contact(AbstractTerm):
 
     def attributes(self):
         return {
-            "kind": "Contact",
-            "distance": float(np.max(np.asarray(self.distance))),
-            "stiffness": float(np.max(np.asarray(self.stiffness))),
-            "sharpness": float(np.max(np.asarray(self.beta()))),
+            **super().attributes(),
+            "sharpness": float(np.max(np.asarray(self.beta()))),  # β in effect, also when not given
             "exclude": -1 if self.exclude is None else self.exclude,
             "capacity": -1 if self.capacity is None else self.capacity,
             "method": self.method,

@@ -12,11 +12,18 @@ triads (eq. 37). No force is written by hand.
 A term is an `eqx.Module` whose physical parameters are array leaves (so `jax.grad` and `jax.vmap` act
 on them) and whose indices (which rod, which points) are static. It provides
 
-- `energy(rods, t)`: a scalar, from the tuple of the scene's rods (each a `jaxrod.Rod`) and the time t;
+- `parameters` (class attribute): its physical parameters, a tuple of `jaxrod.Parameter` (field,
+  positivity, shape, fit scale, whether its energy is proportional to it), which the names
+  `"terms[k].<field>"`, `fit`, `ensemble`, the construction checks and the file attributes read;
+- `energy(rods, t)` (abstract): a scalar, from the tuple of the scene's rods (each a `jaxrod.Rod`) and
+  the time t;
 - `check(rods, where)`: raise `ValueError` on the host when it does not fit the rods (index ranges);
+- `prepare(rods)`: the term with what needs the concrete initial rods fixed (`jaxrod.Contact`'s
+  exclusion and capacity), called by the `Scene`; default the term itself;
 - `springs(rods)`: the largest point spring constants it adds, `(k, k_r)` (force per length and torque
   per angle), which the explicit stability estimate `jaxrod.stable_dt` adds to the rod's own;
-- `attributes()`: its parameters as flat file attributes.
+- `energy_scales()`: the fields its energy is proportional to (default: the declared `scaling` ones);
+- `attributes()`: its parameters as flat file attributes (default: `kind` and the declared ones).
 
 | term | energy |
 |---|---|
@@ -33,35 +40,66 @@ a torsional spring of constant k_r about the axis of R, smooth everywhere (its o
 
 from __future__ import annotations
 
+import abc
+from typing import ClassVar
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .. import _checks
+from .. import _checks, _declare
+from .._declare import Parameter
 from ..rod.rod import Rod
 from ..rod.rotation import rotate_triads
 
 
 class AbstractTerm(eqx.Module):
-    """An energy term of a scene (module docstring). Subclasses define `energy` and may define `check`,
-    `springs` and `attributes`."""
+    """An energy term of a scene (module docstring). Subclasses define `energy` (abstract: a class
+    without it cannot be built), declare their physical parameters in `parameters` (a tuple of
+    `jaxrod.Parameter`, added to those of their bases) and may define `check`, `prepare`, `springs`,
+    `energy_scales` and `attributes`. The construction check (`__check_init__`) refuses a concrete
+    parameter of another shape than declared, a non-finite one, or a non-positive one where declared
+    positive, naming the class and the field."""
 
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _declare.inherit(cls)
+
+    def __check_init__(self):
+        _declare.check_values(self)
+
+    @abc.abstractmethod
     def energy(self, rods: tuple[Rod, ...], t) -> Float[Array, ""]:
         """The term's energy for the scene's rods (a tuple of `jaxrod.Rod`) at time `t`."""
-        raise NotImplementedError(f"{type(self).__name__} defines no energy")
 
     def check(self, rods: tuple[Rod, ...], where: str) -> None:
         """Raise `ValueError` unless the term applies to `rods` (called on the host with concrete rods)."""
+
+    def prepare(self, rods: tuple[Rod, ...]) -> AbstractTerm:
+        """The term with what needs the concrete rods fixed (called by the `Scene` with its initial
+        rods, before `check`): here the term itself."""
+        return self
 
     def springs(self, rods: tuple[Rod, ...]) -> tuple[float, float]:
         """`(k, k_r)`: the largest translational (force per length) and rotational (torque per angle)
         spring constants the term adds at a point (concrete values; 0 if none)."""
         return 0.0, 0.0
 
+    def energy_scales(self) -> tuple[str, ...] | None:
+        """The fields the term's energy is proportional to together (scaling them all by λ scales it by
+        λ; `jaxrod.fit`'s identifiability rule): the declared parameters with `scaling=True`, or `None`
+        when none is declared (the energy is then taken not to scale)."""
+        return tuple(p.field for p in _declare.present(self) if p.scaling) or None
+
     def attributes(self) -> dict:
-        """The term's parameters as flat file attributes (scalars and small lists)."""
-        return {"kind": type(self).__name__}
+        """The term's parameters as flat file attributes, compared on resume: `kind` (the class name) and
+        each declared parameter (a float, or a float64 array)."""
+        out = {"kind": type(self).__name__}
+        out.update((p.field, _declare.attribute(getattr(self, p.field))) for p in _declare.present(self))
+        return out
 
 
 def _rod_index(where: str, rod) -> int:
@@ -154,6 +192,12 @@ class Tether(AbstractTerm):
     triads: tuple[int, ...] = eqx.field(static=True)
     rod: int = eqx.field(static=True)
 
+    parameters = (
+        Parameter("stiffness", positive=True, scaling=True),
+        Parameter("rotational_stiffness", positive=True, scaling=True),
+        Parameter("targets", shape=None),
+    )
+
     def __init__(
         self,
         points=(),
@@ -211,10 +255,6 @@ class Tether(AbstractTerm):
             w, "rotational_stiffness", rotational_stiffness, dtype
         )
 
-    def __check_init__(self):
-        _checks.finite_values("Tether", "stiffness", self.stiffness, positive=True)
-        _checks.finite_values("Tether", "rotational_stiffness", self.rotational_stiffness, positive=True)
-
     def energy(self, rods, t):
         rod = rods[self.rod]
         E = jnp.zeros((), rod.X.dtype)
@@ -237,14 +277,16 @@ class Tether(AbstractTerm):
         kr = float(np.max(np.asarray(self.rotational_stiffness))) if self.triads else 0.0
         return k, kr
 
+    def energy_scales(self):
+        """The stiffness of the points and that of the triads, those of them the energy holds."""
+        return (("stiffness",) if self.points else ()) + (("rotational_stiffness",) if self.triads else ())
+
     def attributes(self):
         return {
-            "kind": "Tether",
+            **super().attributes(),
             "rod": self.rod,
             "points": list(self.points),
             "triads": list(self.triads),
-            "stiffness": float(np.max(np.asarray(self.stiffness))),
-            "rotational_stiffness": float(np.max(np.asarray(self.rotational_stiffness))),
         }
 
 
@@ -276,6 +318,8 @@ class Motor(AbstractTerm):
     triad: int = eqx.field(static=True)
     rod: int = eqx.field(static=True)
 
+    parameters = (Parameter("rate"), Parameter("stiffness", positive=True, scaling=True))
+
     def __init__(
         self, triad: int = 0, rate=1.0, stiffness=1.0, *, axis=None, initial=None, rod: int = 0, rod_at=None
     ):
@@ -304,10 +348,6 @@ class Motor(AbstractTerm):
         self.rate = _checks.float_array(w, "rate", rate, dtype)
         self.stiffness = _checks.float_array(w, "stiffness", stiffness, dtype)
 
-    def __check_init__(self):
-        _checks.finite_values("Motor", "rate", self.rate)
-        _checks.finite_values("Motor", "stiffness", self.stiffness, positive=True)
-
     def target(self, t) -> Float[Array, "3 3"]:
         """T(t) = exp(ω t â×) T₀, the target triad at time t (rows)."""
         return rotate_triads(self.initial[None], (self.rate * t * self.axis)[None])[0]
@@ -325,11 +365,9 @@ class Motor(AbstractTerm):
 
     def attributes(self):
         return {
-            "kind": "Motor",
+            **super().attributes(),
             "rod": self.rod,
             "triad": self.triad,
-            "rate": float(np.asarray(self.rate).ravel()[0]),
-            "stiffness": float(np.max(np.asarray(self.stiffness))),
             "axis": [float(v) for v in np.asarray(self.axis).ravel()[:3]],
         }
 
@@ -360,15 +398,14 @@ class BodyForce(AbstractTerm):
     force: Float[Array, " 3"]
     rods: tuple[int, ...] | None = eqx.field(static=True)
 
+    parameters = (Parameter("force", shape=(3,), scaling=True),)
+
     def __init__(self, force, *, rods=None):
         f = _checks.float_array("BodyForce", "force", force)
         if f.shape != (3,):
             raise ValueError(f"BodyForce: force must have shape (3,); got {tuple(f.shape)}.")
         self.force = f
         self.rods = None if rods is None else _indices("BodyForce", "rods", rods)
-
-    def __check_init__(self):
-        _checks.finite_values("BodyForce", "force", self.force)
 
     def _chosen(self, rods):
         return range(len(rods)) if self.rods is None else self.rods
@@ -383,6 +420,3 @@ class BodyForce(AbstractTerm):
     def check(self, rods, where):
         for i in self._chosen(rods):
             _check_rod(where, i, rods)
-
-    def attributes(self):
-        return {"kind": "BodyForce", "force": [float(v) for v in np.asarray(self.force).ravel()[:3]]}

@@ -9,13 +9,17 @@
 A model is an `eqx.Module` whose physical parameters are array leaves. Besides them it provides what
 the steppers and drivers ask of it, so that adding a model means adding one class:
 
-- `quasi_static` (class attribute): the state is the rod alone and `rates(scene, rod)` gives its
+- `parameters` (class attribute): its physical parameters, a tuple of `jaxrod.Parameter` (field,
+  positivity, shape, fit scale, whether it scales the mobility), which the parameter names, `fit`,
+  `ensemble`, the construction checks and the file attributes read (`jaxrod._declare`);
+- `quasi_static` (class attribute): the state is the rod alone and `rates(scene, rod, t)` gives its
   velocities, (U, Ω) = −M ∂E; the steppers that need only rates (`jaxrod.RKC`, `jaxrod.Adaptive`)
   accept exactly these models;
 - `initial_velocity(u, dtype)`: the fluid part of the initial state (`None` for the quasi-static models);
 - `step(scene, state, dt)`: the model's explicit second-order step (`jaxrod.Midpoint`);
 - `stable_dt(scene)`: the estimated stability limit of that step (derived in `jaxrod.timestep`);
-- `kind`, `attributes()`: the name and the parameters written to files (and compared on resume);
+- `kind`, `attributes()`: the name and the parameters written to files (and compared on resume; by
+  default the declared parameters);
 - `checkpoint_every`: the default checkpoint segment of `jaxrod.solve`'s gradient;
 - `check_rod(rod)`: what the model requires of the rod (inside the periodic box for the grid models).
 
@@ -44,8 +48,7 @@ delta measured in `jaxrod.coupling.hydrodynamic` (`ROTATIONAL_RADIUS`).
 
 from __future__ import annotations
 
-import functools
-import inspect
+import abc
 import math
 from typing import ClassVar
 
@@ -55,7 +58,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .. import _checks
+from .. import _checks, _declare
+from .._declare import Parameter
 from ..coupling.delta import Delta
 from ..coupling.exchange import forcing, rod_velocities, velocities_at
 from ..fluid.grid import Grid
@@ -87,21 +91,10 @@ def _min(x) -> float:
     return float(np.min(np.asarray(x)))
 
 
-@functools.cache
-def _takes_time(method) -> bool:
-    try:
-        return len(inspect.signature(method).parameters) >= 4  # self, scene, rod, t
-    except (TypeError, ValueError):
-        return True
-
-
 def model_rates(scene, rod, t=None):
-    """`scene.fluid.rates(scene, rod, t)`; a model written before rates took the time (`rates(scene,
-    rod)`) is called without it (its terms then see t = 0)."""
-    fluid = scene.fluid
-    if _takes_time(type(fluid).rates):
-        return fluid.rates(scene, rod, t)
-    return fluid.rates(scene, rod)
+    """`scene.fluid.rates(scene, rod, t)`. Kept for `jaxrod.integrate.step` until it calls the model
+    directly; no other signature is accepted."""
+    return scene.fluid.rates(scene, rod, t)
 
 
 def effective_moduli(scene) -> tuple[float, float]:
@@ -125,10 +118,25 @@ def effective_moduli(scene) -> tuple[float, float]:
 
 class AbstractFluid(eqx.Module):
     """The fluid model of a `Scene`: `Stokes`, `NavierStokes`, `Dry`, or a subclass of your own (see the
-    module docstring for what a model provides)."""
+    module docstring for what a model provides).
 
+    A subclass must define `step` and `stable_dt` (abstract: a class without them cannot be built;
+    `AbstractQuasiStatic` defines `step` from `rates`). It declares its physical parameters in
+    `parameters`, a tuple of `jaxrod.Parameter`, added to those of its bases; the construction check
+    (`__check_init__`) refuses a concrete value of another shape than declared, a non-finite one, or a
+    non-positive one where declared positive, naming the class and the field.
+    """
+
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
     quasi_static: ClassVar[bool] = False
     checkpoint_every: ClassVar[int] = 4
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _declare.inherit(cls)
+
+    def __check_init__(self):
+        _declare.check_values(self)
 
     @property
     def kind(self) -> str:
@@ -146,40 +154,55 @@ class AbstractFluid(eqx.Module):
     def check_rod(self, rod: Rod) -> None:
         """Raise `ValueError` if the model cannot hold `rod` (called with concrete values)."""
 
-    def rates(self, scene, rod: Rod, t=None):
+    def rates(self, scene, rod: Rod, t):
         """(U, Ω) of `rod` at time `t`, `(Mx, 3)` and `(M, 3)` (tuples for a tuple of rods): defined by
-        the quasi-static models."""
+        the quasi-static models (abstract in `AbstractQuasiStatic`)."""
         raise TypeError(
             f"rates: defined for the quasi-static models (Stokes, Dry); got {type(self).__name__}."
         )
 
+    @abc.abstractmethod
     def step(self, scene, state: State, dt) -> State:
         """One explicit second-order step Δt of `state` (module docstring)."""
-        raise NotImplementedError(f"{type(self).__name__} defines no step")
 
+    @abc.abstractmethod
     def stable_dt(self, scene) -> float:
         """The estimated stability limit of `step` (concrete parameters; `jaxrod.timestep`)."""
-        raise NotImplementedError(f"{type(self).__name__} defines no stability estimate")
 
     def kinetic_energy(self, state: State) -> Float[Array, ""]:
         """The fluid's kinetic energy in `state`: 0 without a fluid state."""
         return jnp.zeros((), jax.tree.leaves(state.rod)[0].dtype)
 
+    def mobility_scales(self) -> tuple[str, ...]:
+        """The fields of the declared parameters with `scaling=True`: the rod's velocities are unchanged
+        when the energy and these are multiplied by the same factor (`jaxrod.fit`'s identifiability
+        rule). Empty: the model has no such scale."""
+        return tuple(p.field for p in _declare.present(self) if p.scaling)
+
     def attributes(self) -> dict:
-        """The model's parameters as flat `fluid.*` file attributes (`jaxrod.io`)."""
-        return {}
+        """The model's parameters as flat `fluid.*` file attributes (`jaxrod.io`), compared on resume:
+        `fluid.<field>` for each declared parameter (a float, or a float64 array)."""
+        return {
+            f"fluid.{p.field}": _declare.attribute(getattr(self, p.field)) for p in _declare.present(self)
+        }
 
 
 class AbstractQuasiStatic(AbstractFluid):
-    """A model whose state is the rod alone: its velocities follow from the rod by `rates`, and its
-    explicit step is the midpoint rule on the rod and the rotation group (module docstring)."""
+    """A model whose state is the rod alone: its velocities follow from the rod by `rates(scene, rod,
+    t)` (abstract, as is `stable_dt`), and its explicit step is the midpoint rule on the rod and the
+    rotation group (module docstring)."""
 
     quasi_static: ClassVar[bool] = True
 
+    @abc.abstractmethod
+    def rates(self, scene, rod: Rod, t):
+        """(U, Ω) of `rod` at time `t`, `(Mx, 3)` and `(M, 3)` (tuples for a tuple of rods): (U, Ω) =
+        −M ∂E of the scene's total energy (`scene.gradient(rod, t)`)."""
+
     def step(self, scene, state: State, dt) -> State:
         rod, t = state.rod, state.t
-        U0, W0 = model_rates(scene, rod, t)
-        U, W = model_rates(scene, advance(rod, U0, W0, 0.5 * dt), later(t, 0.5 * dt))
+        U0, W0 = self.rates(scene, rod, t)
+        U, W = self.rates(scene, advance(rod, U0, W0, 0.5 * dt), later(t, 0.5 * dt))
         return State(advance(rod, U, W, dt), None, later(t, dt))
 
 
@@ -192,7 +215,6 @@ def _grid_fluid_init(self, where, grid, mu, delta):
 
 
 def _check_grid_fluid(fluid):
-    _checks.finite_values(type(fluid).__name__, "mu", fluid.mu, positive=True)
     fluid.delta.cells(fluid.grid)  # ValueError unless c/h is a positive integer
 
 
@@ -207,10 +229,10 @@ def _check_in_box(fluid, rod):
 
 
 def _grid_attributes(fluid) -> dict:
+    """The grid and the delta (what is not a declared parameter) as file attributes."""
     return {
         "fluid.n": fluid.grid.n,
         "fluid.length": fluid.grid.length,
-        "fluid.mu": float(fluid.mu),
         "fluid.delta.width": fluid.delta.width,
         "fluid.delta.kind": fluid.delta.kind,
     }
@@ -236,6 +258,8 @@ class Stokes(AbstractQuasiStatic):
     mu: Float[Array, ""]
     delta: Delta
 
+    parameters = (Parameter("mu", positive=True, scaling=True),)
+
     def __init__(self, grid: Grid, mu, delta: Delta | None = None):
         _grid_fluid_init(self, "Stokes", grid, mu, delta)
 
@@ -243,7 +267,7 @@ class Stokes(AbstractQuasiStatic):
         _check_grid_fluid(self)
 
     def rates(self, scene, rod: Rod, t=None):
-        """(U, Ω) of `rod` at `t`: spread the loads of every rod, one `jaxrod.stokes_solve`, interpolate
+        """(U, Ω) of `rod` at time `t`: spread the loads of every rod, one `jaxrod.stokes_solve`, interpolate
         (eqs. 93–98)."""
         rods = as_rods(rod)
         gX, tau = scene.gradient(rods, t)
@@ -260,7 +284,7 @@ class Stokes(AbstractQuasiStatic):
         _check_in_box(self, rod)
 
     def attributes(self) -> dict:
-        return _grid_attributes(self)
+        return {**_grid_attributes(self), **super().attributes()}
 
 
 class NavierStokes(AbstractFluid):
@@ -276,6 +300,8 @@ class NavierStokes(AbstractFluid):
     delta: Delta
     advect: bool = eqx.field(static=True, default=True)
 
+    # ρ and μ scale the momentum equation ρ(∂u/∂t + u·∇u) − μΔu + ∇p = f as a whole.
+    parameters = (Parameter("mu", positive=True, scaling=True), Parameter("rho", positive=True, scaling=True))
     # The state holds the velocity field, so fewer, larger checkpoint segments (`jaxrod.solve`).
     checkpoint_every: ClassVar[int] = 16
 
@@ -286,7 +312,6 @@ class NavierStokes(AbstractFluid):
 
     def __check_init__(self):
         _check_grid_fluid(self)
-        _checks.finite_values("NavierStokes", "rho", self.rho, positive=True)
 
     @property
     def kind(self) -> str:
@@ -323,7 +348,7 @@ class NavierStokes(AbstractFluid):
         _check_in_box(self, rod)
 
     def attributes(self) -> dict:
-        return {**_grid_attributes(self), "fluid.rho": float(self.rho), "fluid.advect": self.advect}
+        return {**_grid_attributes(self), **super().attributes(), "fluid.advect": self.advect}
 
 
 class Dry(AbstractQuasiStatic):
@@ -335,13 +360,14 @@ class Dry(AbstractQuasiStatic):
     drag: Float[Array, ""]
     rotational_drag: Float[Array, ""]
 
+    parameters = (
+        Parameter("drag", positive=True, scaling=True),
+        Parameter("rotational_drag", positive=True, scaling=True),
+    )
+
     def __init__(self, drag=1.0, rotational_drag=1.0):
         self.drag = _checks.float_array("Dry", "drag", drag)
         self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
-
-    def __check_init__(self):
-        for name in ("drag", "rotational_drag"):
-            _checks.finite_values("Dry", name, getattr(self, name), positive=True)
 
     def rates(self, scene, rod: Rod, t=None):
         """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs), rod by rod (each with its own Δs)."""
@@ -356,6 +382,3 @@ class Dry(AbstractQuasiStatic):
         a, b = effective_moduli(scene)
         ds, zeta, zeta_r = min(_min(r.ds) for r in scene.rods), _min(self.drag), _min(self.rotational_drag)
         return 2.0 / max(4 * b / (zeta * ds**2) + b / zeta_r, 4 * a / (zeta_r * ds**2))
-
-    def attributes(self) -> dict:
-        return {"fluid.drag": float(self.drag), "fluid.rotational_drag": float(self.rotational_drag)}

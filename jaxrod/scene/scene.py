@@ -137,7 +137,7 @@ class Scene(eqx.Module):
         mods = tuple(jax.tree.map(cast, m) for m in mods)
         terms = tuple(jax.tree.map(cast, term) for term in terms)
         if _is_concrete(rods):
-            terms = tuple(term.prepare(rods) if hasattr(term, "prepare") else term for term in terms)
+            terms = tuple(term.prepare(rods) for term in terms)  # `AbstractTerm.prepare`, default itself
             for term in terms:
                 term.check(rods, "Scene")
         self.rod = rods if several else rods[0]

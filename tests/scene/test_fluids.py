@@ -19,8 +19,8 @@ class Hurried(jaxrod.AbstractQuasiStatic):
 
     dry: jaxrod.Dry
 
-    def rates(self, scene, rod):
-        U, W = self.dry.rates(scene, rod)
+    def rates(self, scene, rod, t):
+        U, W = self.dry.rates(scene, rod, t)
         return 2 * U, 2 * W
 
     def stable_dt(self, scene):
@@ -64,6 +64,6 @@ def test_the_grid_models_report_their_state_and_defaults():
     assert not ns.fluid.quasi_static and st.fluid.quasi_static and DRY.quasi_static
     assert (ns.fluid.checkpoint_every, st.fluid.checkpoint_every) == (16, 4)
     with pytest.raises(TypeError, match=r"rates: defined for the quasi-static models"):
-        ns.fluid.rates(ns, rod)
+        ns.fluid.rates(ns, rod, 0.0)
     with pytest.raises(ValueError, match=r"simulate: the RKC stepper integrates the rates of a quasi-static"):
         jaxrod.simulate(ns, 0.02, 0.01, stepper=jaxrod.RKC(), progress=False)
