@@ -1,13 +1,15 @@
 """Scenes: a rod, its moduli and its fluid model; the dynamical state.
 
 - `jaxrod.scene.fluids`: the fluid models (`Stokes`, `NavierStokes`, `Dry`), each owning its part of the
-  step (initial fluid state, rates, explicit step, stability estimate, file attributes);
+  step (initial fluid state, rates, explicit step, stability estimate, file attributes) and declaring
+  its physical parameters (`Parameter`, from `jaxrod._declare`);
 - `jaxrod.scene.scene`: `Scene`, the static switches, `centered`;
 - `jaxrod.scene.state`: `State` and `advance`, the rod update.
 
 `jaxrod.scene` is a public module: the names below are importable from it.
 """
 
+from .._declare import Parameter as Parameter
 from .fluids import NS_C as NS_C
 from .fluids import ROTATIONAL_RADIUS as ROTATIONAL_RADIUS
 from .fluids import STOKES_CB as STOKES_CB
