@@ -34,9 +34,10 @@ concatenated along the point axis: J is the formula above over the Σ_j Mo_j obs
 Σ M_j compared triads), with ℓ² the mean squared distance of the observed points from their own rod's
 centroid, so its weights and the covariance below keep their form.
 
-**Optimization.** Positive parameters (the moduli a, b and the fluid coefficients) are optimized as
-their logarithms, which keeps them positive and makes the step sizes relative; κ is optimized as it
-is. Two kinds of optimizer:
+**Optimization.** Positive parameters (the moduli a, b, and the fluid's and terms' parameters whose
+declaration says so, `jaxrod.Parameter.fit_log`: by default the positive ones, such as the fluid
+coefficients and the stiffnesses) are optimized as their logarithms, which keeps them positive and
+makes the step sizes relative; κ, rates, forces and targets are optimized as they are. Two kinds of optimizer:
 
 - an optax optimizer (default `optax.adam(0.05)`): the gradient is exact (reverse mode through the
   whole run, memory-bounded by `solve`'s checkpointing);
@@ -61,14 +62,17 @@ M is inversely proportional to μ (`Stokes`: −μΔu + ∇p = f; with `couples=
 mobility parameter by the same λ leaves the rates, hence the trajectory and J, unchanged, so they
 cannot all be fitted together. `fit` raises `ValueError` when `params` cover that whole direction:
 every component of a and b is fitted (through any of `a`, `a1`, …, `a12`, `b`, `b12`, …) or is not
-fitted but 0, and every mobility parameter (`mu`; or both `drag` and `rotational_drag`) is fitted. Fix
-one of them (e.g. μ at its known value); fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With
-several rods "every component" means every rod's (a bare name covers all rods, `moduli[i].…` rod i);
-with energy terms their energy scales scale too, so the set is degenerate only if it also fits every
-term's (`terms[k].stiffness` of a `Contact`, `Motor` or point `Tether`, `rotational_stiffness` of a
-triad `Tether`, `force` of a `BodyForce`; a term of another kind is taken not to scale). In a
-`NavierStokes` scene ρ(∂u/∂t + u·∇u) breaks the invariance unless ρ is scaled too: there `fit` refuses
-the set only when it also fits `rho`.
+fitted but 0, and every mobility parameter is fitted. The mobility parameters are those the fluid
+model declares with `scaling=True` (`AbstractFluid.mobility_scales`: `mu`; or both `drag` and
+`rotational_drag`; or those of a model of your own). Fix one of them (e.g. μ at its known value);
+fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
+rod's (a bare name covers all rods, `moduli[i].…` rod i); with energy terms their energy scales scale
+too, so the set is degenerate only if it also fits every term's (`AbstractTerm.energy_scales`, the
+parameters the term declares with `scaling=True`: `terms[k].stiffness` of a `Contact`, `Motor` or
+point `Tether`, `rotational_stiffness` of a triad `Tether`, `force` of a `BodyForce`; a term that
+declares none is taken not to scale). In a `NavierStokes` scene ρ(∂u/∂t + u·∇u) breaks the invariance
+unless ρ is scaled too, so `NavierStokes` declares both μ and ρ: there `fit` refuses the set only when
+it also fits `rho`.
 """
 
 from __future__ import annotations

@@ -131,9 +131,9 @@ def _declaring(field: str) -> list[type]:
     """The fluid model classes defined so far that declare `field` themselves (not by inheritance), for
     the messages and for the scene-less queries (`is_positive`, `shape`)."""
     out, todo = [], list(AbstractFluid.__subclasses__())
-    while todo:
+    while todo:  # depth first, in the order of definition: Stokes, Dry, NavierStokes, ...
         cls = todo.pop(0)
-        todo.extend(cls.__subclasses__())
+        todo[:0] = cls.__subclasses__()
         own = cls.__dict__.get("parameters", ())
         if any(p.field == field for p in own) and not any(
             find(b, field) for b in cls.__bases__ if hasattr(b, "parameters")
