@@ -34,9 +34,10 @@ concatenated along the point axis: J is the formula above over the Σ_j Mo_j obs
 Σ M_j compared triads), with ℓ² the mean squared distance of the observed points from their own rod's
 centroid, so its weights and the covariance below keep their form.
 
-**Optimization.** Positive parameters (the moduli a, b and the fluid coefficients) are optimized as
-their logarithms, which keeps them positive and makes the step sizes relative; κ is optimized as it
-is. Two kinds of optimizer:
+**Optimization.** Positive parameters (the moduli a, b, and the fluid's and terms' parameters whose
+declaration says so, `jaxrod.Parameter.fit_log`: by default the positive ones, such as the fluid
+coefficients and the stiffnesses) are optimized as their logarithms, which keeps them positive and
+makes the step sizes relative; κ, rates, forces and targets are optimized as they are. Two kinds of optimizer:
 
 - an optax optimizer (default `optax.adam(0.05)`): the gradient is exact (reverse mode through the
   whole run, memory-bounded by `solve`'s checkpointing);
@@ -61,14 +62,17 @@ M is inversely proportional to μ (`Stokes`: −μΔu + ∇p = f; with `couples=
 mobility parameter by the same λ leaves the rates, hence the trajectory and J, unchanged, so they
 cannot all be fitted together. `fit` raises `ValueError` when `params` cover that whole direction:
 every component of a and b is fitted (through any of `a`, `a1`, …, `a12`, `b`, `b12`, …) or is not
-fitted but 0, and every mobility parameter (`mu`; or both `drag` and `rotational_drag`) is fitted. Fix
-one of them (e.g. μ at its known value); fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With
-several rods "every component" means every rod's (a bare name covers all rods, `moduli[i].…` rod i);
-with energy terms their energy scales scale too, so the set is degenerate only if it also fits every
-term's (`terms[k].stiffness` of a `Contact`, `Motor` or point `Tether`, `rotational_stiffness` of a
-triad `Tether`, `force` of a `BodyForce`; a term of another kind is taken not to scale). In a
-`NavierStokes` scene ρ(∂u/∂t + u·∇u) breaks the invariance unless ρ is scaled too: there `fit` refuses
-the set only when it also fits `rho`.
+fitted but 0, and every mobility parameter is fitted. The mobility parameters are those the fluid
+model declares with `scaling=True` (`AbstractFluid.mobility_scales`: `mu`; or both `drag` and
+`rotational_drag`; or those of a model of your own). Fix one of them (e.g. μ at its known value);
+fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
+rod's (a bare name covers all rods, `moduli[i].…` rod i); with energy terms their energy scales scale
+too, so the set is degenerate only if it also fits every term's (`AbstractTerm.energy_scales`, the
+parameters the term declares with `scaling=True`: `terms[k].stiffness` of a `Contact`, `Motor` or
+point `Tether`, `rotational_stiffness` of a triad `Tether`, `force` of a `BodyForce`; a term that
+declares none is taken not to scale). In a `NavierStokes` scene ρ(∂u/∂t + u·∇u) breaks the invariance
+unless ρ is scaled too, so `NavierStokes` declares both μ and ρ: there `fit` refuses the set only when
+it also fits `rho`.
 """
 
 from __future__ import annotations
@@ -90,7 +94,7 @@ from ..integrate.drivers import _default_checkpoint, _solve_run, stepper_for
 from ..integrate.steppers import AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
-from .parameters import _FLUID, _component, _parse, _set, check_name, get_parameter, is_positive
+from .parameters import _component, _fit_log, _parse, _set, check_name, get_parameter
 
 if TYPE_CHECKING:
     import optimistix as optx
@@ -378,12 +382,14 @@ def _match_rods(scene, X, D, match, triads, where="fit"):
 # The problem
 
 
-def _to_theta(name, v):
-    return jnp.log(v) if is_positive(name) else v
+def _to_theta(scene, name, v):
+    """θ of parameter `name`: its logarithm where the declaration says so (`jaxrod.Parameter.fit_log`,
+    the positive moduli a, b), the value itself otherwise."""
+    return jnp.log(v) if _fit_log(scene, name) else v
 
 
-def _from_theta(name, v):
-    return jnp.exp(v) if is_positive(name) else v
+def _from_theta(scene, name, v):
+    return jnp.exp(v) if _fit_log(scene, name) else v
 
 
 class _Problem(eqx.Module):
@@ -409,7 +415,7 @@ class _Problem(eqx.Module):
 
     def scene(self, scene, theta):
         for n in self.params:
-            scene = _set(scene, n, _from_theta(n, theta[n]))
+            scene = _set(scene, n, _from_theta(scene, n, theta[n]))
         return scene
 
     def run(self, scene, theta):
@@ -552,22 +558,13 @@ def _lsq_value(state):
 # Identifiability
 
 
-def _energy_scales(term):
-    """The fields of an energy term that its energy is proportional to (scaling them by λ scales it by
-    λ), or `None` for a term of another kind (whose energy need not scale)."""
-    from ..loads.contact import Contact
-    from ..loads.terms import BodyForce, Motor, Tether
-
-    if type(term) is Tether:
-        return (("stiffness",) if term.points else ()) + (("rotational_stiffness",) if term.triads else ())
-    return {Motor: ("stiffness",), BodyForce: ("force",), Contact: ("stiffness",)}.get(type(term))
-
-
 def _check_identifiable(scene, params, where="fit"):
     """`ValueError` when `params` cover the scaling direction of a gradient-flow scene (module docstring):
-    every modulus a_i, b_i of every rod, every energy scale of the terms and every mobility parameter."""
-    kind = type(scene.fluid).__name__
-    mobility = tuple(n for n, kinds in _FLUID.items() if kind in kinds)
+    every modulus a_i, b_i of every rod, every energy scale of the terms (`AbstractTerm.energy_scales`)
+    and every mobility parameter of the fluid model (`AbstractFluid.mobility_scales`, the parameters it
+    declares with `scaling=True`)."""
+    fluid = scene.fluid
+    mobility = fluid.mobility_scales()
     if not mobility or not all(m in params for m in mobility):
         return
     n_rods = len(scene.rods)
@@ -589,20 +586,20 @@ def _check_identifiable(scene, params, where="fit"):
                     return
     # The terms' energies must scale too: a term whose energy scale is not fitted breaks the invariance.
     for k, term in enumerate(scene.terms):
-        scales = _energy_scales(term)
+        scales = term.energy_scales()
         if scales is None or any(f"terms[{k}].{f}" not in params for f in scales):
             return
     why = (
-        "the momentum equation scales as a whole"
-        if kind == "NavierStokes"
-        else "the rod follows a gradient flow whose mobility is inversely proportional to them"
+        "the rod follows a gradient flow whose mobility is inversely proportional to them"
+        if fluid.quasi_static
+        else "the momentum equation scales as a whole"
     )
     terms = ", every energy scale of the terms" if scene.terms else ""
     raise ValueError(
-        f"{where}: params {tuple(params)} cannot all be fitted together: in a {kind} scene scaling every "
-        f"modulus a_i, b_i{terms} and {' and '.join(mobility)} by the same factor λ leaves the rod's "
-        f"velocities, hence the trajectory and the loss, unchanged ({why}), so the data cannot tell them "
-        f"apart; fix one of them (e.g. leave {mobility[0]!r} out of params, at its known value)."
+        f"{where}: params {tuple(params)} cannot all be fitted together: in a {type(fluid).__name__} scene "
+        f"scaling every modulus a_i, b_i{terms} and {' and '.join(mobility)} by the same factor λ leaves the "
+        f"rod's velocities, hence the trajectory and the loss, unchanged ({why}), so the data cannot tell "
+        f"them apart; fix one of them (e.g. leave {mobility[0]!r} out of params, at its known value)."
     )
 
 
@@ -635,7 +632,7 @@ def _noise(noise, triads, where="fit"):
 _RCOND = 1e-7
 
 
-def _covariance(problem, params, theta, r, jac, data, noise):
+def _covariance(problem, params, theta, r, jac, data, noise, scene):
     """(stderr dict, covariance `(P, P)`, noise used) in natural units (module docstring)."""
     Xo = data[0]
     NX = int(np.prod(Xo.shape))
@@ -691,7 +688,7 @@ def _covariance(problem, params, theta, r, jac, data, noise):
     jac_p = np.concatenate(
         [
             np.broadcast_to(
-                np.exp(np.asarray(theta[n])) if is_positive(n) else 1.0, np.shape(theta[n])
+                np.exp(np.asarray(theta[n])) if _fit_log(scene, n) else 1.0, np.shape(theta[n])
             ).ravel()
             for n in params
         ]
@@ -895,8 +892,8 @@ def fit(
         triad_rods,
     )
     data = (Xo, Do, scale, sigma)
-    theta0 = {n_: _to_theta(n_, jnp.asarray(get_parameter(scene, n_), dtype)) for n_ in params}
-    values = lambda theta: {n_: _from_theta(n_, theta[n_]) for n_ in params}
+    theta0 = {n_: _to_theta(scene, n_, jnp.asarray(get_parameter(scene, n_), dtype)) for n_ in params}
+    values = lambda theta: {n_: _from_theta(scene, n_, theta[n_]) for n_ in params}
 
     losses, hist = [], {n_: [] for n_ in params}
     bar = None
@@ -989,7 +986,7 @@ def fit(
     fitted = values(theta)
     stderr = covariance = noise_used = None
     if uncertainty:
-        stderr, covariance, noise_used = _covariance(problem, params, theta, r, jac, data, noise)
+        stderr, covariance, noise_used = _covariance(problem, params, theta, r, jac, data, noise, scene)
     return FitResult(
         params=fitted,
         scene=problem.scene(scene, theta),
