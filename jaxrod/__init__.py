@@ -126,6 +126,7 @@ from .scene.fluids import Dry as Dry
 from .scene.fluids import NavierStokes as NavierStokes
 from .scene.fluids import Stokes as Stokes
 from .scene.scene import Scene as Scene
+from ._declare import Parameter as Parameter
 from .scene.state import State as State
 from .scene.state import advance as advance
 

@@ -58,6 +58,15 @@ nan, inf = float("nan"), float("inf")
 # (id, call, exception class, parameter named in the message, pattern the message matches from its start)
 API = [
     # constructors
+    # a vector where a declared scalar parameter belongs (jaxrod._declare: each class's declarations)
+    ("Stokes mu vector", lambda: jaxrod.Stokes(GRID, [1.0, 2.0]), ValueError, "mu", r"Stokes: mu must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("NavierStokes rho vector", lambda: jaxrod.NavierStokes(GRID, [1.0, 2.0], 1.0), ValueError, "rho", r"NavierStokes: rho must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Contact distance vector", lambda: jaxrod.Contact([0.3, 0.3]), ValueError, "distance", r"Contact: distance must be a positive scalar; got \[0\.3, 0\.3\] \(shape \(2,\)\)"),
+    ("Contact sharpness vector", lambda: jaxrod.Contact(0.3, sharpness=[1.0, 2.0]), ValueError, "sharpness", r"Contact: sharpness must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Motor rate vector", lambda: jaxrod.Motor(0, rate=[1.0, 2.0], initial=np.eye(3)), ValueError, "rate", r"Motor: rate must be a finite scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Dry drag vector", lambda: jaxrod.Dry([1.0, 1.0, 1.0]), ValueError, "drag", r"Dry: drag must be a positive scalar; got \[1\.0, 1\.0, 1\.0\] \(shape \(3,\)\)"),
+    ("Tether stiffness vector", lambda: jaxrod.Tether((0, 1), np.zeros((2, 3)), stiffness=[1.0, 2.0, 3.0]), ValueError, "stiffness", r"Tether: stiffness must be a positive scalar; got \[1\.0, 2\.0, 3\.0\] \(shape \(3,\)\)"),
+    ("Tether rotational_stiffness vector", lambda: jaxrod.Tether(triads=(0,), target_triads=np.eye(3), rotational_stiffness=[1.0, 2.0]), ValueError, "rotational_stiffness", r"Tether: rotational_stiffness must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
     ("Rod X shape", lambda: jaxrod.Rod(np.zeros((5, 2)), ROD.D, 0.1), ValueError, "X", r"Rod: X must have shape \(M, 3\) or \(M\+1, 3\); got \(5, 2\)"),
     ("Rod X str", lambda: jaxrod.Rod("x", ROD.D, 0.1), TypeError, "X", r"Rod: X must be an array of real numbers; got 'x'"),
     ("Rod ds str", lambda: jaxrod.Rod(ROD.X, ROD.D, "x"), TypeError, "ds", r"Rod: ds must be an array of real numbers; got 'x'"),
