@@ -9,7 +9,9 @@ angular velocity Ω of eq. (94), Ḋⁱ = Ω × Dⁱ, the rotation vector obeys
 
 (Iserles, Munthe-Kaas, Nørsett & Zanna, Acta Numerica 9:215, 2000, §2.4; c(x) → 1/12 as x → 0). diffrax
 integrates (Ẋ, θ̇) = (U, dexp⁻¹_θ Ω) with the Bogacki–Shampine 3(2) pair (`diffrax.Bosh3`) and a PID
-step-size controller; θ is reset at the end of every interval.
+step-size controller; θ is reset at the end of every interval. The controller's step size is carried
+from one interval to the next: each interval starts with the mean accepted step of the one before
+(the first with Δt), so the controller does not search for it again at every saved state.
 """
 
 from __future__ import annotations
@@ -23,9 +25,9 @@ import jax.numpy as jnp
 
 from .. import _checks
 from ..rod.rotation import rotate_triads
-from ..scene.state import State, as_rods, later
+from ..scene.state import State, as_rods
 from .step import rates
-from .steppers import AbstractQuasiStaticStepper
+from .steppers import AbstractQuasiStaticStepper, fine
 
 
 def dexpinv(theta, w):
@@ -69,23 +71,28 @@ def rotation_rates(scene, rod0, t0=None):
     return F, rod_at, (X0, th0, jnp.zeros((), rods0[0].X.dtype))
 
 
-def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int) -> State:
+def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int, dt0=None):
     """Advance a `Stokes` or `Dry` scene by `dt` with the adaptive solver of the module docstring
-    (the controller's relative and absolute tolerances `rtol`, `atol`; at most `max_steps` steps)."""
+    (the controller's relative and absolute tolerances `rtol`, `atol`; at most `max_steps` steps; the
+    first internal step `dt0`, default `dt`).
+
+    **Returns:** `(state, h)`: the state at `state.t + dt` and the mean accepted step h of the interval
+    (no derivative: a warm start for the next interval)."""
     F, rod_at, y0 = rotation_rates(scene, state.rod, state.t)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: F(y)),
         diffrax.Bosh3(),
         t0=0.0,
         t1=dt,
-        dt0=dt,
+        dt0=dt if dt0 is None else jnp.minimum(dt0, dt),
         y0=y0,
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         max_steps=max_steps,
         saveat=diffrax.SaveAt(t1=True),
     )
     y1 = jax.tree.map(lambda x: x[-1], sol.ys)
-    return State(rod_at(y1), None, later(state.t, dt))
+    accepted = jnp.maximum(sol.stats["num_accepted_steps"], 1).astype(jnp.asarray(dt).dtype)
+    return State(rod_at(y1), None, state.t + dt), jax.lax.stop_gradient(dt / accepted)
 
 
 class Adaptive(AbstractQuasiStaticStepper):
@@ -95,7 +102,8 @@ class Adaptive(AbstractQuasiStaticStepper):
     **Arguments** (static settings): `rtol`, `atol` the controller's relative and absolute tolerances
     (> 0; default 10⁻⁸); `max_steps` the most internal steps per interval (default 4096).
 
-    Δt is then only the interval between saved states, not a stability bound. Differentiable in reverse
+    Δt is then only the interval between saved states, not a stability bound. The carry is the
+    controller's step size, from one interval to the next (module docstring). Differentiable in reverse
     mode (diffrax's checkpointed adjoint)."""
 
     rtol: float = eqx.field(static=True)
@@ -103,12 +111,16 @@ class Adaptive(AbstractQuasiStaticStepper):
     max_steps: int = eqx.field(static=True)
 
     name: ClassVar[str] = "adaptive"
-    explicit: ClassVar[bool] = False
 
     def __init__(self, rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 4096):
         self.rtol = _checks.real("Adaptive", "rtol", rtol, positive=True)
         self.atol = _checks.real("Adaptive", "atol", atol, positive=True)
         self.max_steps = _checks.integer("Adaptive", "max_steps", max_steps, 1)
 
+    def init(self, scene, state: State, dt):
+        """The first internal step: Δt (the controller shortens it as it needs)."""
+        return jnp.asarray(dt, state.t.dtype)
+
     def step(self, scene, state: State, dt, carry):
-        return adaptive_interval(scene, state, dt, self.rtol, self.atol, self.max_steps), carry
+        new, h = adaptive_interval(scene, state, dt, self.rtol, self.atol, self.max_steps, carry)
+        return new, h, fine()

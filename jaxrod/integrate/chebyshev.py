@@ -37,16 +37,15 @@ monotone energy at every Δt up to 3.2 (`scripts/bench_stiff.py`).
 
 **A fixed stage count, for gradients.** A stage count that changes from step to step is a loop of
 traced length, which reverse-mode AD cannot follow. `jaxrod.solve` and `jaxrod.fit` therefore fix s for
-the whole run from ρ₀ of the initial state (`RKC.prepare`), keep refining ρ by one power iteration per
-step (behind `lax.stop_gradient`: no derivative, nothing stored for reverse mode), and check the largest
-estimate after the run (the stiffness guard of `RKC`). The first step is taken as geometrically growing
-substeps (the start-up of `RKC`), which removes the error of a stiff initial transient.
+the whole run from ρ₀ of the initial state (`RKC.prepare`, which `RKC.check` calls for them), keep
+refining ρ by one power iteration per step (behind `lax.stop_gradient`: no derivative, nothing stored for
+reverse mode), and compare each estimate with β(s) (the stiffness guard of `RKC`). The first step is taken as geometrically growing
+substeps inside `RKC.step` (the start-up of `RKC`), which removes the error of a stiff initial transient.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from typing import ClassVar
 
 import equinox as eqx
@@ -55,10 +54,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
-from ..scene.state import State, as_rods, later
+from ..scene.state import State, as_rods
 from .adaptive import rotation_rates
-from .steppers import AbstractQuasiStaticStepper
-from .timestep import StabilityError, StabilityWarning
+from .steppers import FINE, MARGIN, UNSTABLE, AbstractQuasiStaticStepper
 
 DAMPING = 2.0 / 13.0
 SAFETY = 2.0
@@ -223,30 +221,23 @@ def rkc_step(
     damping: float = DAMPING,
     max_stages: int = MAX_STAGES,
 ):
-    """One RKC step Δt of a `Stokes` or `Dry` scene (module docstring): refines the spectral-radius
+    """One RKC step Δt of a `Stokes` or `Dry` scene (module docstring): the step of
+    `RKC(safety, damping, max_stages)` after its first (one code path): refines the spectral-radius
     estimate by one power iteration from `v`, picks s from it, and takes the s-stage step.
 
     **Arguments:** `scene`, `state` (its rod `(Mx, 3)`, `(M, 3, 3)`), `dt`, `v` the power-iteration
     vector (`initial_vector(state)` or the previous step's), `safety` (β(s) ≥ safety·ρΔt), `damping` ε,
-    `max_stages` (a sanity bound: the step raises through `eqx.error_if` when it would need more).
+    `max_stages` (a sanity bound: a step that would need more stages is taken with `max_stages` and its
+    state made NaN, as in the stepper; the returned s then exceeds `max_stages`).
 
-    **Returns:** `(state, v, rho, s)`: the new state, the new power vector, the estimate ρ and the stage
-    count used.
+    **Returns:** `(state, v, rho, s)`: the new state, the new power vector, the estimate ρ (no
+    derivative: the power iteration is a diagnostic) and the stage count the step needed.
     """
     _require_quasi_static(scene, "rkc_step", state)
-    F, rod_at, y0 = rotation_rates(scene, state.rod, state.t)
-    F0 = F(y0)
-    v = _power(F, y0, F0, v)
-    rho = _norm(v)
-    s = stages_for(rho * dt, safety, damping)
-    s = eqx.error_if(
-        s,
-        s > max_stages,
-        f"rkc: the step needs more than max_stages = {max_stages} stages (spectral radius × dt too large); "
-        "reduce dt or raise max_stages.",
-    )
-    y = chebyshev_step(F, y0, dt, s, damping=damping, F0=F0)
-    return State(rod_at(y), None, later(state.t, dt)), v, rho, s
+    stepper = RKC(safety, damping, max_stages)
+    carry = stepper._carry(v, jnp.zeros((), state.t.dtype), fresh=False)
+    new, carry, _, need = stepper._advance(scene, state, dt, None, carry)
+    return new, carry.v, carry.rho, need
 
 
 def _require_quasi_static(scene, where, state=None):
@@ -261,19 +252,24 @@ def _require_quasi_static(scene, where, state=None):
 class _Carry(eqx.Module):
     """What `RKC` carries from step to step: the power-iteration vector `v` (a pytree like the rates),
     the latest spectral-radius estimate `rho`, the largest one so far, `rho_max`, and `rho_onset`
-    (scalars)."""
+    (scalars), the largest stage count asked for, and whether the next step is a run's first."""
 
     v: tuple
     rho: jax.Array
     rho_max: jax.Array
     rho_onset: jax.Array  # the estimate at the first step whose ρh exceeded β(s) (NaN: none did)
     need: jax.Array  # stages chosen per step: the largest count asked for (0 with fixed stages)
+    fresh: jax.Array  # the next step is the first of a run from t = 0: the start-up substeps
 
 
 def _frozen(tree):
     """`tree` with every array leaf behind `lax.stop_gradient`: the power iteration that tracks the
     stiffness is a diagnostic and carries no derivative (reverse mode stores nothing for it)."""
     return jax.tree.map(lambda x: jax.lax.stop_gradient(x) if eqx.is_array(x) else x, tree)
+
+
+def _all_finite(tree):
+    return jnp.all(jnp.asarray([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree)]))
 
 
 def startup_fractions(k: int) -> tuple:
@@ -299,25 +295,28 @@ class RKC(AbstractQuasiStaticStepper):
     - `safety`: the stages satisfy β(s) ≥ safety·ρΔt (default 2, measured: module docstring);
     - `damping`: ε (default 2/13);
     - `max_stages`: a sanity bound; more stages are refused (`ValueError` when chosen on the host; when
-      chosen in the step, the run stops at that step and the driver raises `jaxrod.StabilityError`
-      naming the stage count needed);
+      chosen in the step, the state of that step is made NaN, which stops the run there, and the driver
+      raises `jaxrod.StabilityError` naming the stage count needed);
     - `stages`: the stage count. `None` (default): in `jaxrod.solve` and `jaxrod.fit` it is fixed for
-      the whole run from the spectral radius ρ₀ of the concrete initial state (`prepare`), which makes
-      the solve a static scan that reverse mode differentiates; in `jaxrod.simulate` and
-      `jaxrod.ensemble` (and in a `solve` traced by the caller's `jit`/`vmap`/`grad`, where ρ₀ is not
-      concrete) every step picks s from an estimate of ρ refined by one power iteration per step
-      (forward only: a traced stage count). To differentiate a `solve` you trace yourself, build the
-      stepper outside with `RKC().prepare(scene, dt)`. A fixed integer s ≥ 2: s stages every step;
+      the whole run from the spectral radius ρ₀ of the concrete initial state (`check` with
+      `differentiate=True`, which calls `prepare`), which makes the solve a static scan that reverse
+      mode differentiates; in `jaxrod.simulate` and `jaxrod.ensemble` (and in a `solve` traced by the
+      caller's `jit`/`vmap`/`grad`, where ρ₀ is not concrete) every step picks s from an estimate of ρ
+      refined by one power iteration per step (forward only: a traced stage count). To differentiate a
+      `solve` you trace yourself, build the stepper outside with `RKC().prepare(scene, dt)`. A fixed
+      integer s ≥ 2: s stages every step;
     - `startup`: k, the number of halvings of the first step (**Start-up** below); `0`: no start-up.
       `None` (default): the smallest k with ρΔt/2ᵏ ≤ 1, with ρ = ρ₀ when `prepare` chooses the stages,
       ρ = β(s)/(safety·Δt) for given `stages` (what they were chosen for), and the first step's
       estimate when every step picks its stages.
 
     **The stiffness guard.** With a fixed s every step still refines ρ by one power iteration (one more
-    rate evaluation per step; no derivative), and the largest estimate is checked after the run: above
-    β(s)/Δt the stage count was unstable and `solve` raises `jaxrod.StabilityError`; above
-    β(s)/(√safety·Δt) (more than half the margin, in ratio, used up) it warns (`jaxrod.StabilityWarning`).
-    Both messages give ρ₀, the largest ρ and a stage count that would do.
+    rate evaluation per step; no derivative), and every step reports (its `info`) whether ρh exceeded
+    β(s) (`UNSTABLE`: the stage count was unstable, and `solve` raises `jaxrod.StabilityError`), whether
+    the state turned non-finite after the estimate had risen past the planned margin β(s)/safety (one
+    power iteration per step lags a fast rise: `UNSTABLE` too), or whether ρh exceeded β(s)/√safety (more
+    than half the margin, in ratio, used up: `MARGIN`, a `jaxrod.StabilityWarning`). The messages
+    (`failure`) give ρ₀, the largest ρ and a stage count that would do.
 
     **Start-up.** An initial rod off the slow manifold (a shear or stretch strain that relaxes at rate
     ~ρ) is damped by the stability polynomial only by a factor |R_s| ≲ 1 per step instead of e^{−ρΔt},
@@ -326,7 +325,8 @@ class RKC(AbstractQuasiStaticStepper):
     therefore taken as k + 1 substeps Δt·(2⁻ᵏ, 2⁻ᵏ, 2⁻ᵏ⁺¹, …, ½), each with the stages that keep the
     margin (`substep_stages`); the smallest resolves the transient (ρΔt·2⁻ᵏ ≤ 1) and the error dropped
     to that of a rod started on the slow manifold (0.5% of the motion). It costs about 3.4 steps' stages,
-    once, and only the first step of a run from t = 0 (`start`), not a resumed one.
+    once: `step` takes it when its carry says the step is the first of a run from t = 0 (`init` sets
+    that flag from the state's time), so a resumed run does not repeat it.
     """
 
     safety: float = eqx.field(static=True)
@@ -336,7 +336,6 @@ class RKC(AbstractQuasiStaticStepper):
     startup: int | None = eqx.field(static=True)
 
     name: ClassVar[str] = "rkc"
-    explicit: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -354,8 +353,8 @@ class RKC(AbstractQuasiStaticStepper):
 
     @property
     def differentiable(self) -> bool:
-        """Reverse mode needs a fixed stage count: `stages`, or one fixed by `prepare` (which `solve`,
-        `fit` and `ensemble` call on a concrete scene)."""
+        """Reverse mode needs a fixed stage count: `stages`, or one fixed by `check(...,
+        differentiate=True)` (which `solve` and `fit` call on a concrete scene)."""
         return self.stages is not None
 
     @property
@@ -363,12 +362,20 @@ class RKC(AbstractQuasiStaticStepper):
         """s + 1 with a fixed stage count (the stages and the power iteration); 2 otherwise (unknown)."""
         return 2.0 if self.stages is None else float(self.stages + 1)
 
+    def check(self, scene, dt, where, *, check_dt="off", differentiate=False) -> RKC:
+        """The quasi-static check; for a run to be differentiated (`differentiate`) of a concrete scene,
+        the stepper with its stage count fixed (`prepare`), else itself."""
+        super().check(scene, dt, where)
+        if differentiate and self.stages is None and not _checks.is_traced(scene):
+            return self.prepare(scene, dt)
+        return self
+
     def prepare(self, scene, dt) -> RKC:
         """This stepper with the stage count and start-up fixed for a run of `scene` at `dt`, from the
         spectral radius ρ₀ of the concrete initial state (30 power iterations): s the smallest with
         β(s) ≥ safety·ρ₀Δt, k (unless given) the smallest with ρ₀Δt/2ᵏ ≤ 1. With `stages` given it
         returns itself, so a run inside `jax.grad` (traced, never prepared) and the same run on concrete
-        values take the same steps.
+        values take the same steps. What `check(scene, dt, where, differentiate=True)` returns.
 
         **Raises:** `ValueError` if s would exceed `max_stages`."""
         if self.stages is not None:  # nothing left to choose (the start-up follows from the stages)
@@ -376,29 +383,32 @@ class RKC(AbstractQuasiStaticStepper):
         from .step import initial_state
 
         rho = float(_rho0(scene, initial_state(scene)))
-        s = self.stages
-        if s is None:
-            s = int(stages_for(rho * float(dt), self.safety, self.damping))
-            if s > self.max_stages:
-                raise ValueError(
-                    f"RKC: a step dt = {float(dt):g} needs {s} stages (spectral radius {rho:.4g}, safety "
-                    f"{self.safety:g}), more than max_stages = {self.max_stages}; reduce dt or raise "
-                    "max_stages."
-                )
+        s = int(stages_for(rho * float(dt), self.safety, self.damping))
+        if s > self.max_stages:
+            raise ValueError(
+                f"RKC: a step dt = {float(dt):g} needs {s} stages (spectral radius {rho:.4g}, safety "
+                f"{self.safety:g}), more than max_stages = {self.max_stages}; reduce dt or raise "
+                "max_stages."
+            )
         k = self.startup
         if k is None:
             k = _halvings(rho * float(dt))
         return RKC(self.safety, self.damping, self.max_stages, stages=s, startup=k)
 
-    def init(self, scene, state: State):
+    def _carry(self, v, rho, *, fresh):
+        nan = jnp.full((), jnp.nan, rho.dtype)
+        return _Carry(v, rho, rho, nan, jnp.zeros((), jnp.int32), jnp.asarray(fresh))
+
+    def init(self, scene, state: State, dt):
         """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
-        fixed stage count, where it only feeds the guard), and its estimate."""
+        fixed stage count, where it only feeds the guard), its estimate, and the start-up flag: set
+        when the state is at t = 0 (a run from the start, not a resumed one)."""
         rho, v = spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
-        return _Carry(v, rho, rho, jnp.full((), jnp.nan, rho.dtype), jnp.zeros((), jnp.int32))
+        return self._carry(v, rho, fresh=state.t == 0)
 
     def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
         """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
-        the static `bound`) and one power iteration."""
+        the static `bound`) and one power iteration: `(state, carry, info, stages needed)`."""
         F, rod_at, y0 = rotation_rates(scene, state.rod, state.t)
         frozen = _frozen(state)
         Fn, _, yn = rotation_rates(_frozen(scene), frozen.rod, frozen.t)
@@ -408,126 +418,113 @@ class RKC(AbstractQuasiStaticStepper):
             rho = _norm(v)
             need = stages_for(rho * h, self.safety, self.damping)
             # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so
-            # the run stops there and `verify` names the cause from `need` (no host callback in the
+            # the run stops there and `failure` names the cause from `need` (no host callback in the
             # compiled step, which would keep it out of JAX's persistent compilation cache).
             s = jnp.minimum(need, self.max_stages)
             y, _ = _chebyshev(F, y0, h, s, self.damping, F0)
             y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
-            need = jnp.maximum(carry.need, need.astype(jnp.int32))
+            info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
+            step_need = need.astype(jnp.int32)
+            need = jnp.maximum(carry.need, step_need)
         else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
             need = carry.need
             y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
             rho = _norm(v)
+            step_need = jnp.asarray(s, jnp.int32)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
         b = beta(jnp.asarray(s, rho.dtype), self.damping)
         onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
-        return State(rod_at(y), None, later(state.t, h)), _Carry(
-            v, rho, jnp.fmax(carry.rho_max, rho), onset, need
-        )
+        rho_max = jnp.fmax(carry.rho_max, rho)
+        if self.stages is not None:  # the guard of a fixed stage count
+            x = rho_max * h
+            lagged = ~_all_finite(y) & (x > b / self.safety)  # blew up past the planned margin
+            info = jnp.where(
+                (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
+            ).astype(jnp.int32)
+        new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool))
+        return State(rod_at(y), None, state.t + h), new, info, step_need
 
-    def step(self, scene, state: State, dt, carry):
-        return self._advance(scene, state, dt, self.stages, carry)
+    def step(self, scene, state: State, dt, carry: _Carry):
+        """One step Δt; the start-up substeps instead when the carry says it is a run's first."""
+        regular = lambda st, c: self._advance(scene, st, dt, self.stages, c)[:3]
+        if self.stages is not None and self._halvings_fixed() == 0:
+            return regular(state, carry)
+        return jax.lax.cond(carry.fresh, lambda st, c: self._start(scene, st, dt, c), regular, state, carry)
 
-    def start(self, scene, state: State, dt, carry):
+    def _halvings_fixed(self) -> int:
+        """k for a fixed stage count: `startup`, or what the stages were chosen for."""
+        if self.startup is not None:
+            return self.startup
+        return _halvings(beta(self.stages, self.damping) / self.safety)
+
+    def _start(self, scene, state: State, dt, carry):
         """The first step of a run, as the start-up substeps (class docstring)."""
         if self.stages is not None:
-            k = self.startup
-            if k is None:
-                k = _halvings(beta(self.stages, self.damping) / self.safety)
-            if k == 0:
-                return self.step(scene, state, dt, carry)
-            fr = startup_fractions(k)
+            fr = startup_fractions(self._halvings_fixed())
             ss = [substep_stages(self.stages, f) for f in fr]
-            dtype = jax.tree.leaves(state.rod)[0].dtype
+            dtype = state.t.dtype
             xs = (jnp.asarray(fr, dtype), jnp.asarray(ss, jnp.int32))
 
             def sub(c, x):  # one compiled body for every substep: its stages are bounded by the largest
-                return self._advance(scene, c[0], x[0] * dt, x[1], c[1], bound=max(ss)), None
+                new, v, info, _ = self._advance(scene, c[0], x[0] * dt, x[1], c[1], bound=max(ss))
+                return (new, v, jnp.maximum(c[2], info)), None
 
-            return jax.lax.scan(sub, (state, carry), xs)[0]
+            return jax.lax.scan(sub, (state, carry, jnp.zeros((), jnp.int32)), xs)[0]
         # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length.
         if self.startup is not None:
             k = jnp.asarray(self.startup, jnp.int32)
         else:
             x = jnp.maximum(carry.rho * dt, 1.0)
             k = jnp.ceil(jnp.log2(x) - 1e-9).astype(jnp.int32)
-        dtype = jax.tree.leaves(state.rod)[0].dtype
+        dtype = state.t.dtype
         h0 = dt * jnp.exp2(-k.astype(dtype))
 
         def sub(j, c):
             h = h0 * jnp.exp2(jnp.maximum(j - 1, 0).astype(dtype))
-            return self._advance(scene, c[0], h, None, c[1])
+            new, v, info, _ = self._advance(scene, c[0], h, None, c[1])
+            return new, v, jnp.maximum(c[2], info)
 
-        return jax.lax.fori_loop(0, k + 1, sub, (state, carry))
+        return jax.lax.fori_loop(0, k + 1, sub, (state, carry, jnp.zeros((), jnp.int32)))
 
-    def verify(self, carry, dt, where: str, *, throw: bool = True, trajectory=None) -> None:
-        """The stiffness guard after a run (class docstring), on the host; `carry` as returned by the run
+    def failure(self, code: int, carry, dt: float, where: str) -> str:
+        """The stiffness guard's message (class docstring), on the host, from the final `carry` of a run
         (batched over ensemble members: the largest estimate counts). With stages chosen per step: a
-        `StabilityError` when some step needed more than `max_stages` (its state was made NaN to stop
-        the run there)."""
-        if carry is None:
-            return
+        step needed more than `max_stages` (its state was made NaN to stop the run there)."""
         if self.stages is None:
             need = int(np.max(np.asarray(carry.need)))
-            if need > self.max_stages:
-                rho = float(np.nanmax(np.asarray(carry.rho_max)))
-                raise StabilityError(
-                    f"{where}: RKC: a step needed {need} stages, more than max_stages = {self.max_stages} "
-                    f"(the spectral radius reached {rho:.4g}, dt = {float(dt):g}); the run stopped there. "
-                    "Reduce dt or raise max_stages.",
-                    trajectory,
-                )
-            return
+            rho = float(np.nanmax(np.asarray(carry.rho_max)))
+            return (
+                f"{where}: RKC: a step needed {need} stages, more than max_stages = {self.max_stages} "
+                f"(the spectral radius reached {rho:.4g}, dt = {float(dt):g}); the run stopped there. "
+                "Reduce dt or raise max_stages."
+            )
         onset = np.asarray(carry.rho_onset, np.float64).ravel()
         onset = onset[np.isfinite(onset)]
         rho = float(np.min(onset)) if onset.size else float(np.nanmax(np.asarray(carry.rho_max)))
-        if not np.isfinite(rho):
-            return  # a non-finite run: the non-finite report says where
         s, b = self.stages, beta(self.stages, self.damping)
         x = rho * float(dt)
-        # One power iteration per step lags a fast rise: a run that blew up after its estimate rose past
-        # the planned margin (ρΔt > β(s)/safety) was unstable too.
-        blew_up = trajectory is not None and not bool(np.all(np.isfinite(np.asarray(trajectory.X))))
-        if blew_up and not onset.size and x > b / self.safety:
-            onset = np.asarray([rho])
-        if not onset.size and x <= b / math.sqrt(self.safety):
-            return
-        need = int(stages_for(x, self.safety, self.damping))
+        need = int(stages_for(x, self.safety, self.damping)) if np.isfinite(x) else self.max_stages + 1
         redo = f"jaxrod.RKC(stages={need})" if need <= self.max_stages else "a smaller dt"
         what = (
             f"{where}: the stiffness rose during the run: the spectral radius reached {rho:.4g}, and "
             f"ρΔt = {x:.4g} against the stability interval β({s}) = {b:.4g} of the fixed {s} stages"
         )
-        if onset.size:
-            then = (
-                ", beyond the margin the stages were chosen with, and the run then turned non-finite (the "
-                "estimate, one power iteration per step, lags a fast rise): the steps were unstable"
-                if blew_up and x <= b
-                else ", so the steps were unstable from there on"
-            )
-            msg = (
-                f"{what}{then}. Rerun with {redo} (safety {self.safety:g})"
-                f"{' or a smaller dt' if need <= self.max_stages else ''}."
-            )
-            if throw:
-                raise StabilityError(msg, trajectory)
-            warnings.warn(msg, StabilityWarning, stacklevel=3)
-        else:
-            warnings.warn(
+        if code == MARGIN:
+            return (
                 f"{what}: stable, with less than √safety of margin left. {redo} keeps the margin "
-                f"safety = {self.safety:g}.",
-                StabilityWarning,
-                stacklevel=3,
+                f"safety = {self.safety:g}."
             )
-
-    def unstable(self, carry, dt):
-        """The guard's error condition, as a boolean array (for `eqx.error_if` inside a traced run)."""
-        if carry is None:
-            return jnp.zeros((), bool)
-        if self.stages is None:
-            return jnp.any(carry.need > self.max_stages)
-        return jnp.any(~jnp.isnan(carry.rho_onset))
+        then = (
+            ", so the steps were unstable from there on"
+            if onset.size
+            else ", beyond the margin the stages were chosen with, and the run then turned non-finite (the "
+            "estimate, one power iteration per step, lags a fast rise): the steps were unstable"
+        )
+        return (
+            f"{what}{then}. Rerun with {redo} (safety {self.safety:g})"
+            f"{' or a smaller dt' if need <= self.max_stages else ''}."
+        )
 
 
 def _halvings(rho_dt: float) -> int:

@@ -10,31 +10,34 @@
 method strings `"midpoint"`, `"rkc"` and `"adaptive"` of `simulate(method=...)` are aliases of the
 defaults.
 
-**The interface.** A stepper is an `eqx.Module` whose settings are static fields. The drivers call
+**The interface** (eight members; diffrax's `AbstractSolver` is the model). A stepper is an `eqx.Module`
+whose settings are static fields. The drivers
 
-- `check(scene, where)` once, on the host: raise `ValueError` if the stepper does not apply to the scene;
-- `init(scene, state)` once, inside `jit`: the data the stepper carries from step to step (`None` by
-  default; RKC's power-iteration vector);
-- `step(scene, state, dt, carry)` for every step, inside `jit`: `(state, carry)` after one step Δt;
-- `start(scene, state, dt, carry)` instead of `step` for the first step of a run from t = 0 (not of a
-  resumed one; default: `step`; RKC's start-up substeps);
-- `prepare(scene, dt)` once on the host in `solve`, `fit` and `ensemble` when the scene is concrete: the
-  stepper with whatever fixes the scan's structure chosen from the scene (default: itself; RKC's stage
-  count);
-- `verify(carry, dt, where, throw=..., trajectory=...)` on the host after a run with its final carry
-  (default: nothing; RKC's stiffness guard), and `unstable(carry, dt)`, its condition as an array for
-  `eqx.error_if` when the run is traced;
+- call `check(scene, dt, where, check_dt=..., differentiate=...)` once, on the host: it raises
+  `ValueError` if the stepper does not apply to the scene (Midpoint: Δt against `jaxrod.stable_dt` by
+  the `check_dt` policy) and returns the stepper to run (RKC with `differentiate=True` on a concrete
+  scene: its stage count fixed from the initial stiffness, so reverse mode can follow the scan);
+- call `init(scene, state, dt)` once per run, inside `jit`: the data the stepper carries from step to
+  step (`None` for Midpoint; RKC's power-iteration vector and its start-up flag; Adaptive's step size);
+- call `step(scene, state, dt, carry)` for every step, inside `jit`, the first step included (a
+  stepper that needs a start-up takes it inside its own `step`, from its carry): it returns
+  `(state, carry, info)`, `info` a scalar `int32` code, `FINE` (0), `MARGIN` (1: the step was stable
+  with little margin left) or `UNSTABLE` (2: the step was not to be trusted). That code is the one
+  diagnostic of a run: the drivers keep its largest value over the steps;
+- after a run whose code is not `FINE`, call `failure(code, carry, dt, where)` on the host for the
+  message (`solve`, `simulate` and `ensemble` raise `jaxrod.StabilityError` for `UNSTABLE` and warn
+  `jaxrod.StabilityWarning` for `MARGIN`; traced, `solve` stops through `eqx.error_if` and `fit` counts
+  the iterate as J = +inf);
 
-and read the class attributes `name` (the method string written to files) and `explicit` (Δt is bound
-by the explicit stability limit, so `check_dt` compares it with `jaxrod.stable_dt`), and the properties
-`differentiable` (reverse mode follows the step) and `evaluations_per_step` (the default checkpoint
-segments of `solve` hold about the same work for every stepper); `attributes()` are
-the settings written to files and compared on resume. A new method is one subclass
-(see the documentation's *Extending jaxrod* page).
+and read `name` (the method string written to files), `attributes()` (the settings written to files and
+compared on resume), `differentiable` (reverse mode follows the step) and `evaluations_per_step` (the
+default checkpoint segments of `solve` hold about the same work for every stepper). A new method is one
+subclass with `init` and `step` (see the documentation's *Extending jaxrod* page).
 """
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from typing import ClassVar
 
@@ -43,13 +46,22 @@ import jax.numpy as jnp
 
 from ..scene import Scene
 from ..scene.state import State
+from . import timestep
+
+FINE, MARGIN, UNSTABLE = 0, 1, 2
+"""The codes of a step's `info`: fine; stable with little margin left (a warning); not to be trusted."""
+
+
+def fine():
+    """The `info` of a step with nothing to report: `FINE` as a scalar `int32` array."""
+    return jnp.zeros((), jnp.int32)
 
 
 class AbstractStepper(eqx.Module):
-    """The interface of a time-stepping method (module docstring)."""
+    """The interface of a time-stepping method (module docstring): subclasses define `init` and `step`
+    (abstract: a subclass without them cannot be constructed) and hold their settings as static fields."""
 
     name: ClassVar[str] = "stepper"
-    explicit: ClassVar[bool] = False
 
     @property
     def differentiable(self) -> bool:
@@ -62,33 +74,35 @@ class AbstractStepper(eqx.Module):
         checkpoint segments of `solve` hold the same work whatever the stepper."""
         return 2.0
 
-    def check(self, scene: Scene, where: str) -> None:
-        """Raise `ValueError` unless the stepper applies to `scene` (called once, on the host)."""
+    def check(
+        self, scene: Scene, dt: float, where: str, *, check_dt: str = "off", differentiate: bool = False
+    ) -> AbstractStepper:
+        """Check on the host, once per run, that the stepper applies to `scene` at step `dt`, and return
+        the stepper to run (default: itself).
 
-    def init(self, scene: Scene, state: State):
-        """The data carried from step to step, from the initial state (`None`: nothing)."""
-        return None
+        **Arguments:** `check_dt` the policy of `jaxrod.timestep.check_dt` for an explicit step
+        (`"warn"`, `"raise"`, `"off"`; `simulate` passes its own); `differentiate` whether the run will
+        be differentiated in reverse mode (`solve`, `fit`): a stepper may then fix what shapes its scan.
 
-    def step(self, scene: Scene, state: State, dt, carry):
-        """One step Δt: `(state, carry)` → `(state, carry)`. Pure and jittable."""
-        raise NotImplementedError(f"{type(self).__name__} defines no step")
-
-    def start(self, scene: Scene, state: State, dt, carry):
-        """The first step of a run from t = 0 (default: `step`)."""
-        return self.step(scene, state, dt, carry)
-
-    def prepare(self, scene: Scene, dt) -> AbstractStepper:
-        """The stepper for a run of the concrete `scene` at `dt`, with the settings that fix the scan's
-        structure chosen (default: itself)."""
+        **Raises:** `ValueError` naming `where` when the stepper does not apply."""
         return self
 
-    def verify(self, carry, dt, where: str, *, throw: bool = True, trajectory=None) -> None:
-        """Check a finished run from its final `carry` on the host: raise (or, with `throw=False`, warn)
-        if its steps were not to be trusted (default: nothing)."""
+    @abc.abstractmethod
+    def init(self, scene: Scene, state: State, dt):
+        """The data carried from step to step, from the first state of a run (`None`: nothing).
+        Pure and jittable."""
 
-    def unstable(self, carry, dt):
-        """`verify`'s error condition as a boolean array, for `eqx.error_if` in a traced run."""
-        return jnp.zeros((), bool)
+    @abc.abstractmethod
+    def step(self, scene: Scene, state: State, dt, carry):
+        """One step Δt: `(state, carry)` → `(state, carry, info)`, the state at `state.t + dt` and
+        `info` a scalar `int32` code (`FINE`, `MARGIN`, `UNSTABLE`; `fine()` when there is nothing to
+        report). Pure and jittable."""
+
+    def failure(self, code: int, carry, dt: float, where: str) -> str:
+        """The message for a run whose largest `info` was `code` (`MARGIN` or `UNSTABLE`), from its
+        final `carry` (host values; batched over ensemble members), on the host."""
+        what = "was stable with little margin left" if code == MARGIN else "took steps that were unstable"
+        return f"{where}: the run with {self} {what}."
 
     def __str__(self) -> str:
         """One line: `Name(field=value, ...)` (for error messages; `repr` spans several lines)."""
@@ -107,22 +121,30 @@ class AbstractStepper(eqx.Module):
 class AbstractQuasiStaticStepper(AbstractStepper):
     """A stepper that integrates the rates (U, Ω) = −M ∂E of a quasi-static model (`Stokes`, `Dry`)."""
 
-    def check(self, scene: Scene, where: str) -> None:
+    def check(self, scene, dt, where, *, check_dt="off", differentiate=False):
         if not scene.fluid.quasi_static:
             raise ValueError(
                 f"{where}: the {type(self).__name__} stepper integrates the rates of a quasi-static scene "
                 f"(Stokes, Dry); a {type(scene.fluid).__name__} scene has a fluid state: use "
                 "jaxrod.Midpoint()."
             )
+        return self
 
 
 class Midpoint(AbstractStepper):
     """The explicit second-order step of each fluid model, `scene.fluid.step` (`jaxrod.step`): the
     midpoint rule on the rod and the rotation group for `Stokes` and `Dry`, the Lai–Peskin IB step for
-    `NavierStokes` (`jaxrod.scene.fluids`). Δt is bound by `jaxrod.stable_dt`. No settings."""
+    `NavierStokes` (`jaxrod.scene.fluids`). Δt is bound by `jaxrod.stable_dt`, which `check` compares it
+    with (`check_dt`). No settings, nothing carried."""
 
     name: ClassVar[str] = "midpoint"
-    explicit: ClassVar[bool] = True
+
+    def check(self, scene, dt, where, *, check_dt="off", differentiate=False):
+        timestep.check_dt(scene, float(dt), check_dt, where)
+        return self
+
+    def init(self, scene, state, dt):
+        return None
 
     def step(self, scene: Scene, state: State, dt, carry):
-        return scene.fluid.step(scene, state, dt), carry
+        return scene.fluid.step(scene, state, dt), carry, fine()

@@ -44,14 +44,8 @@ from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .. import _checks
-from ..integrate.drivers import (
-    _check,
-    _default_checkpoint,
-    _nonfinite,
-    _solve_run,
-    nonfinite_report,
-    stepper_for,
-)
+from ..integrate import engine
+from ..integrate.engine import NonFiniteError, nonfinite_report, stepper_for
 from ..integrate.steppers import AbstractStepper
 from ..integrate.timestep import StabilityError
 from ..output.trajectory import Trajectory
@@ -208,8 +202,9 @@ def ensemble(
     template, names, values = _members(scene, batch)
     first = _member(template, names, jax.tree.map(lambda x: x[0], values))
     stepper = stepper_for("ensemble", stepper)
-    steps = _check(first, t1, dt, save_every, stepper, "ensemble")
-    K = _default_checkpoint(first, checkpoint_every, "ensemble", stepper)
+    steps = engine.check_run(first, t1, dt, save_every, "ensemble")
+    stepper = stepper.check(first, float(dt), "ensemble")
+    K = engine.default_checkpoint(first, checkpoint_every, "ensemble", stepper)
     B = int(jax.tree.leaves(values)[0].shape[0])
     devices = list(jax.devices() if devices is None else devices)
     if not devices or not all(isinstance(d, jax.Device) for d in devices):
@@ -239,25 +234,27 @@ def ensemble(
     # the host finds the member, the frame and the quantity after the run.
     in_graph = throw and _checks.is_traced(values, template)
     run = (steps, int(save_every), K, int(batch_size), mesh, in_graph, stepper)
-    out, carry = _run(template, names, values, dt_arr, *run)
+    out, carry, code = _run(template, names, values, dt_arr, *run)
     if pad:
-        out, carry = jax.tree.map(lambda x: x[:B], (out, carry))
+        out, carry, code = jax.tree.map(lambda x: x[:B], (out, carry, code))
     if _checks.is_traced(values, template):
         return out
     addressable = all(x.is_fully_addressable for x in jax.tree.leaves(out) if isinstance(x, jax.Array))
     if addressable:
-        stepper.verify(carry, float(dt), "ensemble", throw=throw, trajectory=out)
+        engine.diagnose(stepper, code, carry, float(dt), "ensemble", throw=throw, trajectory=out)
         if throw:
             _raise_nonfinite_member(out, names, given, B)
         return out
     # Across processes the host checks read gathered values (every process takes the same branches:
-    # the gathers are collectives): the per-member flags and the stepper's carry, and the frames only
-    # when some member turned non-finite (verify reads them for that alone; a StabilityError of a finite
-    # run carries the global trajectory).
-    bad = _host(jax.vmap(_nonfinite)(out.X, out.D))
+    # the gathers are collectives): the per-member flags, the stepper's codes and carry, and the frames
+    # only when some member turned non-finite (a StabilityError of a finite run carries the global
+    # trajectory).
+    bad = _host(jax.vmap(engine.nonfinite)(out.X, out.D))
     frames = _host(out) if bad.any() else None
     try:
-        stepper.verify(_host(carry), float(dt), "ensemble", throw=throw, trajectory=frames)
+        engine.diagnose(
+            stepper, _host(code), _host(carry), float(dt), "ensemble", throw=throw, trajectory=frames
+        )
     except StabilityError as e:
         e.trajectory = out if e.trajectory is None else e.trajectory
         raise
@@ -280,11 +277,10 @@ def _host(tree):
 
 def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
     """`NonFiniteError` naming the first member whose saved frames turn non-finite, its parameter values,
-    the step of the first non-finite frame and the quantity (`jaxrod.integrate.drivers.nonfinite_report`)."""
-    bad = np.asarray(jax.vmap(_nonfinite)(out.X, out.D))
+    the step of the first non-finite frame and the quantity (`jaxrod.integrate.engine.nonfinite_report`)."""
+    bad = np.asarray(jax.vmap(engine.nonfinite)(out.X, out.D))
     if not bad.any():
         return
-    from ..integrate.drivers import NonFiniteError
 
     i = int(np.flatnonzero(bad)[0])
     member = out.member(i)
@@ -311,7 +307,7 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
     static = eqx.partition(template, eqx.is_array)[1]
 
     def local(arrays):  # the members on one device
-        one = lambda a: _solve_run(eqx.combine(a, static), dt, steps, save_every, K, stepper)
+        one = lambda a: engine.run(eqx.combine(a, static), dt, steps, save_every, K, stepper)
         return jax.lax.map(one, arrays, batch_size=batch_size)
 
     if mesh is not None:
@@ -320,12 +316,12 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
         # has nothing to guard; with it a stepper's loop started from a constant (the power-iteration
         # vector of jaxrod.RKC) fails to trace, its carry turning device-varying in the first step.
         local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
-    out, carry = local(arrays)
+    out, carry, code = local(arrays)
     if throw:
         # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
         # would gather them); adding the zero it returns ties the outputs to it without moving them.
-        bad = _nonfinite(out.X, out.D)
+        bad = engine.nonfinite(out.X, out.D)
         msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
         zero = eqx.error_if(jnp.zeros((), jax.tree.leaves(out.X)[0].dtype), bad, msg)
         out = eqx.tree_at(lambda t: t.X, out, jax.tree.map(lambda x: x + zero, out.X))
-    return out, carry
+    return out, carry, code

@@ -87,7 +87,7 @@ from jaxtyping import Array, Float
 
 from .. import _checks
 from ..integrate.drivers import _default_checkpoint, _solve_run, stepper_for
-from ..integrate.steppers import AbstractStepper
+from ..integrate.steppers import UNSTABLE, AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
 from .parameters import _FLUID, _component, _parse, _set, check_name, get_parameter, is_positive
@@ -419,8 +419,8 @@ class _Problem(eqx.Module):
         sc = self.scene(scene, theta)
         dt = jnp.asarray(self.dt, sc.rods[0].X.dtype)
         K = _default_checkpoint(sc, self.checkpoint_every, "fit", self.stepper)
-        tr, carry = _solve_run(sc, dt, round(self.t1 / self.dt), self.save_every, K, self.stepper)
-        bad = self.stepper.unstable(carry, dt)
+        tr, _, code = _solve_run(sc, dt, round(self.t1 / self.dt), self.save_every, K, self.stepper)
+        bad = code >= UNSTABLE
         return eqx.tree_at(lambda t: t.X, tr, jax.tree.map(lambda x: jnp.where(bad, jnp.nan, x), tr.X))
 
     def observed_run(self, scene, theta):
@@ -822,10 +822,9 @@ def fit(
     if checkpoint_every is not None:
         _checks.integer("fit", "checkpoint_every", checkpoint_every, 1)
     stepper = stepper_for("fit", stepper)
-    stepper.check(scene, "fit")
     t, X, D, dt, n = _observed(observed, dt)
     # RKC(): the stage count fixed from the initial stiffness (a static scan that reverse mode follows).
-    stepper = stepper.prepare(scene, dt)
+    stepper = stepper.check(scene, dt, "fit", differentiate=True)
     if not stepper.differentiable:
         raise ValueError(
             f"fit: the stepper must be reverse-mode differentiable; got {type(stepper).__name__}, whose "
@@ -902,11 +901,7 @@ def fit(
 
         bar = tqdm(total=int(steps), desc="jaxrod fit", unit="it")
 
-    why = (
-        f"the fixed {stepper.stages} RKC stages are unstable there, or the run is"
-        if getattr(stepper, "stages", None) is not None
-        else "the explicit step is unstable there"
-    )
+    why = f"the steps of {stepper} are unstable there"
 
     def nonfinite(i, current):
         vals = {k: np.asarray(v).tolist() for k, v in current.items()}

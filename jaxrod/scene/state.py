@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import equinox as eqx
+import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ..rod.rod import Rod
@@ -13,11 +14,19 @@ class State(eqx.Module):
     """The dynamical state: the rod (a `jaxrod.Rod`, or a tuple of rods for a scene of several), for
     `NavierStokes` the velocity `u` `(3, n, n, n)` (`None` for the quasi-static models, whose state is
     the rod alone), and the time `t` (a scalar array; it drives time-dependent terms such as
-    `jaxrod.Motor`; `None` is read as t = 0)."""
+    `jaxrod.Motor`; t = 0 by default, stored as a scalar array of the rod's dtype).
+
+    **Arguments:** `rod`; `u` `(3, n, n, n)` or `None`; `t` the time (a number or scalar array; default
+    0). Every stepper returns the state at t + Δt, so `t` is always an array."""
 
     rod: Rod | tuple[Rod, ...]
-    u: Float[Array, "3 n n n"] | None = None
-    t: Float[Array, ""] | None = None
+    u: Float[Array, "3 n n n"] | None
+    t: Float[Array, ""]
+
+    def __init__(self, rod, u=None, t=0.0):
+        self.rod = rod
+        self.u = u
+        self.t = jnp.asarray(t, as_rods(rod)[0].X.dtype) if isinstance(t, (int, float)) else t
 
 
 def as_rods(rod) -> tuple[Rod, ...]:
@@ -32,8 +41,8 @@ def like(rod, values: list):
 
 
 def later(t, dt):
-    """t + Δt (`None` stays `None`: a state without a clock)."""
-    return None if t is None else t + dt
+    """t + Δt (the clock of the state after a step)."""
+    return t + dt
 
 
 def advance(rod, U, W, dt):

@@ -30,15 +30,53 @@ class Euler(jaxrod.AbstractStepper):
     """Forward Euler on the rod and the rotation group: first order, the docs' example of a stepper."""
 
     name = "euler"
-    explicit = True
 
-    def check(self, scene, where):
+    def check(self, scene, dt, where, *, check_dt="off", differentiate=False):
         if not scene.fluid.quasi_static:
             raise ValueError(f"{where}: Euler needs a quasi-static fluid model")
+        return self
+
+    def init(self, scene, state, dt):
+        return None
 
     def step(self, scene, state, dt, carry):
-        U, W = scene.fluid.rates(scene, state.rod)
-        return jaxrod.State(jaxrod.advance(state.rod, U, W, dt)), carry
+        U, W = scene.fluid.rates(scene, state.rod, state.t)
+        return jaxrod.State(jaxrod.advance(state.rod, U, W, dt), None, state.t + dt), carry, FINE
+
+
+FINE = jnp.zeros((), jnp.int32)
+
+
+def test_the_protocol_is_small_and_abstract():
+    """`AbstractStepper` has at most 8 public members (issue 27), and `init` and `step` are abstract: a
+    subclass without `step` cannot be constructed, with a message naming the missing method."""
+    public = {n for n in dir(jaxrod.AbstractStepper) if not n.startswith("_")}
+    assert public == {
+        "name", "differentiable", "evaluations_per_step", "check", "init", "step", "failure", "attributes",
+    }, public  # fmt: skip
+
+    class NoStep(jaxrod.AbstractStepper):
+        def init(self, scene, state, dt):
+            return None
+
+    with pytest.raises(TypeError, match="abstract.*step"):
+        NoStep()
+
+
+def test_adaptive_carries_its_step_size():
+    """`Adaptive`'s carry is the controller's step size: `init` gives Δt, and after an interval of a
+    smooth Dry relaxation it is the interval's mean accepted step, below Δt (the controller needed
+    several steps at rtol = atol = 1e-10); the next interval starts from it."""
+    sc = dry_scene()
+    st = jaxrod.Adaptive(1e-10, 1e-10)
+    state = jaxrod.State(sc.rod)
+    h0 = st.init(sc, state, 0.05)
+    assert float(h0) == 0.05
+    new, h1, info = st.step(sc, state, 0.05, h0)
+    assert 0 < float(h1) < 0.05 and int(info) == 0
+    assert float(new.t) == pytest.approx(0.05)
+    _, h2, _ = st.step(sc, new, 0.05, h1)
+    assert 0 < float(h2) < 0.05
 
 
 def _error(tr, ref):

@@ -274,7 +274,7 @@ def test_motor_time_follows_the_run():
         rod, jaxrod.Moduli([1.0, 1.0, 1.0], 50.0), jaxrod.Dry(1.0, 1.0), terms=(motor, tether)
     )
     for stepper in (jaxrod.Midpoint(), jaxrod.RKC(), jaxrod.Adaptive(1e-7, 1e-7)):
-        dt = 0.5 * jaxrod.stable_dt(scene) if stepper.explicit else 0.05
+        dt = 0.5 * jaxrod.stable_dt(scene) if isinstance(stepper, jaxrod.Midpoint) else 0.05
         steps = round(2.0 / dt)
         tr = jaxrod.solve(scene, steps * dt, dt, save_every=steps, stepper=stepper)
         D = np.asarray(tr.D[-1, 0])

@@ -42,7 +42,7 @@ def test_a_user_fluid_model_runs_in_every_stepper(stepper, tmp_path):
     kind, and `stable_dt` is the model's own (half Dry's)."""
     fast = jaxrod.Scene(ROD, MOD, Hurried(DRY))
     slow = jaxrod.Scene(ROD, MOD, DRY)
-    dt = 0.4 * jaxrod.stable_dt(fast) if stepper.explicit else 2e-3
+    dt = 0.4 * jaxrod.stable_dt(fast) if isinstance(stepper, jaxrod.Midpoint) else 2e-3
     a = jaxrod.simulate(fast, 40 * dt, dt, out=tmp_path / "h.h5", progress=False, stepper=stepper)
     b = jaxrod.solve(slow, 80 * dt, 2 * dt, stepper=stepper)
     np.testing.assert_allclose(a.X, b.X, rtol=0, atol=1e-13)

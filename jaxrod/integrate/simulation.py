@@ -1,0 +1,341 @@
+"""`simulate`: a run on the host, in chunks, with files, progress and resume.
+
+Three parts, one function each:
+
+- `_set_up`: the checks of the arguments (all before any computing), the stepper (`check` with the
+  `check_dt` policy), the output file or the resumed one, and the initial frame;
+- `_loop`: the chunk loop. The jitted chunk (`jaxrod.integrate.engine.chunk`) advances up to
+  `frames_per_chunk × save_every` steps of the stepper and returns the saved frames; nothing inside it
+  calls the host. Between chunks the host appends the frames to the HDF5 file (`jaxrod.io`), flushes,
+  and advances a tqdm progress bar. The chunk is compiled once per scene structure and stepper:
+  parameters are array leaves;
+- `_failure`: when a frame turned non-finite, the report: the frames before it written, the stepper's
+  own diagnostic first (`AbstractStepper.failure`), else `NonFiniteError` naming the step and quantity.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import _checks
+from ..output.trajectory import Trajectory, concatenate
+from ..scene import Scene
+from ..scene.state import State, as_rods, like
+from . import engine, timestep
+from .engine import NonFiniteError
+from .step import QUANTITIES, initial_state
+from .steppers import AbstractStepper
+
+FLUSH_SECONDS = 10.0
+"""Wall time between flushes of `simulate`'s frames to the file (and progress-bar updates), about."""
+
+_chunk = engine.chunk
+_locate = engine.locate
+
+
+@dataclasses.dataclass
+class _Run:
+    """What the chunk loop needs, from `_set_up`."""
+
+    scene: Scene
+    stepper: AbstractStepper
+    steps: int
+    save_every: int
+    dt: float
+    state: State
+    k_done: int
+    path: Path | None
+    writer: object
+    parts: list
+    save_fluid: bool
+    frames_per_chunk: int | None
+    progress: bool
+
+
+def simulate(
+    scene: Scene,
+    t1: float,
+    dt: float,
+    *,
+    save_every: int = 1,
+    out=None,
+    resume=None,
+    progress: bool = True,
+    frames_per_chunk: int | None = None,
+    save_fluid: bool = False,
+    method: str = "midpoint",
+    tol: float = 1e-8,
+    attrs: dict | None = None,
+    check_dt: str = "warn",
+    overwrite: bool = False,
+    stepper: AbstractStepper | None = None,
+) -> Trajectory:
+    """Integrate `scene` from t = 0 to `t1` with step `dt`, saving every `save_every` steps.
+
+    **Arguments:**
+
+    - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (the number of steps).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1).
+    - `out`: HDF5 path; frames are appended and flushed as they come (`jaxrod.io`), with an XDMF
+      sidecar at the end. Its folder must exist, and an existing file is an error unless `overwrite`.
+    - `resume`: path of a file written by an earlier (possibly killed) run of the same scene and run
+      settings: continue from its last complete frame, appending to it. `t1` is the final time of the
+      whole run (it may be later than the earlier run's, to extend it). The file is checked first (see
+      **Resume**).
+    - `progress`: tqdm progress bar (steps).
+    - `frames_per_chunk`: frames per call of the jitted chunk. Default: as many as take about
+      `FLUSH_SECONDS` (10 s) of wall time, measured as the run goes (at most about 2000 steps), so a
+      killed run keeps its progress and the progress bar moves. The results do not depend on it.
+    - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
+    - `method`, `tol`: the string aliases of the steppers: `"midpoint"` (`Midpoint()`), `"rkc"`
+      (`RKC()`) or `"adaptive"` (`Adaptive(rtol=tol, atol=tol)`, `tol` > 0); superseded by `stepper`
+      (a `method` other than the stepper's own is an error).
+    - `attrs`: extra HDF5 attributes (the CLI stores its command line here): numbers, strings, booleans.
+    - `check_dt`: `"warn"` (default), `"raise"` or `"off"`: compare `dt` of the explicit schemes with the
+      estimated stability limit `jaxrod.stable_dt(scene)` and warn (`jaxrod.StabilityWarning`) or raise
+      `ValueError` with a suggested Δt when it is above (see `jaxrod.timestep`; `Midpoint.check` makes
+      the comparison, the other steppers have no such bound).
+    - `overwrite`: replace an existing `out` file (default `False`: `FileExistsError`).
+    - `stepper`: the time-stepping method, a `jaxrod.AbstractStepper`: `jaxrod.Midpoint()` (the explicit
+      second-order step of each fluid model, `jaxrod.step`), `jaxrod.RKC(...)` (Stokes and Dry:
+      second-order Runge–Kutta–Chebyshev steps of any dt, as many stages per step as the stiffness
+      needs; for stiff b it reaches a given time in far fewer rate evaluations than the explicit step at
+      its limit) or `jaxrod.Adaptive(rtol, atol)` (Stokes and Dry: diffrax, Bogacki–Shampine 3(2) with a
+      PID step-size controller on every interval dt). Default: from `method`.
+
+    **Resume.** The file must have been written by the same scene and run: the run's dt, save_every,
+    stepper and the stepper's settings; the node count, closedness and Δs; the moduli a, b and κ; the
+    fluid model, its parameters, the grid and the delta; the couples switch; the dtype; and the same
+    initial rod. Each difference is named, with both values, in one `jaxrod.ResumeError`; so is a `t1`
+    before the file's last frame. A damaged file (a frame not completely written) continues from the last
+    complete frame before the damage (`jaxrod.io.DamagedFileWarning`). Once the check passes, the final
+    state is that of an uninterrupted run.
+
+    **Returns:** a `jaxrod.Trajectory` (with `out` or `resume`, every frame of the file).
+
+    **Raises:** `TypeError`/`ValueError` for bad arguments, before any computing; `FileExistsError`,
+    `FileNotFoundError` for the output path; `jaxrod.ResumeError`, `jaxrod.io.FileFormatError` for a
+    file that cannot be resumed; `NonFiniteError` naming the step, the time and the first non-finite
+    quantity when the state turns non-finite (the frames before it are written); `jaxrod.StabilityError`
+    when the stepper's own diagnostic says its steps were unstable (RKC: more stages needed than
+    `max_stages`, or fixed stages outgrown by the stiffness). `simulate` runs on the host (files,
+    progress bar): under `jax.grad`/`jit`/`vmap` it raises `TypeError`; differentiate `jaxrod.solve`
+    instead.
+    """
+    run = _set_up(
+        scene, t1, dt, save_every, out, resume, progress, frames_per_chunk, save_fluid, method, tol, attrs,
+        check_dt, overwrite, stepper,
+    )  # fmt: skip
+    return _loop(run)
+
+
+def _set_up(
+    scene, t1, dt, save_every, out, resume, progress, frames_per_chunk, save_fluid, method, tol, attrs,
+    check_dt, overwrite, stepper,
+) -> _Run:  # fmt: skip
+    """The checks (all before any computing), the stepper, the file (new or resumed) and frame 0."""
+    from ..output import io
+
+    where = "simulate"
+    if _checks.is_traced(scene):
+        raise TypeError(
+            "simulate: the scene holds traced values (simulate was called inside jax.grad, jit or vmap). "
+            "simulate writes files and drives a progress bar on the host; for gradients and batches use "
+            "jaxrod.solve (pure and differentiable), jaxrod.fit or jaxrod.ensemble."
+        )
+    tol = _checks.real(where, "tol", tol, positive=True)
+    stepper = stepper_ = engine.stepper_for(where, stepper, method, tol)
+    steps = engine.check_run(scene, t1, dt, save_every)
+    progress = _checks.boolean(where, "progress", progress)
+    save_fluid = _checks.boolean(where, "save_fluid", save_fluid)
+    if frames_per_chunk is not None:
+        frames_per_chunk = _checks.integer(where, "frames_per_chunk", frames_per_chunk, 1)
+    attrs = io.check_attrs(attrs)
+    _checks.choice(where, "check_dt", check_dt, timestep.CHECKS)
+    stepper = stepper_.check(scene, float(dt), where, check_dt=check_dt)
+    t1, dt, save_every = float(t1), float(dt), int(save_every)
+    run = _run_attrs(t1, dt, save_every, stepper)
+    if resume is not None and out is not None and Path(resume) != Path(out):
+        raise ValueError(
+            f"simulate: pass out= (a new file) or resume= (continue a file), not both; got out = {out!r}, "
+            f"resume = {resume!r}."
+        )
+    dtype = scene.rods[0].X.dtype
+    state = initial_state(scene)
+    k_done, parts = 0, []
+    path, writer = None, None
+    if resume is not None:
+        path = io._path(resume, where)
+        T, X, D, k_done, _, u = io.check_resume(path, scene, run)
+        io.truncate(path, T)
+        # The saved frame as it is (no constructor checks: the triads of a long float32 run have drifted
+        # from orthonormality by round-off, as they have in the uninterrupted run).
+        rods = [
+            eqx.tree_at(lambda r: (r.X, r.D), r, (jnp.asarray(x, dtype), jnp.asarray(d, dtype)))
+            for r, x, d in zip(scene.rods, as_rods(X), as_rods(D))
+        ]
+        t_last = float(np.asarray(k_done) * dt)
+        state = State(
+            like(scene.rod, rods), None if u is None else jnp.asarray(u, dtype), jnp.asarray(t_last, dtype)
+        )
+        writer = io.Writer(path, scene, _extended(io.attributes(path), t1), resume=True)
+    elif out is not None:
+        path = io.check_output(out, overwrite)
+        writer = io.Writer(path, scene, {**run, **attrs}, fluid_snapshots=save_fluid)
+    if resume is None:
+        idt = _index_dtype()
+        first = engine.first_frame(
+            scene, state, jnp.asarray(0, idt), jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
+        )
+        first = jax.device_get(first)
+        _emit(writer, parts, {k: jax.tree.map(lambda a: np.asarray(a)[None], v) for k, v in first.items()})
+        _checkpoint(writer, state, 0.0, save_fluid)
+    return _Run(
+        scene, stepper, steps, save_every, dt, state, int(k_done), path, writer, parts, save_fluid,
+        frames_per_chunk, progress,
+    )  # fmt: skip
+
+
+def _index_dtype():
+    return jnp.int64 if jax.config.jax_enable_x64 else jnp.int32
+
+
+def _loop(r: _Run) -> Trajectory:
+    """The chunk loop: chunks of frames until t1, each written and flushed, the progress bar advanced;
+    the chunk's size follows `FLUSH_SECONDS` unless `frames_per_chunk` is given."""
+    from ..output import io
+
+    scene, stepper, steps, save_every, dt = r.scene, r.stepper, r.steps, r.save_every, r.dt
+    idt, dtype = _index_dtype(), scene.rods[0].X.dtype
+    dt_arr, t0 = jnp.asarray(dt, dtype), jnp.asarray(0.0, dtype)
+    remaining = steps - r.k_done
+    n_frames = math.ceil(remaining / save_every) if remaining > 0 else 0
+    # The chunk's static capacity (one compilation); each call runs `count` ≤ capacity frames. Rounded up
+    # to a power of two, so that runs of other lengths mostly reuse the compiled chunk.
+    capacity = r.frames_per_chunk or max(
+        1, min(1 << max(n_frames - 1, 0).bit_length(), 2000 // save_every or 1)
+    )
+    count = capacity if r.frames_per_chunk else 1
+    bar = None
+    if r.progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, initial=r.k_done, unit="step", desc=f"jaxrod {scene.kind}")
+    k = jnp.asarray(r.k_done, idt)
+    sc = engine.init(stepper, scene, r.state, dt_arr) if n_frames else (r.state, None, None)
+    try:
+        done = 0
+        while done < n_frames:
+            nf = min(count, n_frames - done)
+            k_stop = jnp.asarray(min(steps, r.k_done + (done + nf) * save_every), idt)
+            start = time.perf_counter()
+            sc, k, ok, frames = _chunk(stepper, scene, sc, k, k_stop, dt_arr, t0, capacity, save_every)
+            frames = jax.device_get(frames)
+            good = np.asarray(frames.pop("ok"))[:nf]
+            frames = {
+                key: jax.tree.map(lambda a: np.asarray(a)[:nf][good], val) for key, val in frames.items()
+            }
+            if not bool(ok):
+                _failure(r, sc, k, k_stop, dt_arr, frames)
+            _emit(r.writer, r.parts, frames)
+            done += nf
+            _checkpoint(r.writer, sc[0], float(frames["t"][-1]), r.save_fluid)
+            if bar is not None:
+                bar.update(int(frames["step"][-1]) - bar.n)
+            if not r.frames_per_chunk:  # about FLUSH_SECONDS per call, from the rate of this one
+                per_frame = (time.perf_counter() - start) / nf
+                count = max(1, min(capacity, int(FLUSH_SECONDS / max(per_frame, 1e-9))))
+    finally:
+        if bar is not None:
+            bar.close()
+        if r.writer is not None:
+            r.writer.close()
+    if r.path is not None:
+        io.write_xdmf(r.path)
+        tr = io.load(r.path)
+    else:
+        tr = concatenate(r.parts, *_layout(scene), u=sc[0].u)
+    if n_frames:
+        engine.diagnose(stepper, sc[2], sc[1], dt, "simulate", trajectory=tr)
+    return tr
+
+
+def _failure(r: _Run, sc, k, k_stop, dt_arr, frames):
+    """A chunk ended with a non-finite frame: re-run that frame one step at a time from its finite start
+    (`engine.locate`), write the frames before it, and raise: the stepper's own account first, when it
+    has one (RKC: more stages needed than its max_stages, or fixed stages outgrown by the stiffness),
+    else `NonFiniteError` naming the step, the time and the first non-finite quantity."""
+    from ..output import io
+
+    bad, code, sc_bad = _locate(r.stepper, r.scene, sc, k, k_stop, dt_arr)
+    bad, code = int(bad), int(code)
+    _emit(r.writer, r.parts, frames)
+    if len(frames["step"]):  # the restart state of the last finite frame, for resume
+        _checkpoint(r.writer, sc[0], float(frames["t"][-1]), r.save_fluid)
+    if r.writer is not None:
+        r.writer.close()
+    kept = f"; the frames before it are in {r.path}" if r.path else ""
+    tr = io.load(r.path) if r.path else concatenate(r.parts, *_layout(r.scene))
+    engine.diagnose(r.stepper, sc_bad[2], sc_bad[1], r.dt, "simulate", trajectory=tr)
+    where_bad = (
+        f"at step {bad} (t = {bad * r.dt:.6g}): first non-finite quantity {QUANTITIES[code]}"
+        if bad >= 0  # a state that was non-finite at the frame's end but not after any step
+        else f"between steps {int(k)} and {int(k_stop)}"
+    )
+    raise NonFiniteError(f"simulate: the state turned non-finite {where_bad}{kept}. Try a smaller dt.", tr)
+
+
+def _layout(scene: Scene):
+    """`(ds, closed)` of the scene's rod (tuples for several rods), for `Trajectory`."""
+    return like(scene.rod, [r.ds for r in scene.rods]), like(scene.rod, [r.closed for r in scene.rods])
+
+
+def _extended(file_attrs: dict, t1: float) -> dict:
+    """The attributes a resumed run updates: `run.t1` (and the CLI's stored config) when it extends the
+    earlier run."""
+    if t1 <= float(file_attrs.get("run.t1", -np.inf)):
+        return {}
+    new = {"run.t1": t1}
+    if "config" in file_attrs:
+        import json
+
+        try:
+            cfg = json.loads(file_attrs["config"])
+            new["config"] = json.dumps({**cfg, "t1": t1})
+        except (TypeError, ValueError):
+            pass
+    return new
+
+
+def _emit(writer, parts, frames):
+    if writer is not None:
+        writer.append(frames)
+    else:
+        parts.append(frames)
+
+
+def _checkpoint(writer, state: State, t: float, save_fluid: bool):
+    """After frames are written: the NS restart state for them, and the optional velocity snapshot."""
+    if writer is None:
+        return
+    if writer.ns:
+        writer.write_state(state.u, writer.frames)
+    if save_fluid and state.u is not None:
+        writer.snapshot(t, state.u)
+
+
+def _run_attrs(t1, dt, save_every, stepper: AbstractStepper):
+    return {
+        "run.t1": float(t1),
+        "run.dt": float(dt),
+        "run.save_every": int(save_every),
+        **stepper.attributes(),
+    }
