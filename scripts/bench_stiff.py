@@ -9,15 +9,21 @@ b = 54, μ = 0.01, twist 5, mode-2 perturbation 0.01). Runs, each compiled ahead
   and at 0.9, 0.7, 0.5× it: whether the run stays finite with a non-increasing energy, and when it
   blows up (the buckled strands approach each other and the spectral radius ρ grows, so the linear limit
   does not carry a run through the buckling);
-- **RKC** (`jaxrod.chebyshev.rkc_step`, stages from a power-iteration ρ each step) to t = 100 at
-  Δt = 0.1 … 3.2: σ (fitted to frames every max(Δt, 0.25) up to t = 16), the final energy and the
-  final centerline against the Δt = 0.1 run, the number of rate evaluations (one per stage plus one
-  power iteration per step and 20 warm-up iterations), the largest stage count and ρ.
+- **RKC** as users call it, `jaxrod.solve(scene, t1, dt, stepper=jaxrod.RKC())` (the stage count
+  fixed from the initial stiffness ρ₀, the start-up substeps of the first step and the stiffness
+  guard included), to t = 100 at Δt = 0.1 … 3.2: σ (fitted to frames every max(Δt, 0.25) up to
+  t = 16), the final energy and the final centerline against the Δt = 0.1 run, the number of rate
+  evaluations (s + 1 per step: the stages and the guard's power iteration; the start-up; 10 warm-up
+  iterations), the stage count, ρ₀ and the guard's warnings.
+
+Every run goes through `jaxrod.solve` (the explicit ones with `stepper=jaxrod.Midpoint()`), called
+twice: the first call compiles, the second is timed.
 
 The speed-up is the wall time of the explicit run at the limit over that of the largest RKC Δt whose σ
 is within 1% of the reference. `--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
 time to t = 100 is extrapolated from a run to t = 10 (labelled so in the JSON).
-Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench_stiff.py [--stiff]` (~5 min).
+Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench_stiff.py [--stiff] [--small]`
+(~10 min; `--small` is a check that the script runs: t = 4, two Δt each, to `--out`).
 """
 
 from __future__ import annotations
@@ -25,20 +31,19 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import warnings
 from pathlib import Path
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import equinox as eqx  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from benchmarking import machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod import chebyshev, presets  # noqa: E402
-from jaxrod.integrate.step import State, step  # noqa: E402
+from jaxrod.integrate.step import State  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 T_END, T_FIT = 100.0, 16.0
@@ -61,45 +66,60 @@ def mode2(X):
     return jaxrod.diagnostics.mode_series(X, (2,))[:, 0]
 
 
-def run(scene, dt, t_end, method):
-    """Frames (t, X, E) every max(dt, 0.25) up to t_end and the wall time of the compiled run; for RKC
-    also the rate evaluations and the largest s and ρ."""
-    every = max(1, round(0.25 / dt))
-    frames = round(t_end / dt) // every
+def stepper_for(scene, dt, method):
+    """The stepper as a user passes it to `jaxrod.solve`, and the one `solve` runs (for RKC: the stage
+    count and start-up that `RKC.check(..., differentiate=True)` fixes from the initial stiffness)."""
+    if method == "rkc":
+        st = jaxrod.RKC()
+        return st, st.check(scene, dt, "bench_stiff", differentiate=True)
+    return jaxrod.Midpoint(), jaxrod.Midpoint()
 
-    @eqx.filter_jit
-    def go(scene):
-        st0 = State(scene.rod, None)
 
-        def one(c, _):
-            st, v, ev, smax, rmax = c
-            if method == "rkc":
-                st, v, rho, s = chebyshev.rkc_step(scene, st, dt, v)
-                return (st, v, ev + s + 1, jnp.maximum(smax, s), jnp.maximum(rmax, rho)), None
-            return (step(scene, st, dt), v, ev + 2, smax, rmax), None
-
-        def frame(c, _):
-            c, _ = jax.lax.scan(one, c, None, length=every)
-            return c, (c[0].rod.X, jaxrod.energy(c[0].rod, scene.moduli))
-
-        if method == "rkc":
-            v = chebyshev.spectral_radius(scene, st0, iters=20)[1]
-            ev0 = 21
-        else:
-            v, ev0 = None, 0
-        init = (st0, v, jnp.int32(ev0), jnp.int32(0), jnp.zeros((), scene.rod.X.dtype))
-        return jax.lax.scan(frame, init, None, length=frames)
-
-    compiled = go.lower(scene).compile()
-    t0 = time.perf_counter()
-    (st, _, ev, smax, rmax), (X, E) = jax.block_until_ready(compiled(scene))
-    wall = time.perf_counter() - t0
-    t = (np.arange(frames) + 1) * every * dt
-    X = np.concatenate([np.asarray(scene.rod.X)[None], np.asarray(X)])
-    E = np.concatenate([[float(jaxrod.energy(scene.rod, scene.moduli))], np.asarray(E)])
-    return dict(
-        t=np.concatenate([[0.0], t]), X=X, E=E, wall=wall, evals=int(ev), smax=int(smax), rho=float(rmax)
+def evaluations(ran, steps: int) -> int:
+    """Rate evaluations of `steps` steps of the stepper `solve` ran: 2 per midpoint step; for RKC with s
+    fixed stages, s + 1 per step (the stages and the guard's power iteration), the start-up substeps of
+    the first step (each its stages and a power iteration) and the 10 warm-up iterations of `init`."""
+    if ran.name != "rkc" or not steps:
+        return 2 * steps
+    k = (
+        ran.startup
+        if ran.startup is not None
+        else chebyshev._halvings(chebyshev.beta(ran.stages, ran.damping) / ran.safety)
     )
+    first = sum(chebyshev.substep_stages(ran.stages, f) + 1 for f in chebyshev.startup_fractions(k))
+    return 10 + first + (steps - 1) * (ran.stages + 1)
+
+
+def run(scene, dt, t_end, method):
+    """Frames (t, X, E) every max(dt, 0.25) up to t_end from `jaxrod.solve(scene, t_end, dt,
+    stepper=...)` as a user calls it, and the wall time of its second call (the first compiles); for
+    RKC also the rate evaluations, the stage count `solve` fixed and ρ₀. `throw=False`: a run that
+    blows up (explicit beyond the limit) returns its non-finite frames, and a stiffness-guard
+    verdict is a warning, recorded."""
+    every = max(1, round(0.25 / dt))
+    steps = round(t_end / dt) // every * every
+    given, ran = stepper_for(scene, dt, method)
+    call = lambda: jax.block_until_ready(
+        jaxrod.solve(scene, steps * dt, dt, save_every=every, throw=False, stepper=given)
+    )
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        call()  # compiles
+        t0 = time.perf_counter()
+        tr = call()
+        wall = time.perf_counter() - t0
+    guard = sorted({str(w.message) for w in record if issubclass(w.category, jaxrod.StabilityWarning)})
+    t, X = np.asarray(tr.t), np.asarray(tr.X)
+    E = np.asarray(tr.energy)
+    rho0 = (
+        float(chebyshev.spectral_radius(scene, State(scene.rod, None), iters=30)[0])
+        if ran.name == "rkc"
+        else 0
+    )
+    return dict(
+        t=t, X=X, E=E, wall=wall, evals=evaluations(ran, steps), smax=getattr(ran, "stages", 0) or 0,
+        rho=rho0, stepper=str(ran), guard=guard,
+    )  # fmt: skip
 
 
 def summarize(r, t_end):
@@ -120,13 +140,15 @@ def summarize(r, t_end):
         "E_end": float(E[-1]),
         "wall_s": r["wall"],
         "evals": r["evals"],
-        "max_stages": r["smax"] or None,
-        "max_rho": r["rho"] or None,
+        "stages": r["smax"] or None,
+        "rho0": r["rho"] or None,
+        "stepper": r["stepper"],
+        "guard_warnings": r["guard"],
         "t_end": t_end,
     }
 
 
-def case(b, dts_rkc, explicit_t_end):
+def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5)):
     scene = scene_for(b)
     est = jaxrod.stable_dt(scene)
     lim, lim_src = measured_limit(b, est)
@@ -137,7 +159,7 @@ def case(b, dts_rkc, explicit_t_end):
     out["reference"] = {"dt": ref_dt, **ref}
     print(f"b = {b}: stable_dt {est:.4g}, limit {lim:.4g}; reference σ = {ref['sigma']:.5f}", flush=True)
     out["explicit"] = []
-    for f in (1.0, 0.9, 0.7, 0.5):
+    for f in fractions:
         dt = f * lim
         dt = explicit_t_end / round(explicit_t_end / dt)
         r = summarize(run(scene, dt, explicit_t_end, "midpoint"), explicit_t_end)
@@ -163,8 +185,8 @@ def case(b, dts_rkc, explicit_t_end):
         out["rkc"].append(r)
         print(
             f"  rkc dt {dt}: σ err {r['sigma_rel_err']}, reached {r['reached_t_end']}, E_end "
-            f"{r['E_end']:.5g}, wall {r['wall_s']:.2f} s, evals {r['evals']}, s ≤ {r['max_stages']}, "
-            f"ρ ≤ {r['max_rho']:.0f}",
+            f"{r['E_end']:.5g}, wall {r['wall_s']:.2f} s, evals {r['evals']}, s = {r['stages']}, "
+            f"ρ₀ = {r['rho0']:.0f}{', guard: ' + r['guard_warnings'][0] if r['guard_warnings'] else ''}",
             flush=True,
         )
     ok = [
@@ -201,8 +223,16 @@ def case(b, dts_rkc, explicit_t_end):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--stiff", action="store_true", help="also b = 540 (explicit extrapolated from t = 10)")
+    p.add_argument("--small", action="store_true", help="a quick check that it runs (t = 4, few Δt)")
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_stiff.json")
     args = p.parse_args()
+    if args.small:
+        global T_END, T_FIT
+        T_END, T_FIT = 4.0, 4.0
+        cases = [case(54.0, [0.4, 0.8], T_END, fractions=(1.0, 0.5))]
+        write_json(args.out, {"machine": machine_info(), "small": True, "cases": cases})
+        print(f"wrote {args.out}")
+        return
     cases = [case(54.0, [0.1, 0.2, 0.4, 0.8, 1.6, 3.2], T_END)]
     if args.stiff:
         cases.append(case(540.0, [0.1, 0.4, 1.6], 10.0))

@@ -39,8 +39,9 @@ monotone energy at every Δt up to 3.2 (`scripts/bench_stiff.py`).
 traced length, which reverse-mode AD cannot follow. `jaxrod.solve` and `jaxrod.fit` therefore fix s for
 the whole run from ρ₀ of the initial state (`RKC.prepare`, which `RKC.check` calls for them), keep
 refining ρ by one power iteration per step (behind `lax.stop_gradient`: no derivative, nothing stored for
-reverse mode), and compare each estimate with β(s) (the stiffness guard of `RKC`). The first step is taken as geometrically growing
-substeps inside `RKC.step` (the start-up of `RKC`), which removes the error of a stiff initial transient.
+reverse mode), and compare each estimate with β(s) (the stiffness guard of `RKC`). The first step is
+taken as geometrically growing substeps inside `RKC.step` (the start-up of `RKC`), which removes the
+error of a stiff initial transient.
 """
 
 from __future__ import annotations

@@ -124,6 +124,8 @@ def test_rkc_refuses_navier_stokes_and_too_many_stages():
         jaxrod.simulate(ns, 0.1, 0.01, method="rkc", progress=False)
     sc = stokes_michell()
     st = initial_state(sc)
-    with pytest.raises(Exception, match="max_stages"):
-        out = ch.rkc_step(sc, st, 1.0, ch.initial_vector(st), max_stages=4)
-        jax.block_until_ready(out)
+    # rkc_step is the stepper's step: a step that needs more than max_stages is taken with max_stages
+    # and its state made NaN (which stops a run there), and it reports the count it needed.
+    new, _, _, need = ch.rkc_step(sc, st, 1.0, ch.initial_vector(st), max_stages=4)
+    assert int(need) > 4
+    assert not np.any(np.isfinite(np.asarray(new.rod.X)))

@@ -3,6 +3,7 @@ gradients through it against central differences, the start-up of the first step
 guard (`jaxrod.StabilityError`, `jaxrod.StabilityWarning`)."""
 
 import math
+import re
 import warnings
 
 import equinox as eqx
@@ -121,7 +122,7 @@ def test_the_guard_refuses_too_few_fixed_stages():
         jaxrod.solve(sc, 0.2, dt, stepper=jaxrod.RKC(stages=12))
     # Inside the caller's jit the same condition stops the run through eqx.error_if.
     run = jax.jit(lambda s: jaxrod.solve(s, 0.2, dt, stepper=jaxrod.RKC(stages=4, startup=0)).X)
-    with pytest.raises(Exception, match="the stiffness rose beyond"):
+    with pytest.raises(Exception, match=r"solve: the steps of RKC\(.*stages=4.*\) were unstable"):
         jax.block_until_ready(run(sc))
 
 
@@ -131,10 +132,15 @@ def test_the_guard_sees_the_buckling_ring_stiffen():
     ρ rises from 254 to over 400 (`jaxrod.chebyshev` module docstring). With stages fixed for safety
     1.2 (β(s) ≥ 1.2ρ₀Δt) that rise makes the fixed stages unstable, and `solve` says so
     (`StabilityError`); with the default safety 2 it stays stable and `solve` warns that the margin is
-    used up, reporting the largest ρ (> 1.4ρ₀)."""
+    used up, reporting the largest ρ, which is asserted > 1.4ρ₀ (ρ₀ from 30 power iterations on the
+    initial state; the rise to over 400 from 254 is 1.57ρ₀, so 1.4 leaves the estimate's lag room)."""
     sc = presets.build(presets.config("michell", model="stokes", n=16, nodes=48, amplitude=0.05))
     with pytest.raises(jaxrod.StabilityError, match="the stiffness rose during the run"):
         jaxrod.solve(sc, 40.0, 1.0, stepper=jaxrod.RKC(safety=1.2))
-    with pytest.warns(jaxrod.StabilityWarning, match=r"spectral radius reached (\d+)"):
+    with pytest.warns(jaxrod.StabilityWarning, match=r"spectral radius reached (\d+)") as record:
         tr = jaxrod.solve(sc, 40.0, 1.0, stepper=jaxrod.RKC())
     assert np.all(np.isfinite(np.asarray(tr.X)))
+    msg = next(str(w.message) for w in record if "spectral radius reached" in str(w.message))
+    rho = float(re.search(r"spectral radius reached ([0-9.]+(?:e[+-]?[0-9]+)?)", msg).group(1))
+    rho0 = float(jaxrod.spectral_radius(sc, jaxrod.State(sc.rod, sc.u), iters=30)[0])
+    assert rho > 1.4 * rho0, (rho, rho0)
