@@ -189,3 +189,35 @@ def test_no_type_switch_on_fluids_or_method_strings(path):
             if consts & METHODS:
                 bad.append(f"line {node.lineno}: comparison with {sorted(consts & METHODS)}")
     assert not bad, bad
+
+
+def test_rkc_takes_its_start_up_inside_its_step():
+    """The first step is not special to the drivers: `RKC(stages=8, startup=3)` takes its first step
+    from t = 0 as the substeps Δt·(2⁻³, 2⁻³, 2⁻², 2⁻¹) with the stages of `substep_stages`, inside its
+    own `step` (a flag in its carry). One step of `solve` equals those substeps composed by hand with
+    `chebyshev_step` (an independent composition: no carry, no drivers) to round-off, 1e-12 on |X| ~ 1.
+    From a state at t > 0 (a resumed run) the same stepper takes one plain 8-stage step, which differs
+    from the start-up composition by far more than that tolerance (so the two cases are told apart)."""
+    from jaxrod import chebyshev as ch
+    from jaxrod.integrate.adaptive import rotation_rates
+
+    sc, dt, s = dry_scene(), 0.01, 8  # ρΔt ≈ 17 against β(8) = 41: stable, with margin
+    st = jaxrod.RKC(stages=s, startup=3)
+
+    def by_hand(state, fractions, stages):
+        for f, m in zip(fractions, stages):
+            F, rod_at, y0 = rotation_rates(sc, state.rod, state.t)
+            state = jaxrod.State(rod_at(ch.chebyshev_step(F, y0, f * dt, m)), None, state.t + f * dt)
+        return state
+
+    fr = ch.startup_fractions(3)
+    ss = [ch.substep_stages(s, f) for f in fr]
+    first = by_hand(jaxrod.State(sc.rod), fr, ss)
+    tr = jaxrod.solve(sc, dt, dt, stepper=st)
+    np.testing.assert_allclose(tr.X[-1], first.rod.X, rtol=0, atol=1e-12)
+    later = jaxrod.State(first.rod, None, dt)
+    new, _, info = jax.jit(lambda x: st.step(sc, x, dt, st.init(sc, x, dt)))(later)
+    plain = by_hand(later, [1.0], [s])
+    np.testing.assert_allclose(new.rod.X, plain.rod.X, rtol=0, atol=1e-12)
+    assert int(info) == 0
+    assert float(jnp.max(jnp.abs(by_hand(later, fr, ss).rod.X - plain.rod.X))) > 1e-9
