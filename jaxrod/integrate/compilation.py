@@ -1,7 +1,7 @@
 """Compile once, across processes: JAX's persistent compilation cache for jaxrod's runs.
 
 Every process that runs a scene compiles its programs anew: the jitted chunk of `simulate` (seconds; tens
-of seconds for large grids), the stepper's `_init`, and dozens of small programs of the set-up that runs
+of seconds for large grids), the stepper's `init`, and dozens of small programs of the set-up that runs
 outside `jit` (building the rod, the checks, the stability estimate), most of them 10–60 ms.
 `enable_compilation_cache` points JAX's own persistent cache (`jax_compilation_cache_dir`) at a folder,
 so that a later process with the same program structure loads the compiled executables from disk

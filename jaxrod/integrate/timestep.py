@@ -67,10 +67,12 @@ class StabilityWarning(UserWarning):
 
 
 class StabilityError(FloatingPointError):
-    """A run whose steps were unstable: raised by `jaxrod.solve` (and `simulate`, `ensemble`) when the
-    stiffness of the rod rose during a run with a fixed `jaxrod.RKC` stage count beyond what the stages
-    keep stable. The message gives the spectral radius reached and a stage count that would do; the
-    frames are in the exception's `trajectory`."""
+    """A run whose steps were unstable: raised by `jaxrod.solve` (and `simulate`, `ensemble`) when a
+    step's diagnostic (its `info`, `jaxrod.AbstractStepper.step`) said `UNSTABLE`: e.g. the stiffness
+    of the rod rose during a run with a fixed `jaxrod.RKC` stage count beyond what the stages keep
+    stable, or a step of `RKC()` needed more than `max_stages`. The message is the stepper's
+    (`failure`: for RKC the spectral radius reached and a stage count that would do); the frames are in
+    the exception's `trajectory`."""
 
     def __init__(self, message, trajectory=None):
         super().__init__(message)
