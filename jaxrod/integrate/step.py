@@ -15,7 +15,6 @@ from jaxtyping import Array, Float
 from .. import _checks
 from ..rod.rod import Rod
 from ..scene import Scene
-from ..scene.fluids import model_rates
 from ..scene.state import State, advance, as_rods
 
 __all__ = ["QUANTITIES", "State", "advance", "rates", "step"]
@@ -43,12 +42,14 @@ def _check_scene_state(where: str, scene, state):
 
 
 def rates(scene: Scene, rod, t=None):
-    """(U, Ω) of the rod (or tuple of rods) at time `t` for the quasi-static models (`Stokes`, `Dry`):
-    `(Mx, 3)`, `(M, 3)`, tuples for a tuple of rods (`scene.fluid.rates`)."""
+    """(U, Ω) of the rod (or tuple of rods) at time `t` (a scalar; `None`: t = 0) for the quasi-static
+    models (`Stokes`, `Dry`): `(Mx, 3)`, `(M, 3)`, tuples for a tuple of rods (`scene.fluid.rates`)."""
     _checks.instance("rates", "scene", scene, Scene, "jaxrod.Scene")
     for r in as_rods(rod):
         _checks.instance("rates", "rod", r, Rod, "jaxrod.Rod")
-    return model_rates(scene, rod, t)
+    if t is None:
+        t = jnp.zeros((), as_rods(rod)[0].X.dtype)
+    return scene.fluid.rates(scene, rod, t)
 
 
 def step(scene: Scene, state: State, dt) -> State:

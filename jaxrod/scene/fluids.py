@@ -66,7 +66,7 @@ from ..fluid.grid import Grid
 from ..fluid.navier_stokes import kinetic_energy, navier_stokes_step
 from ..fluid.stokes import stokes_solve
 from ..rod.rod import Rod
-from .state import State, advance, as_rods, later, like
+from .state import State, advance, as_rods, like
 
 # a_r / c of the 4-point kernels for c/h = 1, 2, 3, measured by
 # `jaxrod.coupling.hydrodynamic.rotational_radius` for the Peskin kernel ("peskin4"; sub-grid spread
@@ -89,12 +89,6 @@ def _max(x) -> float:
 
 def _min(x) -> float:
     return float(np.min(np.asarray(x)))
-
-
-def model_rates(scene, rod, t=None):
-    """`scene.fluid.rates(scene, rod, t)`. Kept for `jaxrod.integrate.step` until it calls the model
-    directly; no other signature is accepted."""
-    return scene.fluid.rates(scene, rod, t)
 
 
 def effective_moduli(scene) -> tuple[float, float]:
@@ -202,8 +196,8 @@ class AbstractQuasiStatic(AbstractFluid):
     def step(self, scene, state: State, dt) -> State:
         rod, t = state.rod, state.t
         U0, W0 = self.rates(scene, rod, t)
-        U, W = self.rates(scene, advance(rod, U0, W0, 0.5 * dt), later(t, 0.5 * dt))
-        return State(advance(rod, U, W, dt), None, later(t, dt))
+        U, W = self.rates(scene, advance(rod, U0, W0, 0.5 * dt), t + 0.5 * dt)
+        return State(advance(rod, U, W, dt), None, t + dt)
 
 
 def _grid_fluid_init(self, where, grid, mu, delta):
@@ -266,7 +260,7 @@ class Stokes(AbstractQuasiStatic):
     def __check_init__(self):
         _check_grid_fluid(self)
 
-    def rates(self, scene, rod: Rod, t=None):
+    def rates(self, scene, rod: Rod, t):
         """(U, Ω) of `rod` at time `t`: spread the loads of every rod, one `jaxrod.stokes_solve`, interpolate
         (eqs. 93–98)."""
         rods = as_rods(rod)
@@ -330,11 +324,11 @@ class NavierStokes(AbstractFluid):
         drag = rotational_drag(self)
         U0, W0 = velocities_at(grid, delta, u, rods, scene.couples, lambda: scene.gradient(rods, t)[1], drag)
         half = advance(rods, tuple(U0), tuple(W0), 0.5 * dt)
-        gX, tau = scene.gradient(half, later(t, 0.5 * dt))
+        gX, tau = scene.gradient(half, t + 0.5 * dt)
         f, sX, sQ = forcing(grid, delta, half, gX, tau, scene.couples)
         u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect)
         U, W = rod_velocities(grid, delta, 0.5 * (u + u1), half, sX, sQ, tau, drag)
-        return State(like(rod, list(advance(rods, tuple(U), tuple(W), dt))), u1, later(t, dt))
+        return State(like(rod, list(advance(rods, tuple(U), tuple(W), dt))), u1, t + dt)
 
     def stable_dt(self, scene) -> float:
         """Δt* = C_ns c² √(ρ/b) (`jaxrod.timestep`)."""
@@ -369,7 +363,7 @@ class Dry(AbstractQuasiStatic):
         self.drag = _checks.float_array("Dry", "drag", drag)
         self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
 
-    def rates(self, scene, rod: Rod, t=None):
+    def rates(self, scene, rod: Rod, t):
         """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs), rod by rod (each with its own Δs)."""
         rods = as_rods(rod)
         gX, tau = scene.gradient(rods, t)

@@ -43,7 +43,7 @@ import jaxrod  # noqa: E402
 from jaxrod.frontends import presets  # noqa: E402
 from jaxrod.integrate.step import initial_state  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def dry_scene():

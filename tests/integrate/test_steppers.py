@@ -30,15 +30,53 @@ class Euler(jaxrod.AbstractStepper):
     """Forward Euler on the rod and the rotation group: first order, the docs' example of a stepper."""
 
     name = "euler"
-    explicit = True
 
-    def check(self, scene, where):
+    def check(self, scene, dt, where, *, check_dt="off", differentiate=False):
         if not scene.fluid.quasi_static:
             raise ValueError(f"{where}: Euler needs a quasi-static fluid model")
+        return self
+
+    def init(self, scene, state, dt):
+        return None
 
     def step(self, scene, state, dt, carry):
-        U, W = scene.fluid.rates(scene, state.rod)
-        return jaxrod.State(jaxrod.advance(state.rod, U, W, dt)), carry
+        U, W = scene.fluid.rates(scene, state.rod, state.t)
+        return jaxrod.State(jaxrod.advance(state.rod, U, W, dt), None, state.t + dt), carry, FINE
+
+
+FINE = jnp.zeros((), jnp.int32)
+
+
+def test_the_protocol_is_small_and_abstract():
+    """`AbstractStepper` has at most 8 public members (issue 27), and `init` and `step` are abstract: a
+    subclass without `step` cannot be constructed, with a message naming the missing method."""
+    public = {n for n in dir(jaxrod.AbstractStepper) if not n.startswith("_")}
+    assert public == {
+        "name", "differentiable", "evaluations_per_step", "check", "init", "step", "failure", "attributes",
+    }, public  # fmt: skip
+
+    class NoStep(jaxrod.AbstractStepper):
+        def init(self, scene, state, dt):
+            return None
+
+    with pytest.raises(TypeError, match="abstract.*step"):
+        NoStep()
+
+
+def test_adaptive_carries_its_step_size():
+    """`Adaptive`'s carry is the controller's step size: `init` gives Δt, and after an interval of a
+    smooth Dry relaxation it is the interval's mean accepted step, below Δt (the controller needed
+    several steps at rtol = atol = 1e-10); the next interval starts from it."""
+    sc = dry_scene()
+    st = jaxrod.Adaptive(1e-10, 1e-10)
+    state = jaxrod.State(sc.rod)
+    h0 = st.init(sc, state, 0.05)
+    assert float(h0) == 0.05
+    new, h1, info = st.step(sc, state, 0.05, h0)
+    assert 0 < float(h1) < 0.05 and int(info) == 0
+    assert float(new.t) == pytest.approx(0.05)
+    _, h2, _ = st.step(sc, new, 0.05, h1)
+    assert 0 < float(h2) < 0.05
 
 
 def _error(tr, ref):
@@ -151,3 +189,35 @@ def test_no_type_switch_on_fluids_or_method_strings(path):
             if consts & METHODS:
                 bad.append(f"line {node.lineno}: comparison with {sorted(consts & METHODS)}")
     assert not bad, bad
+
+
+def test_rkc_takes_its_start_up_inside_its_step():
+    """The first step is not special to the drivers: `RKC(stages=8, startup=3)` takes its first step
+    from t = 0 as the substeps Δt·(2⁻³, 2⁻³, 2⁻², 2⁻¹) with the stages of `substep_stages`, inside its
+    own `step` (a flag in its carry). One step of `solve` equals those substeps composed by hand with
+    `chebyshev_step` (an independent composition: no carry, no drivers) to round-off, 1e-12 on |X| ~ 1.
+    From a state at t > 0 (a resumed run) the same stepper takes one plain 8-stage step, which differs
+    from the start-up composition by far more than that tolerance (so the two cases are told apart)."""
+    from jaxrod import chebyshev as ch
+    from jaxrod.integrate.adaptive import rotation_rates
+
+    sc, dt, s = dry_scene(), 0.01, 8  # ρΔt ≈ 17 against β(8) = 41: stable, with margin
+    st = jaxrod.RKC(stages=s, startup=3)
+
+    def by_hand(state, fractions, stages):
+        for f, m in zip(fractions, stages):
+            F, rod_at, y0 = rotation_rates(sc, state.rod, state.t)
+            state = jaxrod.State(rod_at(ch.chebyshev_step(F, y0, f * dt, m)), None, state.t + f * dt)
+        return state
+
+    fr = ch.startup_fractions(3)
+    ss = [ch.substep_stages(s, f) for f in fr]
+    first = by_hand(jaxrod.State(sc.rod), fr, ss)
+    tr = jaxrod.solve(sc, dt, dt, stepper=st)
+    np.testing.assert_allclose(tr.X[-1], first.rod.X, rtol=0, atol=1e-12)
+    later = jaxrod.State(first.rod, None, dt)
+    new, _, info = jax.jit(lambda x: st.step(sc, x, dt, st.init(sc, x, dt)))(later)
+    plain = by_hand(later, [1.0], [s])
+    np.testing.assert_allclose(new.rod.X, plain.rod.X, rtol=0, atol=1e-12)
+    assert int(info) == 0
+    assert float(jnp.max(jnp.abs(by_hand(later, fr, ss).rod.X - plain.rod.X))) > 1e-9

@@ -19,7 +19,7 @@ import pytest
 from jaxrod.io import DamagedFileWarning, FileFormatError, ResumeError
 
 import jaxrod
-from jaxrod.integrate import drivers as integrate
+from jaxrod.integrate import simulation as integrate
 from jaxrod.scene import centered
 
 L, N = 4.0, 8
