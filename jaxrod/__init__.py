@@ -31,6 +31,7 @@ from importlib import metadata as _metadata
 
 # The public modules, by their short names (`import jaxrod.io`, `from jaxrod.timestep import ...`).
 from . import scene as scene
+from ._declare import Parameter as Parameter
 from .analysis import analytic as analytic
 from .analysis import diagnostics as diagnostics
 from .analysis import topology as topology
@@ -126,7 +127,6 @@ from .scene.fluids import Dry as Dry
 from .scene.fluids import NavierStokes as NavierStokes
 from .scene.fluids import Stokes as Stokes
 from .scene.scene import Scene as Scene
-from ._declare import Parameter as Parameter
 from .scene.state import State as State
 from .scene.state import advance as advance
 
