@@ -148,7 +148,7 @@ class AbstractFluid(eqx.Module):
     def check_rod(self, rod: Rod) -> None:
         """Raise `ValueError` if the model cannot hold `rod` (called with concrete values)."""
 
-    def rates(self, scene, rod: Rod, t):
+    def rates(self, scene, rod: Rod, t=None):
         """(U, Ω) of `rod` at time `t`, `(Mx, 3)` and `(M, 3)` (tuples for a tuple of rods): defined by
         the quasi-static models (abstract in `AbstractQuasiStatic`)."""
         raise TypeError(
@@ -189,7 +189,7 @@ class AbstractQuasiStatic(AbstractFluid):
     quasi_static: ClassVar[bool] = True
 
     @abc.abstractmethod
-    def rates(self, scene, rod: Rod, t):
+    def rates(self, scene, rod: Rod, t=None):
         """(U, Ω) of `rod` at time `t`, `(Mx, 3)` and `(M, 3)` (tuples for a tuple of rods): (U, Ω) =
         −M ∂E of the scene's total energy (`scene.gradient(rod, t)`)."""
 
@@ -260,7 +260,7 @@ class Stokes(AbstractQuasiStatic):
     def __check_init__(self):
         _check_grid_fluid(self)
 
-    def rates(self, scene, rod: Rod, t):
+    def rates(self, scene, rod: Rod, t=None):
         """(U, Ω) of `rod` at time `t`: spread the loads of every rod, one `jaxrod.stokes_solve`, interpolate
         (eqs. 93–98)."""
         rods = as_rods(rod)
@@ -363,7 +363,7 @@ class Dry(AbstractQuasiStatic):
         self.drag = _checks.float_array("Dry", "drag", drag)
         self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
 
-    def rates(self, scene, rod: Rod, t):
+    def rates(self, scene, rod: Rod, t=None):
         """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs), rod by rod (each with its own Δs)."""
         rods = as_rods(rod)
         gX, tau = scene.gradient(rods, t)
