@@ -67,6 +67,45 @@ def reference_threshold(eps=0.0, N=48):
     return Gc, abs(eigenvalues(Gc, eps, N)[0].imag)
 
 
+def fd_eigenvalues(Gamma, eps=0.0, M=100):
+    """The eigenvalues of the same linearized rod as `eigenvalues`, by second-order finite differences
+    on M intervals: an independent check of the Chebyshev solve (its Γ_c converges as h² = 1/M²).
+
+    With uₖ = ∂ₛᵏu, the equation λ(u − εu₂) = −u₄ + iΓ(−u₂ + (1 − s)u₃) (`eigenvalues`' operator
+    ∂ₛ[(1 − s)u₂], expanded) is imposed at the nodes s_j = jh, h = L/M, j = 1 … M, with the centred
+    stencils of u₂, u₃, u₄. The ghost nodes follow from the boundary conditions by centred differences:
+    u₀ = 0 and u₋₁ = u₁ at the clamp; u_{M+1} = 2u_M − u_{M−1} (u₂ = 0) and
+    u_{M+2} = 2u_{M+1} − 2u_{M−1} + u_{M−2} + ελh²(u_{M+1} − u_{M−1}) (u₃ = ελu₁) at the free end. The
+    λ-part of u_{M+2} enters only u₄ at j = M (the u₃ term has the factor 1 − s = 0 there), so it moves
+    to the right-hand side: a regular pencil `A u = λ B u` in the M unknowns u₁ … u_M."""
+    h = L / M
+    # E: the unknowns u_1..u_M -> the nodes j = -1..M+2 (row j + 1); lam_ghost: the λ-part of u_{M+2}.
+    E = np.zeros((M + 4, M))
+    E[2:-2] = np.eye(M)
+    E[0] = E[2]
+    E[M + 2] = 2 * E[M + 1] - E[M]
+    E[M + 3] = 2 * E[M + 2] - 2 * E[M] + E[M - 1]
+    lam_ghost = eps * h**2 * (E[M + 2] - E[M])
+    j = np.arange(1, M + 1)
+
+    def at(k):  # the rows u_{j+k} of every equation j
+        return E[j + 1 + k]
+
+    d2 = (at(1) - 2 * at(0) + at(-1)) / h**2
+    d3 = (at(2) - 2 * at(1) + 2 * at(-1) - at(-2)) / (2 * h**3)
+    d4 = (at(2) - 4 * at(1) + 6 * at(0) - 4 * at(-1) + at(-2)) / h**4
+    Aop = -d4 + 1j * Gamma * (-d2 + (1 - j * h)[:, None] * d3)
+    Bop = (at(0) - eps * d2).astype(complex)
+    Bop[-1] += lam_ghost / h**4  # −u₄ at j = M holds −ελ(u_{M+1} − u_{M−1})/h²
+    lam = scipy.linalg.eigvals(Aop, Bop)
+    return lam[np.argsort(-lam.real)]
+
+
+def fd_threshold(eps=0.0, M=100):
+    """Γ_c of `fd_eigenvalues` on M intervals (the Hopf threshold, as in `reference_threshold`)."""
+    return brentq(lambda G: fd_eigenvalues(G, eps, M)[0].real, 6.0, 11.0, xtol=1e-10)
+
+
 # --------------------------------------------------------------------------------------------------
 # The simulation (jaxrod, Dry).
 

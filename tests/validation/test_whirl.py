@@ -3,8 +3,9 @@ docs/terms.md).
 
 The reference is the linear stability of the twirling state of Wolgemuth, Powers & Goldstein's model with
 the tilt drag of jaxrod's `Dry` added (ε = ζ_r/(ζL²) = 0.02): the Hopf threshold Γ_c = ζ_r ω_c L²/A =
-8.703 (8.865 at ε → 0, WPG's model). The fast test checks the steady twirling state itself (the twist
-profile set by the rotational drag) against its closed form.
+8.703 (8.865 at ε → 0, WPG's model), from a Chebyshev eigen-solve that the fast test checks against an
+independent finite-difference discretization. The slow tests check the steady twirling state itself (the
+twist profile set by the rotational drag) against its closed form, and the simulated threshold.
 """
 
 import jax.numpy as jnp
@@ -16,13 +17,27 @@ from jaxrod._reference import whirl
 
 
 def test_reference_threshold():
-    """The Chebyshev eigen-solve is converged in N (48 vs 80 points agree to 1e-3) and reduces to the
-    clamped–free bending decay rate 1.8751⁴ = 12.362 at Γ = 0."""
-    assert abs(whirl.eigenvalues(0.0)[0] + 1.87510407**4) < 1e-4
-    Gc48, _ = whirl.reference_threshold(whirl.EPS)
+    """The Chebyshev eigen-solve reduces to the clamped–free bending decay rate 1.8751⁴ = 12.362 at Γ = 0
+    (analytic), is converged in N, and its threshold Γ_c is the limit of an independent discretization of
+    the same operator: second-order finite differences (`whirl.fd_threshold`) on M = 25, 50, 100
+    converge to it as h² (< 0.3 s; numpy/scipy only)."""
+    assert abs(whirl.eigenvalues(0.0)[0] + 1.87510407**4) < 1e-4  # 1.87510407: 9 digits, ±1e-8·4·6.6
+    Gc, _ = whirl.reference_threshold(whirl.EPS)
     Gc80, _ = whirl.reference_threshold(whirl.EPS, N=80)
-    assert abs(Gc48 - Gc80) < 1e-3
-    assert abs(Gc48 - 8.703) < 2e-3
+    # Converged in N: from N ≈ 24 the collocation sits at its round-off floor (Γ_c moves by ~5e-6 for
+    # N = 24–56), which then grows with the conditioning of D⁴ (~N⁸): 2e-4 at N = 80 (measured); 1e-3.
+    assert abs(Gc - Gc80) < 1e-3
+    Ms = np.array([25, 50, 100])
+    err = np.array([whirl.fd_threshold(whirl.EPS, M) for M in Ms]) - Gc
+    # O(h²): the fitted orders log₂(e_M/e_2M) are 1.997 and 1.996 (measured; the departure from 2 is the
+    # higher-order remainder); ±0.1. A first-order boundary closure would give 1, and a sequence tending
+    # to a threshold other than the Chebyshev one would not shrink by 4 per halving.
+    order = np.log2(err[:-1] / err[1:])
+    assert np.all(np.abs(order - 2) < 0.1), order
+    # Removing the h² term (Richardson on M = 50, 100) leaves the higher-order remainder and the
+    # Chebyshev round-off, measured 6e-6 together (1.9e-5 on M = 25, 50): ×5 margin, 1e-4, which is
+    # 15× below the M = 100 error itself (1.5e-3): the FD limit is the Chebyshev Γ_c, not a value nearby.
+    assert abs(err[2] - (err[1] - err[2]) / 3) < 1e-4, err
 
 
 @pytest.mark.slow  # ~15 s on 2 cores; make test budget
