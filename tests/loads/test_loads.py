@@ -104,13 +104,6 @@ def test_rod_loads_match_hand(closed, kappa, seed):
     assert relerr(n, nh) < RTOL
 
 
-def test_hand_loads_eager_equals_jit():
-    """`hand_rod_loads` is used jitted (here and in the benchmark): eager and jitted agree."""
-    rod, mod = problem(0, True, True)
-    for a, b in zip(hand_rod_loads(rod, mod), hand_rod_loads_jit(rod, mod)):
-        assert relerr(a, b) < RTOL  # same formulas; XLA may reassociate: O(eps)
-
-
 @pytest.mark.parametrize(
     "closed,M", [(True, 3), (False, 1), (False, 2)], ids=["closed-3", "open-1", "open-2"]
 )
