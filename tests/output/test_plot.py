@@ -61,8 +61,8 @@ def test_plot_rod_writes_png(tmp_path, rod):
 def test_demo_small(tmp_path, capsys):
     from jaxrod.frontends.ring_demo import main
 
-    n, Tw = 24, 2
-    summary = main(["--n", str(n), "--twist", str(Tw), "--out", str(tmp_path)])
+    n, Tw, n_thr = 24, 2, 48
+    summary = main(["--n", str(n), "--twist", str(Tw), "--threshold-n", str(n_thr), "--out", str(tmp_path)])
     text = capsys.readouterr().out
 
     printed = {}
@@ -89,13 +89,20 @@ def test_demo_small(tmp_path, capsys):
     assert printed["F_axial"] < 0 and printed["tilt"] < 0  # discrete F and β come out low
 
     assert summary["relax"]["converged"]
-    # The threshold is printed too, but at n = 24 with twist 3 (45° of twist per link) it is not in
-    # the asymptotic range: −14 % at n = 24, then +2.0, +1.6, +0.9, +0.33 % at n = 32, 48, 64, 100
-    # (≈ 0.9 ε from n = 48 on). Only check that the scan bracketed it (±15 %) and found mode 2.
+    # Michell's threshold of the discrete ring, on its own n = 48 (at n = 24, 45° of twist per link at
+    # threshold, it is outside the asymptotic range: −14 %). It lies below √3 a/a₃ by the O(Δs²) error,
+    # C ε with ε = (2π/n)² and C = 0.97 (scripts/results/michell_threshold.json: threshold − Richardson
+    # = −0.0397, −0.0098 turns at n = 50, 100, a ratio of 4.04), plus the finite-b shift −0.164/b turns
+    # (−0.12 % at b = 54): together −(ε + 0.0012) to within 3 %, −1.83 % at n = 48 (measured −1.78 %).
+    # Asserted within a factor 1.5 of that either way; mode 2 is Michell's.
+    predicted = -((2 * math.pi / n_thr) ** 2 + 0.0012)
+    assert summary["michell_threshold"]["n"] == n_thr
     assert summary["michell_threshold"]["mode"] == 2
-    assert abs(summary["michell_threshold"]["rel_diff"]) < 0.15
+    assert 1.5 * predicted < summary["michell_threshold"]["rel_diff"] < predicted / 1.5
     assert re.search(r"unstable Fourier mode\s+2\s*$", text, re.M)
+    # Smoke checks of the outputs: the picture is written (a non-empty PNG; its content is not checked
+    # here, `plot_rod` is tested above) and the summary file holds the returned numbers.
     png = tmp_path / "ring.png"
-    assert png.exists() and png.stat().st_size > 1000
+    assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk["rel_diff"] == summary["rel_diff"]
