@@ -1,8 +1,6 @@
 """Dry equilibria by jaxrod.relax: convergence to the homework's Part 2 at second order in Δs, the
 relaxed helix of an open rod with intrinsic curvature, failure reporting, and vmap."""
 
-from decimal import Decimal
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -15,22 +13,6 @@ from jaxrod import analytic
 from jaxrod._reference.problems import helix_problem
 
 R, A, A3, B = 2.5, 0.3, 0.2, 54.0  # IBAMR ex4's moduli
-
-# The README's validation rows for this file, as printed: fitted orders of the R_eq, F and tilt errors over
-# n = 25, 50, 100, 200, and (twist 2) their relative errors at n = 200.
-README_RING = {
-    2: {"orders": ("2.00", "1.97", "1.97"), "relative_n200": ("4.1e-5", "3.4e-3", "3.4e-3")},
-    5: {"orders": ("2.00", "1.85", "1.85")},
-}
-README_HELIX_ORDER = "2.10"  # end-to-end distance of the relaxed helix, n = 40, 80, 160
-
-
-def assert_quoted(measured: float, quoted: str):
-    """|measured − quoted| ≤ ½ unit of the last digit printed. The figures are deterministic (Newton
-    converged to a residual ≤ 1e-10, quadratically: the smallest error, 4e-6, moves by < 1e-4 of itself), so
-    this checks that the README states them correctly to the digits it gives."""
-    half = 0.5 * 10.0 ** Decimal(quoted).as_tuple().exponent
-    assert abs(measured - float(quoted)) <= half, (measured, quoted)
 
 
 def ring_observables(rod, moduli):
@@ -60,21 +42,16 @@ def test_relaxed_ring_converges_to_part2_at_second_order(twist):
         err_t.append(tilt - float(exact.tilt))
     orders = [-linregress(np.log(ns), np.log(np.abs(errs))).slope for errs in (err_R, err_F, err_t)]
     print(f"twist {twist}: orders {np.round(orders, 4)}")
-    # Second order in Δs, and the README's figures (measured: twist 2 2.0008, 1.9699, 1.9699; twist 5
-    # 1.9999, 1.8492, 1.8492: F and the tilt are still pre-asymptotic at 5 turns on 25 triads).
-    for order, quoted in zip(orders, README_RING[twist]["orders"]):
+    # Second order in Δs (measured: twist 2 2.0008, 1.9699, 1.9699; twist 5 1.9999, 1.8492, 1.8492: F and
+    # the tilt are still pre-asymptotic at 5 turns on 25 triads). The figures the docs print are read from
+    # scripts/results/validation_summary.json, not from this test.
+    for order in orders:
         assert 1.8 <= order <= 2.2, orders
-        assert_quoted(order, quoted)
-    if "relative_n200" in README_RING[twist]:  # measured 4.113e-5, 3.407e-3, 3.407e-3
-        exact_values = (exact.R_eq, exact.F_axial, exact.tilt)
-        rel = [abs(e[-1] / float(x)) for e, x in zip((err_R, err_F, err_t), exact_values)]
-        print(f"twist {twist}: relative errors at n = 200 {rel}")
-        for r, quoted in zip(rel, README_RING[twist]["relative_n200"]):
-            assert_quoted(r, quoted)
     # The leading O(Δs²) error of R_eq is the chord-arc difference: unstretched chords of length Δs on
-    # a circle of n points need R_eq (π/n)/sin(π/n) ≈ R_eq (1 + π²/(6n²)), a larger radius. README: it
-    # accounts for the (signed) error within 0.4% at every n. Measured deviations from π²/(6n²): twist 2
-    # 0.19%, 0.057%, 0.023%, 0.015%; twist 5 0.34%, 0.34%, 0.36%, 0.37% at n = 25…200. The rest is the
+    # a circle of n points need R_eq (π/n)/sin(π/n) ≈ R_eq (1 + π²/(6n²)), a larger radius
+    # (docs/validation.md): it accounts for the (signed) error within 0.4% at every n. Measured
+    # deviations from π²/(6n²): twist 2 0.19%, 0.057%, 0.023%, 0.015%; twist 5 0.34%, 0.34%, 0.36%,
+    # 0.37% at n = 25…200. The rest is the
     # O(Δs⁴) term of (π/n)/sin(π/n) (0.18% at n = 25) and an O(Δs²) term growing with the twist (0.012%
     # of π²/(6n²) at twist 2, 0.37% at twist 5: the bound holds for these two twists, not for any twist).
     for n, e in zip(ns, err_R):
@@ -123,17 +100,12 @@ def relaxed_helix_chord(n: int):
 def test_open_rod_relaxes_to_the_discrete_helix():
     """A straight open rod with intrinsic curvatures (0, κ, τ) relaxes (Newton from straight, n = 40) to
     its zero-energy discrete helix, whose end-to-end distance has the closed form `discrete_helix_chord`.
-    The README's figure, the order 2.10 of the end-to-end error against the continuum helix over
-    n = 40, 80, 160, is then a property of that closed form (the slow test below relaxes at all three
-    n): 2.0992 (pairwise 2.16, 2.04: pre-asymptotic; at n = 640, 1280, 2560 it is 2.0004, with
-    error·n² → −14.75)."""
+    The order of the end-to-end error against the continuum helix is then a property of that closed
+    form (the slow test below relaxes at n = 40, 80, 160): 2.0992 there (pairwise 2.16, 2.04:
+    pre-asymptotic), 2.0004 at n = 640, 1280, 2560, with error·n² → −14.75."""
     L, moduli, chord = helix_problem()
     d = relaxed_helix_chord(40)
     assert abs(d - chord) > 1e-3  # the discretization error is measurable (1.07e-2) above the check's bound
-    ns = [40, 80, 160]
-    errs = [abs(discrete_helix_chord(L, moduli.kappa, n) - chord) for n in ns]
-    order = -linregress(np.log(ns), np.log(errs)).slope
-    assert_quoted(order, README_HELIX_ORDER)
     fine = [640, 1280, 2560]
     errs = [abs(discrete_helix_chord(L, moduli.kappa, n) - chord) for n in fine]
     # Second order asymptotically: the next term is O(n^-4), 6e-4 of the error at n = 640, which moves
@@ -143,14 +115,13 @@ def test_open_rod_relaxes_to_the_discrete_helix():
 
 @pytest.mark.slow  # about 50–150 s (three resolutions of Newton relaxation); run with the slow studies
 def test_open_rod_relaxes_to_its_helix_at_second_order():
-    """The README's study itself: relaxed at n = 40, 80, 160 (each against the closed form), the error of
-    the end-to-end distance has fitted order 2.10."""
+    """The study of docs/validation.md itself: relaxed at n = 40, 80, 160 (each against the closed
+    form), the error of the end-to-end distance is second order (measured 2.0992, pre-asymptotic)."""
     L, moduli, chord = helix_problem()  # end-to-end distance of the continuum helix: chord
     ns = [40, 80, 160]
     errs = [abs(relaxed_helix_chord(n) - chord) for n in ns]
     order = -linregress(np.log(ns), np.log(errs)).slope
     assert 1.8 <= order <= 2.2, (errs, order)
-    assert_quoted(order, README_HELIX_ORDER)
 
 
 @pytest.mark.slow  # ~30 s on 2 cores, for the make test budget
