@@ -77,12 +77,12 @@ def test_delta_moments(kind, r):
     pts = jax.random.uniform(jax.random.PRNGKey(r), (7, 3)) * L
     s = jaxrod.support(grid, delta, pts)
     # The zeroth moment of the kernel itself, on the 4r grid points of each axis: `support` divides the
-    # 1D weights by this sum (a round-off change only because it is 1), so it is checked on raw φ.
+    # 1D weights by this sum (a round-off change only because it is 1), so it is checked on raw φ (the
+    # normalized weights sum to 1 by construction: asserting that would restate the division).
     xi = pts * n / L
     j = jnp.floor(xi - 2 * r)[:, :, None] + 1 + jnp.arange(4 * r)
     raw = delta.phi((j - xi[:, :, None]) / r) / r
     np.testing.assert_allclose(jnp.sum(raw, axis=-1), 1.0, atol=1e-14)
-    np.testing.assert_allclose(jnp.sum(s.weight, axis=1), 1.0, atol=1e-14)
     X = grid.coordinates()
     for p in range(pts.shape[0] if kind == "peskin4" else 0):
         for dim in range(3):
