@@ -1,6 +1,7 @@
 """The twirling–whirling study (`scripts/validation/validate_whirl.py`, whose docstring states the
 model), shared with `tests/validation/test_whirl.py`: the reference threshold of the linearized twirling
-rod (Chebyshev collocation, SciPy), the motor-driven rod in `Dry`, and its growth rate.
+rod (Chebyshev collocation, SciPy; and second-order finite differences of the same operator, its
+independent check), the motor-driven rod in `Dry`, and its growth rate.
 
 Internal (`jaxrod._reference`): not exported from `jaxrod`, and the library never imports it.
 """
