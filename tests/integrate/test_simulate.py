@@ -138,7 +138,6 @@ def _mode2(X):
 # The README's row "Michell in Stokes": mode-2 growth rates with κ₃ set for 0.9 / 1.1 × the threshold, as
 # printed, and the run they come from: 8 frames every 500 steps of Δt = 0.004 (t = 2, 4, …, 16), fitted
 # by `diagnostics.growth_rate(skip=0.25)`, i.e. over the frames t = 6…16.
-README_MICHELL = ("-0.062", "0.032")
 MICHELL_DT, MICHELL_EVERY, MICHELL_FRAMES, MICHELL_SKIP = 0.004, 500, 8, 0.25
 
 
@@ -174,20 +173,20 @@ def michell_moduli(kappa3):
 
 def test_michell_threshold_in_stokes(michell_run):
     """Michell's instability in Stokes flow: 10% below the threshold the mode-2 amplitude decays, 10%
-    above it grows, at the README's rates −0.062 / +0.032 (measured −0.06237, +0.03204).
+    above it grows (measured −0.06237, +0.03204; the slow test below holds the run to the linearized
+    dynamics, an independent account of the rates, so this test does not pin the code's own figures).
 
-    The run is deterministic (the same steps reproduce to round-off), so the figures are held to the
-    digits printed, ½e-3. They are fits to a signal that is not yet a single exponential (the mode-2
-    perturbation projects on several modes; the slow test below follows it with the linearized
-    dynamics): moving the start or the end of the window by one frame changes the fit by up to 0.0016
-    below and 0.0007 above the threshold, so a third decimal is as far as the figure carries meaning.
-    That sensitivity is asserted too (≤ 0.002)."""
+    The fitted rates are fits to a signal that is not yet a single exponential (the mode-2 perturbation
+    projects on several modes): moving the start or the end of the window by one frame changes the fit
+    by up to 0.0016 below and 0.0007 above the threshold. That sensitivity is asserted (≤ 0.002), and
+    each rate's sign must hold with a margin 5× that (|rate| > 0.01), so the verdict does not depend on
+    the window."""
     t, A = michell_run["t"], michell_run["A"]
     rates = [jaxrod.diagnostics.growth_rate(t, a, skip=MICHELL_SKIP) for a in A]
     print(f"mode-2 growth rates: 0.9 threshold {rates[0]:.5f}, 1.1 threshold {rates[1]:.5f}")
     start = int(MICHELL_SKIP * len(t))
-    for a, rate, quoted in zip(A, rates, README_MICHELL):
-        assert abs(rate - float(quoted)) <= 5e-4, (rate, quoted)
+    assert rates[0] < -0.01 and rates[1] > 0.01, rates
+    for a, rate in zip(A, rates):
         # The same fit with one end of the window moved by one frame (t = 4…16, 8…16, 6…14; the run
         # ends at t = 16). Measured changes: 0.0016, 0.0013, 0.0010 below; 0.0007, 0.0005, 0.0002 above.
         for lo, hi in ((start - 1, None), (start + 1, None), (start, -1)):
