@@ -11,7 +11,8 @@
   process that loads this file (the xdist controller, or pytest itself without xdist), handed to the
   workers and to the subprocesses the tests start through `$JAXROD_TEST_JAX_CACHE`, and deleted when
   that process ends; a run therefore starts cold, like a fresh clone. Set `JAXROD_TEST_JAX_CACHE` to a
-  folder yourself to keep the cache between runs (it is then never deleted).
+  folder yourself to keep the cache between runs (it is then never deleted), or to `off` to run
+  without it.
 """
 
 import os
@@ -31,10 +32,11 @@ _made_here = not os.environ.get(CACHE_ENV)
 if _made_here:
     os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="jaxrod-tests-jax-cache-")
 
-jax.config.update("jax_compilation_cache_dir", os.environ[CACHE_ENV])
-jax.config.update("jax_enable_compilation_cache", True)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)  # -1: no size limit
+if os.environ[CACHE_ENV].lower() != "off":
+    jax.config.update("jax_compilation_cache_dir", os.environ[CACHE_ENV])
+    jax.config.update("jax_enable_compilation_cache", True)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)  # -1: no size limit
 
 
 def pytest_unconfigure(config):

@@ -142,15 +142,16 @@ def test_stokes_gradient_through_solve_matches_central_differences():
 KILLED_RUN = """
 import os, jax
 jax.config.update("jax_enable_x64", True)
-jax.config.update("jax_compilation_cache_dir", os.environ["JAXROD_TEST_JAX_CACHE"])  # tests/conftest.py
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+if os.environ["JAXROD_TEST_JAX_CACHE"].lower() != "off":  # the run's compilation cache (tests/conftest.py)
+    jax.config.update("jax_compilation_cache_dir", os.environ["JAXROD_TEST_JAX_CACHE"])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
 import jaxrod
 scene = jaxrod.Scene(jaxrod.ring({M}, {R}, 1, perturbation=(2, 0.1)), jaxrod.Moduli([1.0, 1.0, 1.0], 10.0),
                      jaxrod.Dry(1.0, 1.0))
 jaxrod.simulate(scene, {t1}, {dt}, save_every={every}, frames_per_chunk=1, out={path!r}, progress=False)
 """
-KILL_DT, KILL_EVERY, KILL_FRAMES = 0.002, 400, 60  # 24 000 steps, t1 = 48: a few seconds in one process
+KILL_DT, KILL_EVERY, KILL_FRAMES = 0.002, 1000, 60  # 60 000 steps (t1 = 120): ~10 ms per frame, 0.6 s in all
 
 
 def _killed_scene():
@@ -194,18 +195,17 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
     assert float(np.max(np.abs(full.X[-1] - full.X[0]))) > 1e-3  # the run did move
 
 
-def _hopf_link(contact: bool):
+def _hopf_link(stiffness):
     """Two linked rings of radius 1, each with 2 turns of twist: A in the xy-plane about the origin, B
-    in the xz-plane through A's centre; body forces of 1 per length pull them apart along x, so
-    that they press against each other where they link."""
+    in the xz-plane through A's centre; body forces of 1 per length pull them apart along x, so that
+    they press against each other where they link; `jaxrod.Contact` of distance d = 0.3 and the given
+    stiffness between them."""
     a, b = ring(2, 0.01, 2), ring(2, 0.01, 3)
     Rx = jnp.asarray([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # 90° about x
     B = jaxrod.Rod(b.X @ Rx.T + jnp.asarray([R, 0.0, 0.0]), b.D @ Rx.T, b.ds)
     F = jnp.asarray([1.0, 0.0, 0.0])
     terms = (jaxrod.BodyForce(-F, rods=(0,)), jaxrod.BodyForce(F, rods=(1,)))
-    if contact:
-        terms += (jaxrod.Contact(CONTACT_DISTANCE, 10.0),)
-    return jaxrod.Scene((a, B), MODULI, DRY, terms=terms)
+    return jaxrod.Scene((a, B), MODULI, DRY, terms=terms + (jaxrod.Contact(CONTACT_DISTANCE, stiffness),))
 
 
 CONTACT_DISTANCE = 0.3
@@ -233,12 +233,14 @@ def test_contact_keeps_the_linking_number_of_a_hopf_link():
       energy, contact and body forces included, never rises above round-off (a gradient flow).
     - Without contact the same pull takes one ring through the other: the mutual linking number
       changes, which shows that the test can fail."""
-    runs = {}
-    for contact in (True, False):
-        sc = _hopf_link(contact)
-        dt = 0.5 * jaxrod.stable_dt(sc)  # the limit includes the contact spring
-        steps = round(0.8 / dt / 10) * 10
-        runs[contact] = jaxrod.simulate(sc, steps * dt, dt, save_every=steps // 10, progress=False)
+    dt = 0.5 * jaxrod.stable_dt(_hopf_link(10.0))  # the limit includes the contact spring
+    steps = round(0.8 / dt / 10) * 10
+    # The control without contact is the same scene with a vanishing stiffness (k = 1e-12: forces ≤ 1e-12),
+    # so that both runs are one compiled program.
+    runs = {
+        contact: jaxrod.simulate(_hopf_link(k), steps * dt, dt, save_every=steps // 10, progress=False)
+        for contact, k in ((True, 10.0), (False, 1e-12))
+    }
     mutual, own, gap = _hopf_series(runs[True])
     print(f"contact: mutual Lk {mutual.min():.12f}…{mutual.max():.12f}, smallest gap {gap.min():.4f}")
     assert gap[0] > 2 * CONTACT_DISTANCE and gap.min() < 1.5 * CONTACT_DISTANCE  # they did meet
@@ -302,9 +304,10 @@ def test_michell_growth_rate_is_the_linear_stability_prediction():
 
 def test_fit_converges_to_the_true_moduli():
     """README row "fit of a, a₃ to a buckling ring … from 50% off" (Levenberg–Marquardt) and
-    docs/validation.md's "`fit` from 50% off, noise-free synthetic data", small: a Dry 24-node ring
-    above Michell's threshold, observed for 60 steps (t = 0.12, a frame every 10 steps); `fit` with
-    Levenberg–Marquardt from a₁₂ = 1.5 and a₃ = 0.5 (50% off) stops by itself at the truth.
+    docs/validation.md's "`fit` from 50% off, noise-free synthetic data", small: the 24-node ring
+    with 2 turns of twist and a mode-2 bend relaxing in Dry, observed for 60 steps (t = 0.12, a frame
+    every 10 steps); `fit` with Levenberg–Marquardt from a₁₂ = 1.5 and a₃ = 0.5 (50% off) stops by
+    itself at the truth.
 
     Noise-free data from the same model: the minimum is a = a₃ = 1 with zero loss, where
     Levenberg–Marquardt converges quadratically; its rtol 1e-10 on the parameters stops it well inside
