@@ -30,6 +30,11 @@ Rows already checked by a default test elsewhere (not repeated here):
   tests/frontends/test_compilation_cache.py::test_second_process_loads_its_programs_from_the_cache[relax],
   test_second_simulate_of_the_same_structure_compiles_nothing. The other performance rows are
   timings, which tests never assert (scripts/bench_*.py measure them).
+
+Rows with no default test yet (the slow set or a script only): the discrete threshold's value and its
+order 2.0 in n (tests/statics/test_stability.py, slow); "Michell ring at a fixed delta width c = R/4"
+(scripts/bench_accuracy.py); the twirling–whirling threshold and the sedimenting ring and twirling rod
+(tests/validation/, slow, and their scripts).
 """
 
 import os
