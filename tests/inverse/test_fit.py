@@ -34,7 +34,8 @@ def observed():
     return jaxrod.solve(scene(A, A3, B), T1, DT, save_every=EVERY)
 
 
-@pytest.mark.slow  # ~30 s with its compilation; quick-run fit: test_readme_claims.py::test_fit_converges_to_the_true_moduli
+# The quick run's fit that converges: tests/test_readme_claims.py::test_fit_converges_to_the_true_moduli.
+@pytest.mark.slow  # about 30 s with its compilation
 def test_fit_recovers_ex4_moduli_from_50_percent_off(observed):
     start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
     res = jaxrod.fit(start, observed, ("a12", "a3", "b"), steps=300)
