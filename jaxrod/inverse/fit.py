@@ -291,13 +291,13 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     last entries here."""
     theta, losses, hist, state = path.theta, path.loss, path.history, path.state
     if uncertainty:
-        jac, (r, final, trajectory) = _problem._jacobian(problem, scene, theta, data)
+        jac, (r, final, trajectory) = _problem.jacobian(problem, scene, theta, data)
     else:
-        final = losses[-1] if path.least_squares else _problem._loss(problem, scene, theta, data)
+        final = losses[-1] if path.least_squares else _problem.loss_at(problem, scene, theta, data)
         # The Gauss–Newton family keeps the aux of its accepted point, here the run.
         trajectory = getattr(state, "aux", None) if path.least_squares else None
         if not isinstance(trajectory, Trajectory):
-            trajectory = _problem._run(problem, scene, theta)
+            trajectory = _problem.run_at(problem, scene, theta)
     fitted = problem.values(scene, theta)
     if not path.least_squares:
         if not np.isfinite(float(final)):
@@ -310,9 +310,7 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
             hist[k].append(fitted[k])
     stderr = covariance = noise_used = None
     if uncertainty:
-        stderr, covariance, noise_used = _problem._covariance(
-            problem, problem.params, theta, r, jac, data, noise, scene
-        )
+        stderr, covariance, noise_used = _problem.covariance(problem, scene, theta, r, jac, data, noise)
     return FitResult(
         params=fitted,
         scene=problem.scene(scene, theta),

@@ -66,8 +66,8 @@ def resample(X: Float[Array, "Mx 3"], sigma: Float[Array, " Mo"], closed: bool) 
 
 
 class _Naming:
-    """How messages name rod j's observed arrays: `X`, `D` and "the rod" for a scene of one rod, `X[j]`,
-    `D[j]` and "rod j" for several (the words of the form the user gives)."""
+    """How messages name rod j and its observed arrays: for a scene of one rod `X`, `D`, "the rod"; for
+    several `X[j]`, `D[j]`, "rod j" (the words of the form the user gives)."""
 
     def __init__(self, one: bool):
         self.one = one
@@ -77,6 +77,15 @@ class _Naming:
 
     def rod(self, j: int) -> str:
         return "the rod" if self.one else f"rod {j}"
+
+    def scene_rod(self, j: int) -> str:
+        return "the scene's rod" if self.one else f"rod {j}"
+
+    def triads_of(self, j: int) -> str:
+        return "triads" if self.one else f"rod {j}'s triads"
+
+    def leave_out(self, j: int) -> str:
+        return "" if self.one else f" (give D[{j}] = None to leave its triads out)"
 
 
 def _count(where: str, n_rods: int, key: str, shape: str, value, entries: str, unit: str = ""):
@@ -254,12 +263,11 @@ def _match_rods(rods, X, D, match, triads, where="fit"):
         Mx, Mo = rod.X.shape[0], Xj.shape[1]
         mj = match if match is not None else ("points" if Mo == Mx else "arclength")
         if mj == "points" and Xj.shape[1:] != rod.X.shape:
-            x, simulated = name.key("X", j), "the scene's rod" if name.one else name.rod(j)
+            x = name.key("X", j)
             raise ValueError(
                 f"{where}: match='points' needs observed {x} frames of {name.rod(j)}'s shape: observed {x} "
-                f"frames have shape {Xj.shape[1:]}; {simulated} "
-                f"has {rod.X.shape} (use match='arclength' or None to resample the simulated centerline by "
-                "arclength)."
+                f"frames have shape {Xj.shape[1:]}; {name.scene_rod(j)} has {rod.X.shape} (use "
+                "match='arclength' or None to resample the simulated centerline by arclength)."
             )
         closed.append(bool(rod.closed))
         arclength.append(mj == "arclength")
@@ -267,22 +275,21 @@ def _match_rods(rods, X, D, match, triads, where="fit"):
         sigma.append(_match_positions(Xj, rod.closed, at) if mj == "arclength" else None)
     triad_rods = ()
     if triads:
-        triad_rods = tuple(j for j, d in enumerate(D) if d is not None)
-        if not triad_rods and not name.one:
+        given = tuple(j for j, d in enumerate(D) if d is not None)
+        if not given and not name.one:
             raise ValueError(
                 f"{where}: triads=True needs observed triads 'D' of at least one rod (a tuple with a "
                 "(T, M_j, 3, 3) array for each rod whose triads are compared, None for the others); got none."
             )
-        triad_rods = triad_rods or (0,)  # one rod: its triads, which must be observed
+        # Several rods: those whose triads are observed; one rod: its own, which must be observed.
+        triad_rods = given or (0,)
         for j in triad_rods:
             rod, Mo = rods[j], X[j].shape[1]
             if arclength[j]:
-                whose, hint = ("", "") if name.one else (f"rod {j}'s ", f" (give D[{j}] = None to leave out")
-                hint += " its triads)" if hint else ""
                 raise ValueError(
-                    f"{where}: triads=True compares {whose}triads point by point, which needs match='points' "
-                    f"and observed {name.key('X', j)} of the rod's shape ({rod.X.shape[0]}, 3); got "
-                    f"match='arclength' with Mo = {Mo}{hint}."
+                    f"{where}: triads=True compares {name.triads_of(j)} point by point, which needs "
+                    f"match='points' and observed {name.key('X', j)} of the rod's shape ({rod.X.shape[0]}, "
+                    f"3); got match='arclength' with Mo = {Mo}{name.leave_out(j)}."
                 )
             if D[j] is None or D[j].shape[1:] != rod.D.shape:
                 raise ValueError(

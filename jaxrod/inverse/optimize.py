@@ -14,7 +14,7 @@ import numpy as np
 import optax
 
 from .. import _checks
-from .problem import _loss, _Problem
+from .problem import _Problem, loss_at
 
 _DEFAULT_OPTIMIZER = optax.adam(0.05)
 
@@ -115,7 +115,7 @@ def _least_squares(problem: _Problem, scene, theta0, data, solver, steps: int, t
     theta, state, done, result, value = _lsq_step(solver, fn, theta0, args, state)
     done, i = bool(done), 0
     while True:
-        value = _loss(problem, scene, theta, data) if value is None else value
+        value = loss_at(problem, scene, theta, data) if value is None else value
         current = problem.values(scene, theta)
         if not np.isfinite(float(value)):
             raise _nonfinite(problem, i, current)

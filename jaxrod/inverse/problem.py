@@ -256,12 +256,12 @@ def set_up(
 
 
 # The compiled evaluations of a problem at θ.
-_loss = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene, theta, data))
-_run = eqx.filter_jit(lambda problem, scene, theta: problem.observed_run(scene, theta))
+loss_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene, theta, data))
+run_at = eqx.filter_jit(lambda problem, scene, theta: problem.observed_run(scene, theta))
 
 
 @eqx.filter_jit
-def _jacobian(problem: _Problem, scene, theta, data):
+def jacobian(problem: _Problem, scene, theta, data):
     """(∂r/∂θ, a dict name → `(N, *shape)`; (r `(N,)`, J, the run at the observed frames)): forward
     mode, one tangent per fitted number; r is X̃ − X̂ flattened, then D − D̂ (with triads)."""
 
@@ -284,8 +284,10 @@ def _jacobian(problem: _Problem, scene, theta, data):
 _RCOND = 1e-7
 
 
-def _covariance(problem, params, theta, r, jac, data, noise, scene):
-    """(stderr dict, covariance `(P, P)`, noise used) in natural units (module docstring)."""
+def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
+    """(stderr dict, covariance `(P, P)`, noise used) at θ from the residuals `r` and their Jacobian
+    `jac` there (`jacobian`), in natural units (`jaxrod.inverse.fit`'s docstring)."""
+    params = problem.params
     Xo = data[0]
     NX = int(np.prod(Xo.shape))
     r = np.asarray(r, np.float64)
