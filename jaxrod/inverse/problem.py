@@ -55,10 +55,10 @@ def _from_theta(scene, name, v):
 
 
 def _check_identifiable(scene, params, where="fit"):
-    """`ValueError` when `params` cover the scaling direction of a gradient-flow scene (module docstring):
-    every modulus a_i, b_i of every rod, every energy scale of the terms (`AbstractTerm.energy_scales`)
-    and every mobility parameter of the fluid model (`AbstractFluid.mobility_scales`, the parameters it
-    declares with `scaling=True`)."""
+    """`ValueError` when `params` cover the scaling direction of a gradient-flow scene (the
+    identifiability rule of `jaxrod.inverse.fit`'s docstring): every modulus a_i, b_i of every rod,
+    every energy scale of the terms (`AbstractTerm.energy_scales`) and every mobility parameter of the
+    fluid model (`AbstractFluid.mobility_scales`, the parameters it declares with `scaling=True`)."""
     fluid = scene.fluid
     mobility = fluid.mobility_scales()
     if not mobility or not all(m in params for m in mobility):
