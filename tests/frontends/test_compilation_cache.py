@@ -162,7 +162,7 @@ def test_second_process_loads_its_programs_from_the_cache(preset, settings, tmp_
     entries = sorted(p.name for p in cache.iterdir())
     assert first["rc"] == 0 and first["hits"] == 0, first
     assert first["misses"] == first["compiles"] == len(entries) >= 1, (first, entries)
-    assert any(name.startswith("jit__chunk") for name in entries), entries  # the chunk is there
+    assert any(name.startswith("jit_chunk-") for name in entries), entries  # the chunk is there
     second = _child([*argv, "--out", str(tmp_path / "2.h5")], env)
     assert second["rc"] == 0 and second["misses"] == 0, second
     assert second["hits"] == second["compiles"] == first["compiles"], (first, second)  # each one loaded
