@@ -20,7 +20,9 @@ Every run goes through `jaxrod.solve` (the explicit ones with `stepper=jaxrod.Mi
 twice: the first call compiles, the second is timed.
 
 The speed-up is the wall time of the explicit run at the limit over that of the largest RKC Δt whose σ
-is within 1% of the reference. `--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
+is within 1% of the reference; those two runs are then timed again in `--repeats` interleaved pairs
+(order reversed every other pair), and the median ratio with its min–max is the figure (`paired`).
+`--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
 time to t = 100 is extrapolated from a run to t = 10 (labelled so in the JSON).
 Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench/bench_stiff.py [--stiff] [--small]`
 (~10 min; `--small` is a check that the script runs: t = 4, two Δt each, to `--out`).
@@ -118,8 +120,32 @@ def run(scene, dt, t_end, method):
     )
     return dict(
         t=t, X=X, E=E, wall=wall, evals=evaluations(ran, steps), smax=getattr(ran, "stages", 0) or 0,
-        rho=rho0, stepper=str(ran), guard=guard,
+        rho=rho0, stepper=str(ran), guard=guard, call=call,
     )  # fmt: skip
+
+
+def paired(explicit_call, rkc_call, repeats: int) -> dict:
+    """The wall-time ratio explicit / RKC from `repeats` interleaved pairs of calls (compiled already),
+    the order within a pair reversed every other repeat so that drift cancels: the median ratio, its
+    min–max, and each method's median wall time."""
+    ex, rk, ratio = [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for i in range(repeats):
+            order = ((ex, explicit_call), (rk, rkc_call))
+            for times, call in order if i % 2 == 0 else order[::-1]:
+                t0 = time.perf_counter()
+                call()
+                times.append(time.perf_counter() - t0)
+            ratio.append(ex[-1] / rk[-1])
+    return {
+        "repeats": repeats,
+        "wall_ratio_median": float(np.median(ratio)),
+        "wall_ratio_min": float(np.min(ratio)),
+        "wall_ratio_max": float(np.max(ratio)),
+        "explicit_wall_median_s": float(np.median(ex)),
+        "rkc_wall_median_s": float(np.median(rk)),
+    }
 
 
 def summarize(r, t_end):
@@ -148,7 +174,7 @@ def summarize(r, t_end):
     }
 
 
-def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5)):
+def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5), repeats=5):
     scene = scene_for(b)
     est = jaxrod.stable_dt(scene)
     lim, lim_src = measured_limit(b, est)
@@ -159,10 +185,13 @@ def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5)):
     out["reference"] = {"dt": ref_dt, **ref}
     print(f"b = {b}: stable_dt {est:.4g}, limit {lim:.4g}; reference σ = {ref['sigma']:.5f}", flush=True)
     out["explicit"] = []
+    calls = {}
     for f in fractions:
         dt = f * lim
         dt = explicit_t_end / round(explicit_t_end / dt)
-        r = summarize(run(scene, dt, explicit_t_end, "midpoint"), explicit_t_end)
+        raw = run(scene, dt, explicit_t_end, "midpoint")
+        calls[("explicit", f)] = raw["call"]
+        r = summarize(raw, explicit_t_end)
         r["dt"], r["fraction_of_limit"] = dt, f
         if explicit_t_end < T_END:
             r["wall_to_t100_extrapolated_s"] = r["wall_s"] * T_END / explicit_t_end
@@ -176,6 +205,7 @@ def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5)):
     base = None
     for dt in dts_rkc:
         raw = run(scene, dt, T_END, "rkc")
+        calls[("rkc", dt)] = raw["call"]
         r = summarize(raw, T_END)
         if base is None:
             base = raw["X"][-1]
@@ -212,6 +242,10 @@ def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5)):
             w = e.get("wall_to_t100_extrapolated_s", e["wall_s"])
             out["speedup"]["largest_explicit_dt_reaching_t_end"] = e["dt"]
             out["speedup"]["wall_ratio_vs_that"] = w / best["wall_s"]
+        if repeats and explicit_t_end == T_END:
+            out["speedup"]["paired"] = paired(
+                calls[("explicit", fractions[0])], calls[("rkc", best["dt"])], repeats
+            )
         print(
             f"  speed-up at ≤1% σ error (rkc dt {best['dt']}): wall {out['speedup']['wall_ratio']:.1f}x, "
             f"evaluations {out['speedup']['evals_ratio']:.1f}x",
@@ -225,17 +259,18 @@ def main():
     p.add_argument("--stiff", action="store_true", help="also b = 540 (explicit extrapolated from t = 10)")
     p.add_argument("--small", action="store_true", help="a quick check that it runs (t = 4, few Δt)")
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_stiff.json")
+    p.add_argument("--repeats", type=int, default=5, help="interleaved pairs timing the speed-up (default 5)")
     args = p.parse_args()
     if args.small:
         global T_END, T_FIT
         T_END, T_FIT = 4.0, 4.0
-        cases = [case(54.0, [0.4, 0.8], T_END, fractions=(1.0, 0.5))]
+        cases = [case(54.0, [0.4, 0.8], T_END, fractions=(1.0, 0.5), repeats=args.repeats)]
         write_json(args.out, {"machine": machine_info(), "small": True, "cases": cases})
         print(f"wrote {args.out}")
         return
-    cases = [case(54.0, [0.1, 0.2, 0.4, 0.8, 1.6, 3.2], T_END)]
+    cases = [case(54.0, [0.1, 0.2, 0.4, 0.8, 1.6, 3.2], T_END, repeats=args.repeats)]
     if args.stiff:
-        cases.append(case(540.0, [0.1, 0.4, 1.6], 10.0))
+        cases.append(case(540.0, [0.1, 0.4, 1.6], 10.0, repeats=args.repeats))
     write_json(
         args.out, {"machine": machine_info(), "scene": "michell, stokes, n = 16, 48 nodes", "cases": cases}
     )
