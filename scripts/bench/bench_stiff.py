@@ -21,7 +21,8 @@ twice: the first call compiles, the second is timed.
 
 The speed-up is the wall time of the explicit run at the limit over that of the largest RKC Δt whose σ
 is within 1% of the reference; those two runs are then timed again in `--repeats` interleaved pairs
-(order reversed every other pair), and the median ratio with its min–max is the figure (`paired`).
+(order reversed every other pair; the explicit run is the largest Δt that reaches t = 100), and the
+median ratio with its min–max is the figure (`paired`).
 `--stiff` adds b = 540 (explicit limit 10× smaller), where the explicit
 time to t = 100 is extrapolated from a run to t = 10 (labelled so in the JSON).
 Writes `scripts/results/bench_stiff.json`. Usage: `python scripts/bench/bench_stiff.py [--stiff] [--small]`
@@ -243,9 +244,10 @@ def case(b, dts_rkc, explicit_t_end, fractions=(1.0, 0.9, 0.7, 0.5), repeats=5):
             out["speedup"]["largest_explicit_dt_reaching_t_end"] = e["dt"]
             out["speedup"]["wall_ratio_vs_that"] = w / best["wall_s"]
         if repeats and explicit_t_end == T_END:
-            out["speedup"]["paired"] = paired(
-                calls[("explicit", fractions[0])], calls[("rkc", best["dt"])], repeats
-            )
+            # against the largest explicit Δt that reaches t = 100 (the headline's ratio), else the limit
+            f = max(surv, key=lambda e: e["dt"])["fraction_of_limit"] if surv else fractions[0]
+            pair = calls[("explicit", f)], calls[("rkc", best["dt"])]
+            out["speedup"]["paired"] = {"explicit_fraction_of_limit": f, **paired(*pair, repeats)}
         print(
             f"  speed-up at ≤1% σ error (rkc dt {best['dt']}): wall {out['speedup']['wall_ratio']:.1f}x, "
             f"evaluations {out['speedup']['evals_ratio']:.1f}x",
