@@ -25,8 +25,7 @@ import jax.numpy as jnp
 
 from .. import _checks
 from ..rod.rotation import rotate_triads
-from ..scene.state import State, as_rods
-from .step import rates
+from ..scene.state import State
 from .steppers import AbstractQuasiStaticStepper, fine
 
 
@@ -41,34 +40,28 @@ def dexpinv(theta, w):
     return w - 0.5 * tw + c * jnp.cross(theta, tw)
 
 
-def rotation_rates(scene, rod0, t0=None):
-    """The rates in the vector-space unknowns of the module docstring: `(F, rod_at, y0)` with
-    F(X, θ, τ) = (U, dexp⁻¹_θ Ω, 1) of the rod Dⁱ = exp(θ×) Dⁱ₀ at the time t₀ + τ, `rod_at(y)` that
-    rod, and the base point y₀ = (X₀, 0, 0). For a tuple of rods, X and θ are tuples. τ, the time since
-    the start of the step, makes a scene with time-dependent terms (`jaxrod.Motor`) autonomous, so every
-    stage of a step sees its own time. Shared by the adaptive solver and the RKC steps
-    (`jaxrod.chebyshev`)."""
-    several = isinstance(rod0, tuple)
-    rods0 = as_rods(rod0)
+def rotation_rates(scene, rods0, t0=None):
+    """The rates in the vector-space unknowns of the module docstring: `(F, rods_at, y0)` with
+    F(X, θ, τ) = (U, dexp⁻¹_θ Ω, 1) of the rods Dⁱ = exp(θ×) Dⁱ₀ at the time t₀ + τ, `rods_at(y)` those
+    rods, and the base point y₀ = (X₀, 0, 0); `rods0` is a tuple of rods, and X and θ are tuples aligned
+    with it. τ, the time since the start of the step, makes a scene with time-dependent terms
+    (`jaxrod.Motor`) autonomous, so every stage of a step sees its own time. Shared by the adaptive
+    solver and the RKC steps (`jaxrod.chebyshev`)."""
     base = jnp.zeros((), rods0[0].X.dtype) if t0 is None else t0
 
-    def one(r, X, th):
-        return eqx.tree_at(lambda r: (r.X, r.D), r, (X, rotate_triads(r.D, th)))
-
-    def rod_at(y):
-        if several:
-            return tuple(one(r, X, th) for r, X, th in zip(rods0, y[0], y[1]))
-        return one(rod0, y[0], y[1])
+    def rods_at(y):
+        return tuple(
+            eqx.tree_at(lambda r: (r.X, r.D), r, (X, rotate_triads(r.D, th)))
+            for r, X, th in zip(rods0, y[0], y[1])
+        )
 
     def F(y):
-        U, W = rates(scene, rod_at(y), base + y[2])
-        dth = tuple(dexpinv(th, w) for th, w in zip(y[1], W)) if several else dexpinv(y[1], W)
-        return U, dth, jnp.ones_like(y[2])
+        U, W = scene.fluid._velocities(scene, rods_at(y), base + y[2])
+        return tuple(U), tuple(dexpinv(th, w) for th, w in zip(y[1], W)), jnp.ones_like(y[2])
 
-    zeros = lambda r: jnp.zeros(r.D.shape[:-1], r.X.dtype)
-    X0 = tuple(r.X for r in rods0) if several else rod0.X
-    th0 = tuple(zeros(r) for r in rods0) if several else zeros(rod0)
-    return F, rod_at, (X0, th0, jnp.zeros((), rods0[0].X.dtype))
+    X0 = tuple(r.X for r in rods0)
+    th0 = tuple(jnp.zeros(r.D.shape[:-1], r.X.dtype) for r in rods0)
+    return F, rods_at, (X0, th0, jnp.zeros((), rods0[0].X.dtype))
 
 
 def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int, dt0=None):
@@ -78,7 +71,7 @@ def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int, dt0=N
 
     **Returns:** `(state, h)`: the state at `state.t + dt` and the mean accepted step h of the interval
     (no derivative: a warm start for the next interval)."""
-    F, rod_at, y0 = rotation_rates(scene, state.rod, state.t)
+    F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: F(y)),
         diffrax.Bosh3(),
@@ -92,7 +85,7 @@ def adaptive_interval(scene, state: State, dt, rtol, atol, max_steps: int, dt0=N
     )
     y1 = jax.tree.map(lambda x: x[-1], sol.ys)
     accepted = jnp.maximum(sol.stats["num_accepted_steps"], 1).astype(jnp.asarray(dt).dtype)
-    return State(rod_at(y1), None, state.t + dt), jax.lax.stop_gradient(dt / accepted)
+    return state.evolved(rods_at(y1), None, state.t + dt), jax.lax.stop_gradient(dt / accepted)
 
 
 class Adaptive(AbstractQuasiStaticStepper):

@@ -55,7 +55,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
-from ..scene.state import State, as_rods
+from ..scene.state import State
 from .adaptive import rotation_rates
 from .steppers import FINE, MARGIN, UNSTABLE, AbstractQuasiStaticStepper
 
@@ -183,7 +183,7 @@ def _power(F, y0, F0, v):
 def initial_vector(state: State):
     """A deterministic start vector for the power iteration (every component of every rod excited; the
     time component of `rotation_rates` zero)."""
-    rods = as_rods(state.rod)
+    rods = state.rods
     vX, vT, off = [], [], 0
     for r in rods:
         X = r.X
@@ -192,10 +192,7 @@ def initial_vector(state: State):
         vX.append(jnp.cos(1.7 * i) + 0.3)
         vT.append(jnp.sin(2.3 * j) + 0.3)
         off += X.size
-    zero = jnp.zeros((), rods[0].X.dtype)
-    if isinstance(state.rod, tuple):
-        return (tuple(vX), tuple(vT), zero)
-    return (vX[0], vT[0], zero)
+    return (tuple(vX), tuple(vT), jnp.zeros((), rods[0].X.dtype))
 
 
 def spectral_radius(scene, state: State, iters: int = 30, v=None):
@@ -205,7 +202,12 @@ def spectral_radius(scene, state: State, iters: int = 30, v=None):
 
     **Returns:** `(rho, v)`, ρ a scalar array and v the last iterate (a warm start for later calls)."""
     _require_quasi_static(scene, "spectral_radius", state)
-    F, _, y0 = rotation_rates(scene, state.rod, state.t)
+    return _spectral_radius(scene, state, iters, v)
+
+
+def _spectral_radius(scene, state: State, iters: int, v=None):
+    """`spectral_radius` without the checks (the state of a run, in any form)."""
+    F, _, y0 = rotation_rates(scene, state.rods, state.t)
     F0 = F(y0)
     v = initial_vector(state) if v is None else v
     v = jax.lax.fori_loop(0, iters, lambda i, v: _power(F, y0, F0, v), v)
@@ -404,15 +406,15 @@ class RKC(AbstractQuasiStaticStepper):
         """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
         fixed stage count, where it only feeds the guard), its estimate, and the start-up flag: set
         when the state is at t = 0 (a run from the start, not a resumed one)."""
-        rho, v = spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
+        rho, v = _spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
         return self._carry(v, rho, fresh=state.t == 0)
 
     def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
         """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
         the static `bound`) and one power iteration: `(state, carry, info, stages needed)`."""
-        F, rod_at, y0 = rotation_rates(scene, state.rod, state.t)
+        F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
         frozen = _frozen(state)
-        Fn, _, yn = rotation_rates(_frozen(scene), frozen.rod, frozen.t)
+        Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
         if s is None:  # the estimate first: it sets the stage count
             F0 = F(y0)
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
@@ -444,7 +446,7 @@ class RKC(AbstractQuasiStaticStepper):
                 (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
             ).astype(jnp.int32)
         new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool))
-        return State(rod_at(y), None, state.t + h), new, info, step_need
+        return state.evolved(rods_at(y), None, state.t + h), new, info, step_need
 
     def step(self, scene, state: State, dt, carry: _Carry):
         """One step Δt; the start-up substeps instead when the carry says it is a run's first."""
@@ -535,7 +537,7 @@ def _halvings(rho_dt: float) -> int:
 
 @eqx.filter_jit
 def _rho0(scene, state):
-    return spectral_radius(scene, state, iters=30)[0]
+    return _spectral_radius(scene, state, iters=30)[0]
 
 
 def stability_interval(s: int, damping: float = DAMPING, points: int = 4001) -> float:

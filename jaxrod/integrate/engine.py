@@ -27,9 +27,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
-from ..output.trajectory import Trajectory
+from ..output.trajectory import Trajectory, of_rods
 from ..scene import Scene
-from ..scene.state import State, as_rods, like
+from ..scene.state import State
 from .adaptive import Adaptive
 from .chebyshev import RKC
 from .step import all_finite, elastic_energy, fluid_energy, initial_state, nonfinite_code
@@ -131,14 +131,24 @@ def start(stepper: AbstractStepper, scene: Scene, state: State, dt):
 
 
 def frame_out(scene: Scene, state: State):
-    """What a saved frame holds: the rods' X and D, the elastic and the fluid energy."""
-    rods = as_rods(state.rod)
+    """What a saved frame holds: the rods' X and D (tuples, one entry per rod), the elastic and the
+    fluid energy."""
     return {
-        "X": like(state.rod, [r.X for r in rods]),
-        "D": like(state.rod, [r.D for r in rods]),
+        "X": tuple(r.X for r in state.rods),
+        "D": tuple(r.D for r in state.rods),
         "energy": elastic_energy(scene, state),
         "kinetic_energy": fluid_energy(scene, state),
     }
+
+
+def layout(scene: Scene) -> tuple:
+    """`(ds, closed)` of the scene's rods, tuples (for `jaxrod.output.trajectory.of_rods`)."""
+    return tuple(r.ds for r in scene.rods), tuple(r.closed for r in scene.rods)
+
+
+def trajectory(scene: Scene, frames: dict, u=None) -> Trajectory:
+    """The `Trajectory` of a run's frames (`frame_out`, with `t` and `step`) in the form of `scene.rod`."""
+    return of_rods(frames, *layout(scene), scene.several, u)
 
 
 def diagnose(stepper: AbstractStepper, code, carry, dt, where: str, *, throw=True, trajectory=None) -> None:
@@ -203,7 +213,8 @@ def frames(step, out, sc, F: int, S: int, K: int):
 
 def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStepper):
     """`(Trajectory, carry, code)`: the frames of `n` steps from the scene's initial state saved every
-    `save_every` (and at the last step), the stepper's final carry and the run's largest `info`."""
+    `save_every` (and at the last step), the stepper's final carry and the run's largest `info`. The
+    trajectory has the form of `scene.rod`."""
     state = initial_state(scene)
     F, r = divmod(n, save_every)
     step = advance(stepper, scene, dt)
@@ -220,17 +231,7 @@ def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStep
     state = sc[0]
     fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
     k = jnp.concatenate(k)
-    tr = Trajectory(
-        t=k.astype(dt.dtype) * dt,
-        X=fr["X"],
-        D=fr["D"],
-        energy=fr["energy"],
-        kinetic_energy=fr["kinetic_energy"],
-        step=k,
-        ds=like(scene.rod, [r.ds for r in scene.rods]),
-        u=state.u,
-        closed=like(scene.rod, [r.closed for r in scene.rods]),
-    )
+    tr = trajectory(scene, {**fr, "t": k.astype(dt.dtype) * dt, "step": k}, state.u)
     return tr, sc[1], sc[2]
 
 

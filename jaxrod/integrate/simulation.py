@@ -28,7 +28,7 @@ import numpy as np
 from .. import _checks
 from ..output.trajectory import Trajectory, concatenate
 from ..scene import Scene
-from ..scene.state import State, as_rods, like
+from ..scene.state import State, as_rods
 from . import engine, timestep
 from .engine import NonFiniteError
 from .step import QUANTITIES, initial_state
@@ -178,14 +178,12 @@ def _set_up(
         io.truncate(path, T)
         # The saved frame as it is (no constructor checks: the triads of a long float32 run have drifted
         # from orthonormality by round-off, as they have in the uninterrupted run).
-        rods = [
+        rods = tuple(
             eqx.tree_at(lambda r: (r.X, r.D), r, (jnp.asarray(x, dtype), jnp.asarray(d, dtype)))
-            for r, x, d in zip(scene.rods, as_rods(X), as_rods(D))
-        ]
-        t_last = float(np.asarray(k_done) * dt)
-        state = State(
-            like(scene.rod, rods), None if u is None else jnp.asarray(u, dtype), jnp.asarray(t_last, dtype)
+            for r, x, d in zip(scene.rods, as_rods(X), as_rods(D))  # the file's form to the tuple
         )
+        t_last = float(np.asarray(k_done) * dt)
+        state = state.evolved(rods, None if u is None else jnp.asarray(u, dtype), jnp.asarray(t_last, dtype))
         writer = io.Writer(path, scene, _extended(io.attributes(path), t1), resume=True)
     elif out is not None:
         path = io.check_output(out, overwrite)
@@ -262,7 +260,7 @@ def _loop(r: _Run) -> Trajectory:
         io.write_xdmf(r.path)
         tr = io.load(r.path)
     else:
-        tr = concatenate(r.parts, *_layout(scene), u=sc[0].u)
+        tr = concatenate(r.parts, *engine.layout(scene), scene.several, u=sc[0].u)
     if n_frames:
         engine.diagnose(stepper, sc[2], sc[1], dt, "simulate", trajectory=tr)
     return tr
@@ -283,7 +281,7 @@ def _failure(r: _Run, sc, k, k_stop, dt_arr, frames):
     if r.writer is not None:
         r.writer.close()
     kept = f"; the frames before it are in {r.path}" if r.path else ""
-    tr = io.load(r.path) if r.path else concatenate(r.parts, *_layout(r.scene))
+    tr = io.load(r.path) if r.path else concatenate(r.parts, *engine.layout(r.scene), r.scene.several)
     engine.diagnose(r.stepper, sc_bad[2], sc_bad[1], r.dt, "simulate", trajectory=tr)
     where_bad = (
         f"at step {bad} (t = {bad * r.dt:.6g}): first non-finite quantity {QUANTITIES[code]}"
@@ -291,11 +289,6 @@ def _failure(r: _Run, sc, k, k_stop, dt_arr, frames):
         else f"between steps {int(k)} and {int(k_stop)}"
     )
     raise NonFiniteError(f"simulate: the state turned non-finite {where_bad}{kept}. Try a smaller dt.", tr)
-
-
-def _layout(scene: Scene):
-    """`(ds, closed)` of the scene's rod (tuples for several rods), for `Trajectory`."""
-    return like(scene.rod, [r.ds for r in scene.rods]), like(scene.rod, [r.closed for r in scene.rods])
 
 
 def _extended(file_attrs: dict, t1: float) -> dict:

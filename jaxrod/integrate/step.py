@@ -21,18 +21,21 @@ __all__ = ["QUANTITIES", "State", "advance", "rates", "step"]
 
 
 def initial_state(scene: Scene, t=0.0) -> State:
-    """`State(scene.rod, scene.u, t)` (t = 0 by default)."""
+    """`State(scene.rod, scene.u, t)` (t = 0 by default): the initial state in the form of `scene.rod`."""
     return State(scene.rod, scene.u, jnp.asarray(t, scene.rods[0].X.dtype))
 
 
 def _check_scene_state(where: str, scene, state):
+    """The state's rods against the scene's: the same form (one `Rod`, or a tuple of as many), each rod
+    of the same layout."""
     _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
     _checks.instance(where, "state", state, State, "jaxrod.State")
-    if isinstance(state.rod, tuple) != scene.several or (scene.several and len(state.rod) != len(scene.rod)):
-        n = len(scene.rod) if scene.several else 1
-        got = f"a tuple of {len(state.rod)}" if isinstance(state.rod, tuple) else "one Rod"
-        raise ValueError(f"{where}: state.rod must have the layout of scene.rod ({n} rods); got {got}.")
-    for r, r0 in zip(as_rods(state.rod), scene.rods):
+    if state.several != scene.several or len(state.rods) != len(scene.rods):
+        got = f"a tuple of {len(state.rods)}" if state.several else "one Rod"
+        raise ValueError(
+            f"{where}: state.rod must have the layout of scene.rod ({len(scene.rods)} rods); got {got}."
+        )
+    for r, r0 in zip(state.rods, scene.rods):
         _checks.instance(where, "state.rod", r, Rod, "jaxrod.Rod")
         if r.X.shape != r0.X.shape or r.D.shape != r0.D.shape or r.closed != r0.closed:
             raise ValueError(
@@ -43,19 +46,22 @@ def _check_scene_state(where: str, scene, state):
 
 def rates(scene: Scene, rod, t=None):
     """(U, Ω) of the rod (or tuple of rods) at time `t` (a scalar; `None`: t = 0) for the quasi-static
-    models (`Stokes`, `Dry`): `(Mx, 3)`, `(M, 3)`, tuples for a tuple of rods (`scene.fluid.rates`)."""
+    models (`Stokes`, `Dry`): `(Mx, 3)`, `(M, 3)`, tuples for a tuple of rods (`scene.fluid.rates`, which
+    are in the form of `rod`)."""
     _checks.instance("rates", "scene", scene, Scene, "jaxrod.Scene")
-    for r in as_rods(rod):
+    rods = as_rods(rod)
+    for r in rods:
         _checks.instance("rates", "rod", r, Rod, "jaxrod.Rod")
     if t is None:
-        t = jnp.zeros((), as_rods(rod)[0].X.dtype)
+        t = jnp.zeros((), rods[0].X.dtype)
     return scene.fluid.rates(scene, rod, t)
 
 
 def step(scene: Scene, state: State, dt) -> State:
     """One explicit second-order step Δt of the scene's fluid model (`scene.fluid.step`; the schemes
-    are in `jaxrod.scene.fluids`): `State` → `State`. Pure and jittable; the scene supplies the
-    parameters (its `rod` and `u` are not used)."""
+    are in `jaxrod.scene.fluids`): `State` → `State`, in the form of the given state (`state.rod` one
+    `Rod` or a tuple). Pure and jittable; the scene supplies the parameters (its `rod` and `u` are not
+    used)."""
     _check_scene_state("step", scene, state)
     return scene.fluid.step(scene, state, dt)
 
@@ -63,7 +69,7 @@ def step(scene: Scene, state: State, dt) -> State:
 def elastic_energy(scene: Scene, state: State) -> Float[Array, ""]:
     """The potential energy of the state: E of eq. (70) (with κ) of its rod (of every rod), plus the
     scene's energy terms at the state's time (`Scene.potential`)."""
-    return scene.potential(state.rod, state.t)
+    return scene.potential(state.rods, state.t)
 
 
 def fluid_energy(scene: Scene, state: State) -> Float[Array, ""]:
@@ -73,7 +79,7 @@ def fluid_energy(scene: Scene, state: State) -> Float[Array, ""]:
 
 def nonfinite_code(state: State):
     """0 if the state is finite, else the code of the first non-finite quantity (see `QUANTITIES`)."""
-    rods = as_rods(state.rod)
+    rods = state.rods
     checks = [all_finite([r.X for r in rods]), all_finite([r.D for r in rods])]
     if state.u is not None:
         checks.append(jnp.all(jnp.isfinite(state.u)))

@@ -93,7 +93,7 @@ def _batch_rods(scene: Scene, rods, name: str = "rod"):
     if index is not None:
         return _batch_rod(scene.rods[index], rods, f"batch[{name!r}]")
     if not scene.several:
-        return _batch_rod(scene.rod, rods, "batch['rod']")
+        return _batch_rod(scene.rods[0], rods, "batch['rod']")
     n = len(scene.rods)
     if not isinstance(rods, (tuple, list)) or len(rods) != n:
         raise TypeError(

@@ -426,9 +426,9 @@ def _set(scene: Scene, name: str, value) -> Scene:
     positive by construction (`jaxrod.fit`'s exp of log-parameters)."""
     p = _parse(name)
     if p.kind == "rod":
-        if p.index is None or not scene.several:
+        if p.index is None:  # the value in the form of `scene.rod`: one Rod, or a tuple of them
             return eqx.tree_at(lambda s: s.rod, scene, value)
-        return eqx.tree_at(lambda s: s.rod[p.index], scene, value)
+        return eqx.tree_at(lambda s: s.rods[p.index], scene, value)
     if p.kind in ("fluid", "term"):
         old = _value(scene, p)
         where = lambda s: _value(s, p)
@@ -436,11 +436,7 @@ def _set(scene: Scene, name: str, value) -> Scene:
     vec, idx = _component(p.key)
     rods = range(len(scene.rods)) if p.index is None else (p.index,)
     for i in rods:
-        where = (
-            (lambda s, i=i: getattr(s.moduli[i], vec))
-            if scene.several
-            else (lambda s: getattr(s.moduli, vec))
-        )
+        where = lambda s, i=i: getattr(s.moduli_list[i], vec)
         old = where(scene)
         v = jnp.asarray(value, old.dtype)
         if idx is None:

@@ -109,7 +109,8 @@ def _first_line(e) -> str:
     return str(e).splitlines()[0] if str(e) else type(e).__name__
 
 
-# The fields of a saved frame (`simulate`'s chunks, `Trajectory`) and their datasets.
+# The fields of a saved frame (`simulate`'s chunks, `Trajectory`) and their datasets (for `X` and `D`
+# one per rod: those of a one-rod file).
 FRAMES = {
     "t": "t",
     "step": "step",
@@ -120,26 +121,44 @@ FRAMES = {
 }
 
 
+# The fields of a frame that hold one entry per rod.
+PER_ROD = ("X", "D")
+
+
+def rod_groups(several: bool, n: int) -> tuple[str, ...]:
+    """The group of each rod's frame datasets: `("rod",)` in a one-rod file, `rods/<j>` for each of the
+    `n` rods of a file of several (`several`: a scene of a tuple of rods, even of one). The one place
+    that tells the two layouts apart, with `_several` for an open file."""
+    return tuple(f"rods/{j}" for j in range(n)) if several else ("rod",)
+
+
+def _rod_groups(f) -> tuple[str, ...]:
+    """`rod_groups` of an open file."""
+    return rod_groups(_several(f), int(f.attrs.get("scene.rods", 1)))
+
+
+def _rod_layouts(f) -> tuple[tuple, tuple]:
+    """`(ds, closed)` of an open file, tuples with one entry per rod: the root attributes `rod.ds`,
+    `rod.closed` of a one-rod file, the attributes `ds`, `closed` of each group `/rods/<j>` of a file
+    of several."""
+    if _several(f):
+        groups = [f[g].attrs for g in _rod_groups(f)]
+        return tuple(np.asarray(g["ds"]) for g in groups), tuple(bool(g["closed"]) for g in groups)
+    return (np.asarray(f.attrs["rod.ds"]),), (bool(f.attrs["rod.closed"]),)
+
+
 def _frame_datasets(f) -> dict:
-    """`FRAMES` of an open file: for a several-rod file `X` and `D` are tuples of the datasets of each
-    rod (`rods/<j>/X`, `rods/<j>/D`)."""
-    if not _several(f):
-        return FRAMES
-    n = int(f.attrs["scene.rods"])
-    return {
-        **FRAMES,
-        "X": tuple(f"rods/{j}/X" for j in range(n)),
-        "D": tuple(f"rods/{j}/D" for j in range(n)),
-    }
-
-
-def _flat(names) -> tuple:
-    return names if isinstance(names, tuple) else (names,)
+    """The dataset names of each field of a saved frame in an open file, as tuples: one name for `t`,
+    `step`, `energy` and `kinetic_energy`, one per rod for `X` and `D` (`rod/X` in a one-rod file,
+    `rods/<j>/X` in a file of several)."""
+    groups = _rod_groups(f)
+    names = {k: (v,) for k, v in FRAMES.items()}
+    return {**names, **{k: tuple(f"{g}/{k}" for g in groups) for k in PER_ROD}}
 
 
 def _frame_names(f) -> list[str]:
     """Every frame dataset (leading frame axis) that the file has."""
-    return [name for names in _frame_datasets(f).values() for name in _flat(names) if name in f]
+    return [name for names in _frame_datasets(f).values() for name in names if name in f]
 
 
 def _version() -> str:
@@ -213,8 +232,6 @@ def _restart(f):
     return 0, None
 
 
-def _read(f, names, index):
-    """`f[name][index]` of a dataset name, or a tuple of them for a tuple of names (several rods)."""
-    if isinstance(names, tuple):
-        return tuple(f[name][index] for name in names)
-    return f[names][index]
+def _read(f, names: tuple, index) -> tuple:
+    """`f[name][index]` of each dataset name of a tuple (`_frame_datasets`), as a tuple."""
+    return tuple(f[name][index] for name in names)

@@ -8,8 +8,8 @@ import h5py
 import numpy as np
 
 from .. import _checks
-from .layout import _flat, _frame_datasets, _good_frames, _open, _read, _restart, _several
-from .trajectory import Trajectory
+from .layout import PER_ROD, _frame_datasets, _good_frames, _open, _read, _restart, _rod_layouts, _several
+from .trajectory import Trajectory, of_rods
 
 
 def load(path) -> Trajectory:
@@ -23,18 +23,11 @@ def load(path) -> Trajectory:
     zeros."""
     with _open(path, "load") as f:
         T = _good_frames(f, path, "load")
-        names = _frame_datasets(f)
-        fields = {
-            k: _read(f, name, slice(0, T)) if all(n in f for n in _flat(name)) else np.zeros(T)
-            for k, name in names.items()
-        }
-        if _several(f):
-            groups = [f[f"rods/{j}"].attrs for j in range(len(names["X"]))]
-            ds = tuple(np.asarray(g["ds"]) for g in groups)
-            closed = tuple(bool(g["closed"]) for g in groups)
-        else:
-            ds, closed = np.asarray(f.attrs["rod.ds"]), bool(f.attrs["rod.closed"])
-        return Trajectory(**fields, ds=ds, u=_restart(f)[1], closed=closed)
+        frames = {}
+        for k, names in _frame_datasets(f).items():
+            v = _read(f, names, slice(0, T)) if all(n in f for n in names) else (np.zeros(T),)
+            frames[k] = v if k in PER_ROD else v[0]
+        return of_rods(frames, *_rod_layouts(f), _several(f), _restart(f)[1])
 
 
 def velocity(path, i: int = -1) -> np.ndarray:

@@ -10,7 +10,9 @@ import h5py
 import numpy as np
 
 from ..scene import Scene
+from ..scene.state import form
 from .layout import (
+    PER_ROD,
     FileFormatError,
     _frame_datasets,
     _frame_names,
@@ -31,8 +33,8 @@ class ResumeError(ValueError):
 
 def read_restart(path, where: str = "resume"):
     """`(frames, X, D, step, t, u)`: the last complete frame of a file for `simulate(resume=...)`. For NS
-    the frame is the one of the newest complete restart state, and `u` its velocity. For a several-rod
-    file `X` and `D` are tuples, one array per rod."""
+    the frame is the one of the newest complete restart state, and `u` its velocity. For a file of
+    several rods `X` and `D` are tuples, one array per rod."""
     with _open(path, where) as f:
         T = _good_frames(f, path, where)
         u = None
@@ -43,7 +45,7 @@ def read_restart(path, where: str = "resume"):
             T = min(T, frames)
         i = T - 1
         names = _frame_datasets(f)
-        X, D = (_read(f, names[k], i) for k in "XD")
+        X, D = (form(_several(f), _read(f, names[k], i)) for k in PER_ROD)
         return T, X, D, int(f["step"][i]), float(f["t"][i]), u
 
 
@@ -140,7 +142,7 @@ def check_resume(path, scene: Scene, run: dict, where: str = "simulate: resume")
             names = _frame_datasets(f)
             for j, rod in enumerate(scene.rods):
                 for key, mine in (("X", rod.X), ("D", rod.D)):
-                    name = names[key][j] if scene.several else names[key]
+                    name = names[key][j]
                     if not f[name].shape[0]:
                         continue
                     a, b = np.asarray(f[name][0], np.float64), np.asarray(mine, np.float64)

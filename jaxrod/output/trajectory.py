@@ -11,6 +11,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..rod.rod import Rod
+from ..scene.state import form
 
 
 def _index(where: str, name: str, i, size: int) -> int:
@@ -107,27 +108,33 @@ class Trajectory(eqx.Module):
         return self.energy + self.kinetic_energy
 
 
-def concatenate(parts: list[dict], ds, closed: bool, u=None) -> Trajectory:
-    """A `Trajectory` from host chunks (dicts of NumPy arrays with the field names; `X` and `D` tuples
-    for several rods)."""
+def of_rods(frames: dict, ds: tuple, closed: tuple, several: bool, u=None) -> Trajectory:
+    """A `Trajectory` from frames whose `X` and `D` are tuples, one entry per rod (as a run steps them,
+    or a file holds them), with `t`, `step`, `energy`, `kinetic_energy`, and each rod's `ds` and
+    `closed`: the one conversion to the trajectory's form, tuples for a scene of a tuple of rods
+    (`several`), the single entries for one rod."""
+    one = lambda values: form(several, values)
+    return Trajectory(
+        t=frames["t"],
+        X=one(frames["X"]),
+        D=one(frames["D"]),
+        energy=frames["energy"],
+        kinetic_energy=frames["kinetic_energy"],
+        step=frames["step"],
+        ds=one(ds),
+        u=u,
+        closed=one(closed),
+    )
+
+
+def concatenate(parts: list[dict], ds: tuple, closed: tuple, several: bool, u=None) -> Trajectory:
+    """A `Trajectory` (`of_rods`) from host chunks: dicts of NumPy arrays with the field names, `X` and
+    `D` tuples of one array per rod."""
 
     def cat(k):
         if not parts:
-            return (
-                tuple(np.zeros((0,)) for _ in closed)
-                if isinstance(closed, tuple) and k in ("X", "D")
-                else np.zeros((0,))
-            )
+            return tuple(np.zeros((0,)) for _ in closed) if k in ("X", "D") else np.zeros((0,))
         return jax.tree.map(lambda *xs: np.concatenate(xs), *[p[k] for p in parts])
 
-    return Trajectory(
-        t=cat("t"),
-        X=cat("X"),
-        D=cat("D"),
-        energy=cat("energy"),
-        kinetic_energy=cat("kinetic_energy"),
-        step=cat("step"),
-        ds=ds,
-        u=u,
-        closed=closed,
-    )
+    keys = ("t", "X", "D", "energy", "kinetic_energy", "step")
+    return of_rods({k: cat(k) for k in keys}, ds, closed, several, u)

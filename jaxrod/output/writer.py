@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import _checks
 from ..scene import Scene
-from .layout import FRAMES, _flat, _frame_count, _frame_datasets, _path, _version
+from .layout import FRAMES, PER_ROD, _frame_count, _frame_datasets, _path, _version, rod_groups
 
 
 def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
@@ -67,7 +67,7 @@ def scene_attrs(scene: Scene) -> dict:
     if scene.several:
         a["scene.rods"] = len(scene.rods)
     else:  # rod.closed, rod.M, rod.ds, moduli.a, moduli.b, moduli.kappa
-        one = _one_rod_attrs(scene.rod, scene.moduli)
+        one = _one_rod_attrs(scene.rods[0], scene.moduli_list[0])
         a.update({k if k.startswith("moduli.") else f"rod.{k}": v for k, v in one.items()})
     a.update({"dtype": str(rod.X.dtype), "jaxrod.version": _version(), "jax.version": jax.__version__})
     a.update(fl.attributes())  # each fluid model names its own parameters
@@ -141,15 +141,13 @@ class Writer:
         f.create_dataset("complete_frames", data=np.zeros(1, np.int64))
         mk("t", ())
         mk("step", (), np.int64)
-        if scene.several:  # one group per rod, its layout and moduli as the group's attributes
-            for j, (rod, a) in enumerate(zip(scene.rods, rod_attrs(scene))):
-                mk(f"rods/{j}/X", (rod.X.shape[0], 3))
-                mk(f"rods/{j}/D", (rod.n_triads, 3, 3))
-                for k, v in a.items():
-                    f[f"rods/{j}"].attrs[k] = v
-        else:
-            mk("rod/X", (scene.rod.X.shape[0], 3))
-            mk("rod/D", (scene.rod.n_triads, 3, 3))
+        # Of several rods, each rod's layout and moduli are its group's attributes (of one, `scene_attrs`).
+        group_attrs = rod_attrs(scene) if scene.several else [{}]
+        for g, rod, a in zip(rod_groups(scene.several, len(scene.rods)), scene.rods, group_attrs):
+            mk(f"{g}/X", (rod.X.shape[0], 3))
+            mk(f"{g}/D", (rod.n_triads, 3, 3))
+            for k, v in a.items():
+                f[g].attrs[k] = v
         mk("energy", ())
         if self.ns:
             mk("fluid/kinetic_energy", ())
@@ -188,7 +186,8 @@ class Writer:
         return int(self.f["t"].shape[0])
 
     def append(self, chunk: dict):
-        """Append frames (a dict of arrays with leading frame axis) and flush."""
+        """Append frames (a dict of arrays with leading frame axis; `X` and `D` tuples of one per rod)
+        and flush."""
         T0, T = self.frames, len(chunk["t"])
         if T == 0:
             return
@@ -196,8 +195,8 @@ class Writer:
         # the shortest dataset, so a frame is complete once /t has it.
         names = _frame_datasets(self.f)
         for key in list(FRAMES)[1:] + ["t"]:
-            values = chunk[key] if isinstance(names[key], tuple) else (chunk[key],)
-            for name, value in zip(_flat(names[key]), values):
+            values = chunk[key] if key in PER_ROD else (chunk[key],)
+            for name, value in zip(names[key], values):
                 if name not in self.f:  # kinetic energy: NS only
                     continue
                 ds = self.f[name]

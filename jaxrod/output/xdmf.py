@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .layout import _frame_datasets, _open, _several, complete_frames
+from .layout import _frame_datasets, _open, _rod_layouts, _several, complete_frames
 
 
 def write_xdmf(path, xdmf_path=None) -> Path:
@@ -20,13 +20,12 @@ def write_xdmf(path, xdmf_path=None) -> Path:
     with _open(path, "write_xdmf") as f:
         T = complete_frames(f)[0]
         names = _frame_datasets(f)
-        if _several(f):
-            rods = [
-                (f"rod {j}", f"rod{j}_", "/" + x, "/" + d, bool(f[f"rods/{j}"].attrs["closed"]))
-                for j, (x, d) in enumerate(zip(names["X"], names["D"]))
-            ]
-        else:
-            rods = [("rod", "rod", "/rod/X", "/rod/D", bool(f.attrs["rod.closed"]))]
+        # The collection and grid names of rod j: "rod" of a one-rod file, "rod j" of a file of several.
+        label = (lambda j: (f"rod {j}", f"rod{j}_")) if _several(f) else (lambda j: ("rod", "rod"))
+        rods = [
+            (*label(j), "/" + x, "/" + d, closed)
+            for j, (x, d, closed) in enumerate(zip(names["X"], names["D"], _rod_layouts(f)[1]))
+        ]
         rods = [(*r, f[r[2]].shape[1], f[r[3]].shape[1]) for r in rods]
         t = f["t"][:T]
         prec = 8 if f["t"].dtype == np.float64 else 4

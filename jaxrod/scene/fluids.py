@@ -13,8 +13,10 @@ the steppers and drivers ask of it, so that adding a model means adding one clas
   positivity, shape, fit scale, whether it scales the mobility), which the parameter names, `fit`,
   `ensemble`, the construction checks and the file attributes read (`jaxrod._declare`);
 - `quasi_static` (class attribute): the state is the rod alone and `rates(scene, rod, t)` gives its
-  velocities, (U, Ω) = −M ∂E; the steppers that need only rates (`jaxrod.RKC`, `jaxrod.Adaptive`)
-  accept exactly these models;
+  velocities, (U, Ω) = −M ∂E (`rod` in the form of `scene.rod`: one `Rod`, or a tuple); the steppers
+  that need only rates (`jaxrod.RKC`, `jaxrod.Adaptive`) accept exactly these models. Inside, the steps
+  work on the tuple of rods (`AbstractQuasiStatic._velocities`, which calls a model's own `rates` with
+  the form of `scene.rod`);
 - `initial_velocity(u, dtype)`: the fluid part of the initial state (`None` for the quasi-static models);
 - `step(scene, state, dt)`: the model's explicit second-order step (`jaxrod.Midpoint`);
 - `stable_dt(scene)`: the estimated stability limit of that step (derived in `jaxrod.timestep`);
@@ -53,7 +55,6 @@ import math
 from typing import ClassVar
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -66,7 +67,7 @@ from ..fluid.grid import Grid
 from ..fluid.navier_stokes import kinetic_energy, navier_stokes_step
 from ..fluid.stokes import stokes_solve
 from ..rod.rod import Rod
-from .state import State, advance, as_rods, like
+from .state import State, advance, as_rods, form, tuple_of
 
 # a_r / c of the 4-point kernels for c/h = 1, 2, 3, measured by
 # `jaxrod.coupling.hydrodynamic.rotational_radius` for the Peskin kernel ("peskin4"; sub-grid spread
@@ -165,7 +166,7 @@ class AbstractFluid(eqx.Module):
 
     def kinetic_energy(self, state: State) -> Float[Array, ""]:
         """The fluid's kinetic energy in `state`: 0 without a fluid state."""
-        return jnp.zeros((), jax.tree.leaves(state.rod)[0].dtype)
+        return jnp.zeros((), state.rods[0].X.dtype)
 
     def mobility_scales(self) -> tuple[str, ...]:
         """The fields of the declared parameters with `scaling=True`: the rod's velocities are unchanged
@@ -182,22 +183,38 @@ class AbstractFluid(eqx.Module):
 
 
 class AbstractQuasiStatic(AbstractFluid):
-    """A model whose state is the rod alone: its velocities follow from the rod by `rates(scene, rod,
-    t)` (abstract, as is `stable_dt`), and its explicit step is the midpoint rule on the rod and the
-    rotation group (module docstring)."""
+    """A model whose state is the rods alone: their velocities follow from the rods by `rates(scene,
+    rods, t)` (abstract, as is `stable_dt`), and its explicit step is the midpoint rule on the rods and
+    the rotation group (module docstring)."""
 
     quasi_static: ClassVar[bool] = True
 
     @abc.abstractmethod
     def rates(self, scene, rod: Rod, t=None):
         """(U, Ω) of `rod` at time `t`, `(Mx, 3)` and `(M, 3)` (tuples for a tuple of rods): (U, Ω) =
-        −M ∂E of the scene's total energy (`scene.gradient(rod, t)`)."""
+        −M ∂E of the scene's total energy (`scene.gradient(rod, t)`). The steps call a model of your own
+        with `rod` in the form of `scene.rod`."""
+
+    def _velocities(self, scene, rods: tuple[Rod, ...], t):
+        """(U, Ω) of a tuple of rods, tuples aligned with it: what the steps call. Here `rates` of the
+        rods in the form of `scene.rod` (the boundary to a model of your own); the built-in models work
+        on the tuple itself (`_tuple_rates`)."""
+        U, W = self.rates(scene, form(scene.several, rods), t)
+        return tuple_of(scene.several, U), tuple_of(scene.several, W)
 
     def step(self, scene, state: State, dt) -> State:
-        rod, t = state.rod, state.t
-        U0, W0 = self.rates(scene, rod, t)
-        U, W = self.rates(scene, advance(rod, U0, W0, 0.5 * dt), t + 0.5 * dt)
-        return State(advance(rod, U, W, dt), None, t + dt)
+        rods, t = state.rods, state.t
+        U0, W0 = self._velocities(scene, rods, t)
+        U, W = self._velocities(scene, advance(rods, U0, W0, 0.5 * dt), t + 0.5 * dt)
+        return state.evolved(advance(rods, U, W, dt), None, t + dt)
+
+
+def _tuple_rates(self, scene, rod, t=None):
+    """(U, Ω) of `rod` (one `Rod` or a tuple) at time `t`, in its form: the model's `_velocities` of its
+    tuple (`rates` of the built-in models)."""
+    U, W = self._velocities(scene, as_rods(rod), t)
+    several = isinstance(rod, (tuple, list))
+    return form(several, U), form(several, W)
 
 
 def _grid_fluid_init(self, where, grid, mu, delta):
@@ -261,14 +278,16 @@ class Stokes(AbstractQuasiStatic):
         _check_grid_fluid(self)
 
     def rates(self, scene, rod: Rod, t=None):
-        """(U, Ω) of `rod` at time `t`: spread the loads of every rod, one `jaxrod.stokes_solve`, interpolate
-        (eqs. 93–98)."""
-        rods = as_rods(rod)
+        """(U, Ω) of `rod` (one `Rod` or a tuple) at time `t`: spread the loads of every rod, one
+        `jaxrod.stokes_solve`, interpolate (eqs. 93–98)."""
+        return _tuple_rates(self, scene, rod, t)
+
+    def _velocities(self, scene, rods, t):
         gX, tau = scene.gradient(rods, t)
         f, sX, sQ = forcing(self.grid, self.delta, rods, gX, tau, scene.couples)
         u = stokes_solve(self.grid, f, self.mu)
         U, W = rod_velocities(self.grid, self.delta, u, rods, sX, sQ, tau, rotational_drag(self))
-        return like(rod, U), like(rod, W)
+        return tuple(U), tuple(W)
 
     def stable_dt(self, scene) -> float:
         """Δt* = 2μc²/(C_b b) (`jaxrod.timestep`)."""
@@ -319,16 +338,15 @@ class NavierStokes(AbstractFluid):
     def step(self, scene, state: State, dt) -> State:
         """The Lai–Peskin step of the module docstring: the rod to the midpoint with uⁿ, one
         `jaxrod.navier_stokes_step` with the midpoint loads, the rod with ½(uⁿ + uⁿ⁺¹)."""
-        grid, delta, u, rod, t = self.grid, self.delta, state.u, state.rod, state.t
-        rods = as_rods(rod)
+        grid, delta, u, rods, t = self.grid, self.delta, state.u, state.rods, state.t
         drag = rotational_drag(self)
         U0, W0 = velocities_at(grid, delta, u, rods, scene.couples, lambda: scene.gradient(rods, t)[1], drag)
-        half = advance(rods, tuple(U0), tuple(W0), 0.5 * dt)
+        half = advance(rods, U0, W0, 0.5 * dt)
         gX, tau = scene.gradient(half, t + 0.5 * dt)
         f, sX, sQ = forcing(grid, delta, half, gX, tau, scene.couples)
         u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect)
         U, W = rod_velocities(grid, delta, 0.5 * (u + u1), half, sX, sQ, tau, drag)
-        return State(like(rod, list(advance(rods, tuple(U), tuple(W), dt))), u1, t + dt)
+        return state.evolved(advance(rods, U, W, dt), u1, t + dt)
 
     def stable_dt(self, scene) -> float:
         """Δt* = C_ns c² √(ρ/b) (`jaxrod.timestep`)."""
@@ -364,12 +382,15 @@ class Dry(AbstractQuasiStatic):
         self.rotational_drag = _checks.float_array("Dry", "rotational_drag", rotational_drag, self.drag.dtype)
 
     def rates(self, scene, rod: Rod, t=None):
-        """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs), rod by rod (each with its own Δs)."""
-        rods = as_rods(rod)
+        """U = −(∂E/∂X)/(ζΔs), Ω = −τ/(ζ_r Δs), rod by rod (each with its own Δs; `rod` one `Rod` or a
+        tuple)."""
+        return _tuple_rates(self, scene, rod, t)
+
+    def _velocities(self, scene, rods, t):
         gX, tau = scene.gradient(rods, t)
-        U = [-g / (self.drag * r.ds) for g, r in zip(gX, rods)]
-        W = [-q / (self.rotational_drag * r.ds) for q, r in zip(tau, rods)]
-        return like(rod, U), like(rod, W)
+        U = tuple(-g / (self.drag * r.ds) for g, r in zip(gX, rods))
+        W = tuple(-q / (self.rotational_drag * r.ds) for q, r in zip(tau, rods))
+        return U, W
 
     def stable_dt(self, scene) -> float:
         """Δt* = 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_r Δs²)) (`jaxrod.timestep`)."""

@@ -29,7 +29,13 @@ from jaxtyping import Array, Float
 from .. import _checks
 from ..rod.rod import Moduli, Rod, _is_concrete
 from .fluids import AbstractFluid
-from .state import as_rods, like  # noqa: F401  (re-exported for the fluids and the drivers)
+from .state import as_rods, form
+
+
+def _label(several: bool, name: str, i: int) -> str:
+    """How a message names rod i's `name` (`"rod"`, `"moduli"`): `name[i]` in a scene of a tuple of
+    rods, `name` for one rod."""
+    return f"{name}[{i}]" if several else name
 
 
 class Scene(eqx.Module):
@@ -53,8 +59,12 @@ class Scene(eqx.Module):
       discretely divergence-free (e.g. the output of `jaxrod.stokes_solve`).
 
     A scene of one rod (not a tuple) and no terms compiles and runs exactly as before terms existed.
-    With a tuple of rods, `scene.rod`, the state's rod (`jaxrod.State`) and the velocities are tuples
-    in the same order; `scene.rods` and `scene.moduli_list` are tuples in both cases.
+
+    **Fields.** The scene holds its rods and their moduli as tuples whatever the form given: `rods` and
+    `moduli_list` (of one for a single rod), which every step, load and fluid model works on; `several`
+    (static) records whether `rod` was given as a tuple. `scene.rod` and `scene.moduli` give them back in
+    the form given: with a tuple of rods they are tuples, and so are a `jaxrod.Trajectory`'s `X`, `D`,
+    `ds` and `closed`.
 
     **dtype.** A scene has one floating dtype, the rods': the moduli, the terms' and the fluid's
     coefficients are converted to it. A grid of another dtype (`Grid(..., dtype=...)`) raises `TypeError`
@@ -66,12 +76,13 @@ class Scene(eqx.Module):
     `u` of the wrong shape, or a term that does not fit the rods (an index out of range).
     """
 
-    rod: Rod | tuple[Rod, ...]
-    moduli: Moduli | tuple[Moduli, ...]
+    rods: tuple[Rod, ...]
+    moduli_list: tuple[Moduli, ...]
     fluid: AbstractFluid
     u: Float[Array, "3 n n n"] | None
     terms: tuple = ()
     couples: bool = eqx.field(static=True, default=True)
+    several: bool = eqx.field(static=True, default=False)
 
     def __init__(
         self,
@@ -86,13 +97,13 @@ class Scene(eqx.Module):
         from ..loads.terms import AbstractTerm
 
         several = isinstance(rod, (tuple, list))
-        rods = tuple(rod) if several else (rod,)
-        if several and not rods:
+        rods = as_rods(rod)
+        if not rods:
             raise ValueError(
                 "Scene: rod must be a jaxrod.Rod or a non-empty tuple of rods; got an empty tuple."
             )
         for i, r in enumerate(rods):
-            _checks.instance("Scene", f"rod[{i}]" if several else "rod", r, Rod, "jaxrod.Rod")
+            _checks.instance("Scene", _label(several, "rod", i), r, Rod, "jaxrod.Rod")
         if isinstance(moduli, (tuple, list)):
             mods = tuple(moduli)
             if len(mods) != len(rods):
@@ -103,7 +114,7 @@ class Scene(eqx.Module):
         else:
             mods = (moduli,) * len(rods)
         for i, m in enumerate(mods):
-            _checks.instance("Scene", f"moduli[{i}]" if several else "moduli", m, Moduli, "jaxrod.Moduli")
+            _checks.instance("Scene", _label(several, "moduli", i), m, Moduli, "jaxrod.Moduli")
         _checks.instance(
             "Scene", "fluid", fluid, AbstractFluid, "fluid model (jaxrod.Stokes, NavierStokes or Dry)"
         )
@@ -140,8 +151,7 @@ class Scene(eqx.Module):
             terms = tuple(term.prepare(rods) for term in terms)  # `AbstractTerm.prepare`, default itself
             for term in terms:
                 term.check(rods, "Scene")
-        self.rod = rods if several else rods[0]
-        self.moduli = mods if several else mods[0]
+        self.rods, self.moduli_list, self.several = rods, mods, several
         self.fluid = jax.tree.map(cast, fluid)
         self.terms = terms
         self.couples = _checks.boolean("Scene", "couples", couples)
@@ -151,9 +161,8 @@ class Scene(eqx.Module):
         rods = self.rods
         if not _is_concrete(rods):
             return
-        several = isinstance(self.rod, tuple)
         for i, rod in enumerate(rods):
-            name = f"rod[{i}]" if several else "rod"
+            name = _label(self.several, "rod", i)
             _checks.finite_values("Scene", f"{name}.X", rod.X)
             _checks.finite_values("Scene", f"{name}.D", rod.D)
             self.fluid.check_rod(rod)
@@ -164,24 +173,19 @@ class Scene(eqx.Module):
             _checks.finite_values("Scene", "u", self.u)
 
     @property
-    def rods(self) -> tuple[Rod, ...]:
-        """The scene's rods as a tuple (of one for a single rod)."""
-        return self.rod if isinstance(self.rod, tuple) else (self.rod,)
+    def rod(self) -> Rod | tuple[Rod, ...]:
+        """The initial rod in the form given: a `jaxrod.Rod`, or the tuple of rods (`several`)."""
+        return form(self.several, self.rods)
 
     @property
-    def moduli_list(self) -> tuple[Moduli, ...]:
-        """The moduli of each rod, a tuple aligned with `rods`."""
-        return self.moduli if isinstance(self.moduli, tuple) else (self.moduli,)
-
-    @property
-    def several(self) -> bool:
-        """Whether the scene holds a tuple of rods (then states, velocities and frames are tuples)."""
-        return isinstance(self.rod, tuple)
+    def moduli(self) -> Moduli | tuple[Moduli, ...]:
+        """The moduli in the form of `rod`: one `jaxrod.Moduli`, or a tuple of one per rod."""
+        return form(self.several, self.moduli_list)
 
     def gradient(self, rod, t=None):
         """`(∂E/∂X, Σᵢ Dⁱ × ∂E/∂Dⁱ)` of the total energy (eq. 70 of every rod plus the terms) at the
-        configuration `rod` (a `Rod`, or a tuple like `scene.rod`) and time `t`: two lists aligned with
-        the rods (`jaxrod.loads.total.total_gradient`)."""
+        configuration `rod` (the tuple of rods, as the steps pass it, or one `Rod`) and time `t`: two
+        lists aligned with the rods (`jaxrod.loads.total.total_gradient`)."""
         from ..loads.total import total_gradient
 
         return total_gradient(as_rods(rod), self.moduli_list, self.terms, t)

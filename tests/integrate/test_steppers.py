@@ -206,8 +206,8 @@ def test_rkc_takes_its_start_up_inside_its_step():
 
     def by_hand(state, fractions, stages):
         for f, m in zip(fractions, stages):
-            F, rod_at, y0 = rotation_rates(sc, state.rod, state.t)
-            state = jaxrod.State(rod_at(ch.chebyshev_step(F, y0, f * dt, m)), None, state.t + f * dt)
+            F, rods_at, y0 = rotation_rates(sc, state.rods, state.t)
+            state = state.evolved(rods_at(ch.chebyshev_step(F, y0, f * dt, m)), None, state.t + f * dt)
         return state
 
     fr = ch.startup_fractions(3)
