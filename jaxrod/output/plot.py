@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene.state import as_rods
+
 __all__ = ["twist_angle", "plot_rod"]
 
 _STRIPE_WIDTH = 0.25  # angular width (rad) of the D¹ stripe on the tube
@@ -167,7 +169,7 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    rods = tuple(rod) if isinstance(rod, (tuple, list)) else (rod,)
+    rods = as_rods(rod)
     if not rods:
         raise ValueError(
             "plot_rod: rod must be a jaxrod.Rod or a non-empty tuple of rods; got an empty tuple."

@@ -11,7 +11,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..rod.rod import Rod
-from ..scene.state import form
+from ..scene.state import form, tuple_of
 
 
 def _index(where: str, name: str, i, size: int) -> int:
@@ -54,44 +54,46 @@ class Trajectory(eqx.Module):
         return int(self.t.shape[0])
 
     def rod(self, i: int = -1) -> Rod:
-        """The `jaxrod.Rod` of frame `i` (default: the last)."""
+        """The `jaxrod.Rod` of frame `i` (default: the last); a tuple of rods for several rods."""
         T = len(self)
         if np.ndim(self.t) != 1:
             raise ValueError("Trajectory.rod: an ensemble trajectory; take a member first (tr.member(i)).")
         i = _index("Trajectory.rod", "frame index i", i, T)
-        if self.several:
-            return tuple(
-                Rod(jnp.asarray(X[i]), jnp.asarray(D[i]), ds, closed=c)
-                for X, D, ds, c in zip(self.X, self.D, self.ds, self.closed)
-            )
-        return Rod(jnp.asarray(self.X[i]), jnp.asarray(self.D[i]), self.ds, closed=self.closed)
+        rods = tuple(
+            Rod(jnp.asarray(X[i]), jnp.asarray(D[i]), ds, closed=c) for X, D, ds, c in self._per_rod()
+        )
+        return form(self.several, rods)
 
     @property
     def several(self) -> bool:
         """Whether this is the trajectory of several rods (`X`, `D`, `ds`, `closed` are tuples)."""
         return isinstance(self.X, tuple)
 
+    def _per_rod(self) -> tuple:
+        """`(X, D, ds, closed)` of each rod, a tuple with one entry per rod (of one for a single rod)."""
+        fields = (tuple_of(self.several, v) for v in (self.X, self.D, self.ds, self.closed))
+        return tuple(zip(*fields))
+
     @property
     def n_rods(self) -> int:
         """The number of rods."""
-        return len(self.X) if self.several else 1
+        return len(self._per_rod())
 
     def part(self, j: int) -> Trajectory:
         """The trajectory of rod `j` alone (the same times, energies and fluid velocity): a single-rod
-        `Trajectory`. For a single-rod trajectory, `part(0)` is itself."""
+        `Trajectory`. For a single-rod trajectory, `part(0)` equals it."""
         j = _index("Trajectory.part", "rod index j", j, self.n_rods)
-        if not self.several:
-            return self
+        X, D, ds, closed = self._per_rod()[j]
         return Trajectory(
             t=self.t,
-            X=self.X[j],
-            D=self.D[j],
+            X=X,
+            D=D,
             energy=self.energy,
             kinetic_energy=self.kinetic_energy,
             step=self.step,
-            ds=self.ds[j],
+            ds=ds,
             u=self.u,
-            closed=self.closed[j],
+            closed=closed,
         )
 
     def member(self, i: int) -> Trajectory:

@@ -4,7 +4,8 @@
   step (initial fluid state, rates, explicit step, stability estimate, file attributes) and declaring
   its physical parameters (`Parameter`, from `jaxrod._declare`);
 - `jaxrod.scene.scene`: `Scene`, the static switches, `centered`;
-- `jaxrod.scene.state`: `State` and `advance`, the rod update.
+- `jaxrod.scene.state`: `State` and `advance`, the rod update; `as_rods` and `form`, the conversions
+  between the user's form of the rods (one `Rod` or a tuple) and the tuple that scenes and states hold.
 
 `jaxrod.scene` is a public module: the names below are importable from it.
 """
