@@ -47,7 +47,7 @@ class State(eqx.Module):
     rods: tuple[Rod, ...]
     u: Float[Array, "3 n n n"] | None
     t: Float[Array, ""]
-    several: bool = eqx.field(static=True, default=True)
+    several: bool = eqx.field(static=True, default=False)
 
     def __init__(self, rod, u=None, t=0.0):
         self.rods = as_rods(rod)
