@@ -33,7 +33,7 @@ Rows already checked by a default test elsewhere (not repeated here):
 
 Rows with no default test yet (the slow set or a script only): the discrete threshold's value and its
 order 2.0 in n (tests/statics/test_stability.py, slow); "Michell ring at a fixed delta width c = R/4"
-(scripts/bench_accuracy.py); the twirling–whirling threshold and the sedimenting ring and twirling rod
+(scripts/bench/bench_accuracy.py); the twirling–whirling threshold and the sedimenting ring and twirling rod
 (tests/validation/, slow, and their scripts).
 """
 
