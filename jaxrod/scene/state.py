@@ -4,7 +4,7 @@ between the user's form of the rods (one `Rod`, or a tuple) and the tuple every 
 from __future__ import annotations
 
 import equinox as eqx
-import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ..rod.rod import Rod
@@ -53,7 +53,9 @@ class State(eqx.Module):
         self.rods = as_rods(rod)
         self.several = isinstance(rod, (tuple, list))
         self.u = u
-        self.t = jnp.asarray(t, self.rods[0].X.dtype) if isinstance(t, (int, float)) else t
+        # a host number becomes a NumPy scalar of the rods' dtype (an array leaf like any other; a
+        # device array here cost ~25 µs a State on the host, a NumPy one ~1 µs)
+        self.t = np.asarray(t, self.rods[0].X.dtype) if isinstance(t, (int, float)) else t
 
     @property
     def rod(self) -> Rod | tuple[Rod, ...]:

@@ -8,7 +8,20 @@ import time
 
 import jax
 
-from jaxrod._reference.results import machine_info, write_json
+
+def machine_info() -> dict:
+    """`jaxrod._reference.results.machine_info`, imported on use: a tree comparison's worker imports this
+    module with another tree's jaxrod on its path, which need not have `jaxrod._reference`."""
+    from jaxrod._reference.results import machine_info
+
+    return machine_info()
+
+
+def write_json(path, data) -> None:
+    """`jaxrod._reference.results.write_json`, imported on use (see `machine_info`)."""
+    from jaxrod._reference.results import write_json
+
+    write_json(path, data)
 
 __all__ = ["machine_info", "per_call_time", "time_repeat", "write_json"]
 
