@@ -21,7 +21,7 @@ Rows already checked by a default test elsewhere (not repeated here):
   test_twist_beyond_michell_is_unstable_in_mode_two (the unstable mode-2 pair past the threshold).
 - "Michell threshold from a 16-member twist ensemble (Stokes)": tests/integrate/test_simulate.py::
   test_michell_threshold_in_stokes (mode 2 decays at 0.9 × and grows at 1.1 × the threshold of
-  `analytic.michell_twist`, at the README's rates).
+  `analytic.michell_twist`).
 - "explicit Δt limit, measured by bisection ÷ `stable_dt`": tests/integrate/test_timestep.py::
   test_dry_limit_is_the_derived_bound, test_grid_limit_within_the_fitted_band.
 - "gradients through `solve` against central differences", NS and Dry: tests/inverse/test_gradients.py::
