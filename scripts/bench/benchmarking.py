@@ -23,6 +23,7 @@ def write_json(path, data) -> None:
 
     write_json(path, data)
 
+
 __all__ = ["machine_info", "per_call_time", "time_repeat", "write_json"]
 
 
