@@ -31,10 +31,16 @@ Rows already checked by a default test elsewhere (not repeated here):
   test_second_simulate_of_the_same_structure_compiles_nothing. The other performance rows are
   timings, which tests never assert (scripts/bench_*.py measure them).
 
+- "twirling–whirling threshold of a motor-driven rod": tests/validation/test_whirl.py (the reference
+  Γ_c against an independent finite-difference solve; decay below and growth above it in a run).
+- "sedimenting ring against slender-body theory; twirling rod against 4πμa²ω":
+  tests/validation/test_twirl_sediment.py (the ring at R = 6h both ways; the line radius's order 2
+  in h/c; the motor-driven rod's steady couple).
+
 Rows with no default test yet (the slow set or a script only): the discrete threshold's value and its
-order 2.0 in n (tests/statics/test_stability.py, slow); "Michell ring at a fixed delta width c = R/4"
-(scripts/bench/bench_accuracy.py); the twirling–whirling threshold and the sedimenting ring and twirling rod
-(tests/validation/, slow, and their scripts).
+order 2.0 in n (tests/statics/test_stability.py, slow: at 16, 32, 64 nodes the order is 2.15, not yet
+asymptotic, and the scan takes about 2 min); "Michell ring at a fixed delta width c = R/4"
+(scripts/bench/bench_accuracy.py).
 """
 
 import os

@@ -49,15 +49,12 @@ def test_keller_rubinow_ring_matrix_closed_form():
         assert sediment.sbt_edgewise(R, a, K=K) == pytest.approx(sediment.sbt_edgewise(R, a), rel=1e-4)
 
 
-@pytest.mark.slow
 def test_twirl_line_radius_and_its_convergence():
-    """a_ℓ/c at L/h = 32 as in docs/terms.md (1.72438, 1.56161, 1.53015 for c/h = 1, 2, 3),
-    independent of the box once the images' uniform counter-rotation is removed (L/h = 16 and 32 agree
-    to 2e-4 where the uncorrected radius moves by 1.5 % at c = 2h), and converging to the continuum
-    limit 8/(3√π) at second order in h/c (measured orders 1.94, 1.97)."""
+    """a_ℓ/c at L/h = 32 (docs/terms.md reads the figures from validate_twirl.json), independent of the
+    box once the images' uniform counter-rotation is removed (L/h = 16 and 32 agree to 2e-4 where the
+    uncorrected radius moves by 1.5 % at c = 2h), and converging to the continuum limit 8/(3√π) at
+    second order in h/c (measured orders 1.94, 1.97)."""
     a = {c: twirl.measure(32, c) for c in (1, 2, 3)}
-    for c, quoted in ((1, 1.72438), (2, 1.56161), (3, 1.53015)):
-        assert a[c]["a_over_c"] == pytest.approx(quoted, abs=1e-5)
     small = twirl.measure(16, 2)
     assert small["a_over_c"] == pytest.approx(a[2]["a_over_c"], rel=5e-4)
     assert abs(small["a_over_c_uncorrected"] / a[2]["a_over_c_uncorrected"] - 1) > 1e-2
@@ -67,7 +64,6 @@ def test_twirl_line_radius_and_its_convergence():
         assert 1.8 < order < 2.2, (lo, hi, order)
 
 
-@pytest.mark.slow
 def test_motor_steady_state_couple():
     """Motors on every triad of a rod spanning the box (c = Δs = 2h, L = 16h): at the steady lag
     sin φ = n Δs/k_r with n = 4πμa_ℓ²ω/(1 − πa_ℓ²/L²) (a_ℓ measured directly), the scene's rates turn
@@ -86,7 +82,6 @@ def test_motor_steady_state_couple():
     assert np.abs(W[:, :2]).max() < 1e-9
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["broadside", "edgewise"])
 def test_sedimenting_ring_against_slender_body_theory(mode):
     """A ring R = 6h (ε = a_ℓ/R = 0.17, λ = ln(8R/a_ℓ) = 3.83) at L/h = 48, corrected for the periodic

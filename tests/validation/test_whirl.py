@@ -4,13 +4,12 @@ docs/terms.md).
 The reference is the linear stability of the twirling state of Wolgemuth, Powers & Goldstein's model with
 the tilt drag of jaxrod's `Dry` added (ε = ζ_r/(ζL²) = 0.02): the Hopf threshold Γ_c = ζ_r ω_c L²/A =
 8.703 (8.865 at ε → 0, WPG's model), from a Chebyshev eigen-solve that the fast test checks against an
-independent finite-difference discretization. The slow tests check the steady twirling state itself (the
+independent finite-difference discretization. The other tests check the steady twirling state itself (the
 twist profile set by the rotational drag) against its closed form, and the simulated threshold.
 """
 
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import jaxrod
 from jaxrod._reference import whirl
@@ -40,7 +39,6 @@ def test_reference_threshold():
     assert abs(err[2] - (err[1] - err[2]) / 3) < 1e-4, err
 
 
-@pytest.mark.slow  # ~15 s on 2 cores; make test budget
 def test_motor_driven_rod_reaches_the_steady_twist_profile():
     """A straight rod driven at Γ = 2 (below Γ_c) in Dry spins rigidly with the twisting moment
     N(s) = ζ_r ω (L − s): the rotational drag ζ_r ω per length accumulates from the free end.
@@ -77,7 +75,6 @@ def test_motor_driven_rod_reaches_the_steady_twist_profile():
     assert abs(500.0 * sin_lag / (zeta_r * omega * whirl.L) - 1) < 1e-6
 
 
-@pytest.mark.slow
 def test_twirling_below_whirling_above_the_threshold():
     """At 0.8 Γ_c the perturbation decays, at 1.25 Γ_c it grows, and the zero of the growth rate,
     interpolated between Γ = 8.5 and 9.0, is the reference Γ_c = 8.703 to 2.5%.
