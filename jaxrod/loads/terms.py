@@ -283,9 +283,14 @@ class Tether(AbstractTerm):
         return (("stiffness",) if self.points else ()) + (("rotational_stiffness",) if self.triads else ())
 
     def attributes(self):
-        # The layout of earlier files: the stiffnesses and the indices, not the (P, 3) targets.
-        out = {k: v for k, v in super().attributes().items() if k != "targets"}
-        return {**out, "rod": self.rod, "points": list(self.points), "triads": list(self.triads)}
+        # The declared parameters (the stiffnesses and the (P, 3) targets, so that resume compares the
+        # targets too) and the indices.
+        return {
+            **super().attributes(),
+            "rod": self.rod,
+            "points": list(self.points),
+            "triads": list(self.triads),
+        }
 
 
 class Motor(AbstractTerm):

@@ -175,6 +175,8 @@ def test_terms_are_attributes_and_compared_on_resume(tmp_path):
     path = tmp_path / "tether.h5"
     jaxrod.simulate(sc, 0.0, DT, out=path, progress=False)
     attrs = jaxrod.io.attributes(path)
+    targets = attrs.pop("terms.0.targets")  # the (P, 3) targets: the rod's points 0 and 3, exactly
+    np.testing.assert_array_equal(targets, np.asarray(rod.X)[[0, 3]])
     assert {k: v for k, v in attrs.items() if k.startswith("terms.")} == {
         "terms.count": 1, "terms.0.kind": "Tether", "terms.0.rod": 0, "terms.0.points": [0, 3],
         "terms.0.triads": [2], "terms.0.stiffness": 1.0, "terms.0.rotational_stiffness": 1.0,
@@ -186,7 +188,14 @@ def test_terms_are_attributes_and_compared_on_resume(tmp_path):
             "terms.0.stiffness: file 1, this run 2",
         ),
         (jaxrod.Scene(rod, M_RING, jaxrod.Dry()), "terms.count: file 1 (Tether), this run 0"),
-    ]
+        (
+            jaxrod.Scene(
+                rod, M_RING, jaxrod.Dry(),
+                terms=(jaxrod.Tether((0, 3), np.asarray(rod.X)[[0, 3]] + 0.1, triads=(2,), rod_at=rod),),
+            ),
+            "terms.0.targets",
+        ),
+    ]  # fmt: skip
     for other, message in cases:
         with pytest.raises(ResumeError, match=re.escape(message)):
             jaxrod.simulate(other, 0.0, DT, resume=path, progress=False)
