@@ -48,10 +48,8 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import equinox as eqx
-import h5py
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -59,6 +57,7 @@ import optimistix as optx
 from scipy.stats import linregress
 
 import jaxrod
+from jaxrod._reference.processes import kill_once_frames_are_written
 from jaxrod.integrate.step import State, step
 from jaxrod.rod.tangent import perturb
 from jaxrod.scene import centered
@@ -180,20 +179,7 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
     path = tmp_path / "killed.h5"
     code = textwrap.dedent(KILLED_RUN).format(M=M, R=R, t1=t1, dt=KILL_DT, every=KILL_EVERY, path=str(path))
     proc = subprocess.Popen([sys.executable, "-c", code], env=os.environ.copy())
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
-            try:
-                with h5py.File(path, "r", libver="latest", swmr=True) as f:
-                    if f["t"].shape[0] >= 5:
-                        break
-            except (OSError, KeyError):
-                pass
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-    finally:
-        proc.kill()
+    kill_once_frames_are_written(proc, path, 5)
     assert proc.returncode == -signal.SIGKILL
     partial = jaxrod.load(path)
     assert 5 <= len(partial) < KILL_FRAMES + 1, len(partial)  # killed mid-run

@@ -382,31 +382,15 @@ def resume_scene():
 def test_sigkill_then_resume_matches_uninterrupted(tmp_path):
     """A run killed with SIGKILL leaves a file that opens with every flushed frame, and resuming it
     reaches the uninterrupted run's final state to 1e-12 (the same deterministic steps)."""
-    import signal
     import subprocess
     import sys
-    import time
     from pathlib import Path
 
-    import h5py
+    from jaxrod._reference.processes import kill_once_frames_are_written
 
     path = tmp_path / "killed.h5"
     code = KILL_SCRIPT.format(tests=str(Path(__file__).parent), path=str(path))
-    proc = subprocess.Popen([sys.executable, "-c", code])
-    try:
-        deadline = time.time() + 120
-        while time.time() < deadline:
-            time.sleep(0.05)
-            try:
-                with h5py.File(path, "r", libver="latest", swmr=True) as f:
-                    if f["t"].shape[0] >= 20:
-                        break
-            except (OSError, KeyError):
-                pass
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    finally:
-        proc.kill()
+    kill_once_frames_are_written(subprocess.Popen([sys.executable, "-c", code]), path, 20)
     partial = jaxrod.load(path)
     assert 20 <= len(partial) < 101, len(partial)  # killed mid-run
     assert np.all(np.isfinite(partial.X))
