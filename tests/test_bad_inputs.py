@@ -299,6 +299,29 @@ API = [
     ("plot_rod empty", lambda: __import__("jaxrod.output.plot").output.plot.plot_rod(()), ValueError, "rod", r"plot_rod: rod must be a jaxrod\.Rod or a non-empty tuple of rods; got an empty tuple"),
 ]  # fmt: skip
 
+# Issue 28's rows, by kind: constructors and terms; files; fits and observations; runs and steps.
+
+# constructors, terms and conveniences
+API_CONSTRUCTORS = [
+]  # fmt: skip
+
+
+# files: io, load, save_ensemble, attributes, plots
+API_FILES = [
+]  # fmt: skip
+
+
+# fit, observations, parameters, ensemble
+API_FITS = [
+]  # fmt: skip
+
+
+# simulate, solve, step, stable_dt: the run's arguments
+API_RUNS = [
+]  # fmt: skip
+
+API += API_CONSTRUCTORS + API_FILES + API_FITS + API_RUNS
+
 
 def _named(param: str, msg: str) -> bool:
     """Whether `param` occurs in `msg` as a whole name (not inside a longer identifier)."""
@@ -365,6 +388,12 @@ CLI = [
     ("cache-dir and no-cache", ["run", "relax", "--out", "{tmp}/a.h5", "--cache-dir", "{tmp}/c", "--no-cache"], "--no-cache", r"jaxrod run: error: argument --no-cache: not allowed with argument --cache-dir"),
     ("resume cache-dir and no-cache", ["resume", "{foreign}", "--cache-dir", "{tmp}/c", "--no-cache"], "--no-cache", r"jaxrod resume: error: argument --no-cache: not allowed with argument --cache-dir"),
 ]  # fmt: skip
+
+# Issue 28's command-line rows
+CLI_28 = [
+]  # fmt: skip
+
+CLI += CLI_28
 
 
 @pytest.fixture(scope="module")

@@ -63,6 +63,12 @@ class AbstractTerm(eqx.Module):
     positive, naming the class and the field."""
 
     parameters: ClassVar[tuple[Parameter, ...]] = ()
+    passive: ClassVar[bool] = True
+    """Whether the term only stores energy: its energy does not depend on `t`, so it does no work on the
+    rods of its own. A scene whose terms are all passive has a total energy (elastic, terms' and the
+    fluid's kinetic) that the dynamics can only dissipate, which the runs check frame by frame
+    (`jaxrod.StabilityError`). A term driven in time (a motor, a load that depends on `t`) sets it
+    `False`."""
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -321,6 +327,7 @@ class Motor(AbstractTerm):
     triad: int = eqx.field(static=True)
     rod: int = eqx.field(static=True)
 
+    passive: ClassVar[bool] = False  # its target turns with t: it does work on the rod
     parameters = (Parameter("rate"), Parameter("stiffness", positive=True, scaling=True))
 
     def __init__(

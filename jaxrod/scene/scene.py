@@ -198,6 +198,12 @@ class Scene(eqx.Module):
         return total_energy(as_rods(rod), self.moduli_list, self.terms, t)
 
     @property
+    def passive(self) -> bool:
+        """Whether every energy term is passive (`jaxrod.AbstractTerm.passive`): the scene's total energy
+        can then only fall (the stability check of the runs)."""
+        return all(term.passive for term in self.terms)
+
+    @property
     def kind(self) -> str:
         """The fluid model's name: `"stokes"`, `"navier-stokes"` (or `"unsteady-stokes"` without advection),
         `"dry"`, or that of a model of your own."""
