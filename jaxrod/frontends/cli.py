@@ -302,11 +302,11 @@ def plot(args) -> int:
 
 
 def presets_command(args) -> int:
-    from .presets import DESCRIPTIONS, PRESETS, as_toml, config, key_table
+    from .schema import DESCRIPTIONS, PRESETS, as_toml, check_keys, key_table
 
-    if args.name is not None:
+    if args.name is not None:  # a preset is a complete, checked config (tests/frontends/test_cli.py)
         print(f"# jaxrod preset {args.name}: {DESCRIPTIONS[args.name]}")
-        print(as_toml(config(args.name)), end="")
+        print(as_toml(check_keys(PRESETS[args.name], {})), end="")
         return 0
     print("Presets (jaxrod run PRESET; jaxrod presets NAME prints one as a TOML file):\n")
     width = max(map(len, PRESETS))
@@ -371,7 +371,7 @@ def _cache_options(p: argparse.ArgumentParser):
 
 def parser() -> argparse.ArgumentParser:
     from .. import __version__
-    from .presets import PRESETS, key_table
+    from .schema import PRESETS, key_table
 
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
@@ -439,6 +439,25 @@ def _message(e: BaseException) -> str:
     return _one_line(str(e) or type(e).__name__)
 
 
+def _run_failures() -> tuple[type, ...]:
+    """The errors of a run that failed rather than of its input: `jaxrod.NonFiniteError` (the state turned
+    non-finite) and `jaxrod.StabilityError` (the run turned unstable). Imported only once an error is
+    caught, so that `--help` and `presets` import no JAX."""
+    from ..integrate.drivers import NonFiniteError
+    from ..integrate.timestep import StabilityError
+
+    return NonFiniteError, StabilityError
+
+
+def _failure(e: BaseException, out) -> str:
+    """The one line of a failed run: its error, and where the frames before the failure are (unless the
+    message says so already)."""
+    text = _message(e)
+    if out is not None and Path(out).is_file() and str(out) not in text:
+        text = f"{text.rstrip('.')}; the frames before it are in {out}"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status (see the module
     docstring): 0, 1 (a non-finite run, an internal error), 2 (a usage or input error), 130 (Ctrl-C)."""
@@ -447,8 +466,6 @@ def main(argv: list[str] | None = None) -> int:
         args = parser().parse_args(argv)
     except SystemExit as e:  # --help, --version, usage errors (argparse prints them)
         return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
-    from ..integrate.drivers import NonFiniteError  # after the parser: --help and usage errors need no run
-
     args.argv = argv
     name = f"jaxrod {args.command}"
     debug = os.environ.get("JAXROD_DEBUG", "") not in ("", "0")
@@ -474,11 +491,6 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 say("interrupted")
             return EXIT_INTERRUPTED
-        except NonFiniteError as e:
-            if debug:
-                raise
-            say(_message(e))
-            return EXIT_FAILED
         except BrokenPipeError:  # e.g. `jaxrod presets | head`
             try:
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -493,6 +505,9 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as e:
             if debug:
                 raise
+            if isinstance(e, _run_failures()):
+                say(_failure(e, getattr(args, "frames_file", None)))
+                return EXIT_FAILED
             say(
                 f"internal error: {type(e).__name__}: {_message(e)} (please report it; JAXROD_DEBUG=1 "
                 "shows the traceback)"

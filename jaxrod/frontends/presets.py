@@ -1,10 +1,11 @@
-"""Named run configurations of the `jaxrod` command line (`PRESETS`, `DESCRIPTIONS`) and the builder from a
-flat config to a Scene (`build`, `terms`, `run`).
+"""The builder from a flat config of the `jaxrod` command line to a Scene (`build`, `terms`, `run`), and
+the checks of a config that need the rod (`resolve`).
 
-The keys of a config (each with a type, a default, an accepted range and the models and rod shapes it
-applies to) and the checks of each key on its own are `jaxrod.frontends.schema`'s: `KEYS`, `Key`,
-`ConfigError`, `check_keys`, `check_run`, `key_table`, `as_toml`. This module gathers those names too, so
-that `jaxrod.presets` is the one public module of the command line's configs.
+The named run configurations (`PRESETS`, `DESCRIPTIONS`), the keys of a config (each with a type, a
+default, an accepted range and the models and rod shapes it applies to) and the checks of each key on its
+own are `jaxrod.frontends.schema`'s, which needs no JAX: `KEYS`, `Key`, `ConfigError`, `check_keys`,
+`check_run`, `key_table`, `as_toml`. This module gathers those names too, so that `jaxrod.presets` is the
+one public module of the command line's configs.
 
 `config(preset, **overrides)` checks every value against its key (type, range, choices, and that the key
 applies to the chosen model and shape) and raises `ConfigError` (a `ValueError`) naming the key, the value
@@ -28,22 +29,25 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..analysis.analytic import helix_curvatures
-from ..coupling.delta import KINDS, Delta
+from ..coupling.delta import Delta
 from ..fluid.grid import Grid
 from ..rod.rod import Moduli, Rod, helix, ring, straight
 from ..scene import Dry, NavierStokes, Scene, Stokes, centered
 from .schema import (
     CLOSED_SHAPES,
+    DESCRIPTIONS,
+    EX4,
     GRID_MODELS,
     INERTIAL_MODELS,
     KEYS,
+    KINDS,
     METHODS,
     MODELS,
     OPEN_SHAPES,
+    PRESETS,
     SHAPES,
     ConfigError,
     Key,
-    _applicable,
     _unknown,  # noqa: F401  (the command line's import)
     as_toml,
     check_keys,
@@ -79,162 +83,6 @@ __all__ = [
     "run",
     "terms",
 ]
-
-EX4 = {
-    k.name: k.default
-    for k in KEYS.values()
-    if k.default is not None and k.used({"model": "navier-stokes", "shape": "ring"})
-}
-
-DESCRIPTIONS = {
-    "michell": "IBAMR ex4's twisted ring (twist 5) in Navier–Stokes: n = 64, 200 nodes, t1 = 100",
-    "michell-stokes": "the same ring in quasi-static Stokes flow: n = 32, 96 nodes, RKC, Δt = 0.1, t1 = 60",
-    "relax": "a perturbed ring below the Michell threshold relaxing back to a circle by local drag",
-    "helix": "an open straight rod with intrinsic curvature and twist relaxing to its helix by local drag",
-    "plectoneme": "a long ring twisted 14 turns (5.4× Michell's threshold) writhing with self-contact in "
-    "Stokes flow: n = 32, 120 nodes, RKC, t1 = 30",
-    "flagellum": "an open helix clamped at its base and turned there by a Motor about its axis, in Stokes "
-    "flow: n = 32, 64 nodes, RKC, t1 = 30",
-    "linked-rings": "two twisted rings linked once (a Hopf link) buckling in Stokes flow, contact keeping "
-    "them apart: n = 32, 2 × 80 nodes, RKC, t1 = 20",
-}
-
-_STOKES_RKC = {"model": "stokes", "n": 32, "dt": 0.1, "method": "rkc", "save_every": 10}
-"""The grid and stepper of `michell-stokes`, shared by the Stokes presets with terms: L = 10, n = 32
-(h = 0.3125, so the rod's hydrodynamic radius is a_t = 1.25h = 0.39 and the contact distance d = 2a_t =
-0.78, `contact_distance`), μ = 0.01, RKC at Δt = 0.1."""
-
-PRESETS = {
-    "michell": dict(EX4),
-    # Quasi-static, with Runge–Kutta–Chebyshev steps (`jaxrod.chebyshev`): the explicit midpoint step is
-    # limited by b to Δt ≲ 2μc²/(0.0196 b) = 1.8e-3 here (`jaxrod.stable_dt`), and at 0.54× that it
-    # blew up at t ≈ 20, when the buckled strands came within 0.3h of each other and the spectral radius
-    # grew. RKC at Δt = 0.1 (54× the estimate) ran to t = 60 with a non-increasing energy and Lk = 5
-    # at every saved frame, the strands 0.026 apart at the end (README, "Stiff rods").
-    "michell-stokes": _applicable(
-        {
-            **EX4,
-            "model": "stokes",
-            "n": 32,
-            "nodes": 96,
-            "dt": 0.1,
-            "t1": 60.0,
-            "save_every": 10,
-            "method": "rkc",
-        }
-    ),
-    # A perturbed ring below the Michell threshold relaxing back to the circle by local drag.
-    "relax": _applicable(
-        {
-            **EX4,
-            "model": "dry",
-            "drag": 1.0,
-            "rotational_drag": 1.0,
-            "nodes": 64,
-            "twist": 2,
-            "amplitude": 0.2,
-            # explicit Δt below 2/max(4b/(ζΔs²) + b/ζ_r, 4a/(ζ_rΔs²)) = 5.5e-4 (`jaxrod.stable_dt`)
-            "dt": 0.0004,
-            "t1": 20.0,
-            "save_every": 1000,
-        }
-    ),
-    # An open straight rod with intrinsic curvature κ1 and twist κ3 relaxing to its helix by local drag
-    # (curvature radius κ1/(κ1² + κ3²) = 0.8; explicit Δt limited by b/(ζ Δs²)).
-    "helix": _applicable(
-        {
-            **EX4,
-            "model": "dry",
-            "drag": 1.0,
-            "rotational_drag": 1.0,
-            "shape": "straight",
-            "nodes": 40,
-            "rod_length": 8.0,
-            "a": 1.0,
-            "a3": 1.0,
-            "b": 20.0,
-            "kappa1": 1.0,
-            "kappa3": 0.5,
-            "dt": 0.0002,
-            "t1": 60.0,
-            "save_every": 10000,
-        }
-    ),
-    # A long ring (R = 3, length 18.8, 120 nodes: Δs = 0.157 ≈ h/2 as in michell-stokes) with ex4's moduli
-    # a = 0.3, a₃ = 0.2, b = 54, twisted 14 turns: Michell's threshold for a ring is √3·a/a₃ = 2.60 turns
-    # (independent of R), so this is 5.4× over it (michell: 5 turns, 1.9×). Measured (t = 0, 10, 20, 30):
-    # writhe 0, 4.4, 5.8, 6.0, the energy 34.4, 19.2, 12.0, 11.3 (non-increasing), the closest
-    # non-neighbouring points 0.82-0.83 apart once the strands met at t ≈ 4; with 10 turns the ring
-    # locked at writhe 2.8 in its first contact (t ≈ 4, energy constant after), so 14 turns.
-    # Self-contact at d = 2a_t = 0.78 (the delta's translational radius a_t = 1.25h, docs/model.md: the
-    # rod is as thick as the fluid sees it) with k = 10: a pair of strands pressed by F settles at the
-    # overlap F/(2k) (jaxrod.loads.contact); the strands kept 0.82 > d apart, so the contact is barely
-    # compressed, and its springs stiffen the rates that RKC resolves less than b = 54 does. The mode-2
-    # perturbation of amplitude 0.05 (michell: 0.01) starts the buckling at t ≈ 2.
-    "plectoneme": _applicable(
-        {
-            **EX4,
-            **_STOKES_RKC,
-            "radius": 3.0,
-            "nodes": 120,
-            "twist": 14,
-            "amplitude": 0.05,
-            "contact_stiffness": 10.0,
-            "t1": 30.0,
-        }
-    ),
-    # A helix of radius 1 and pitch 3 (pitch angle 64° from the axis), 1.5 turns (length L = 10.4, 64
-    # nodes, Δs = 0.16 ≈ h/2), at rest in that shape (natural: κ₂ = 0.814, κ₃ = 0.389), its first point
-    # held where it starts by a Tether (k = 100) and its first triad turned by a Motor about z, the helix
-    # axis, at ω = 0.3 (a turn in 21 time units) with k_r = 5. The helix turns about the vertical line
-    # through its base, one radius from its own axis: the drag torque is about ζωρ²L ≈ 0.2 (ζ ≈
-    # 4πμ/(ln(L/a_t) + ½) = 0.034, mean ρ² = 2), so the motor lags by ≈ 0.04 rad, and the drag force
-    # ζωρL ≈ 0.1 moves the base by 1e-3. Stiffer than ex4's ring, a = a₃ = 3, so that this torque (T/a ≈
-    # 0.1 of the helix's curvature) winds the helix only a little: measured, the far end turns at ω from
-    # t ≈ 10 on, lagging the base by 1.1 rad, and the elastic energy levels off at 0.10 (with a = a₃ = 1
-    # and ω = 0.5 the motor kept winding the helix up, its energy still growing at t = 20). No contact:
-    # the turns are 2.9 apart, far beyond d = 0.78.
-    "flagellum": _applicable(
-        {
-            **EX4,
-            **_STOKES_RKC,
-            "shape": "helix",
-            "radius": 1.0,
-            "pitch": 3.0,
-            "natural": True,
-            "rod_length": 10.4,
-            "nodes": 64,
-            "a": 3.0,
-            "a3": 3.0,
-            "clamp_stiffness": 100.0,
-            "motor_rate": 0.3,
-            "motor_stiffness": 5.0,
-            "t1": 30.0,
-        }
-    ),
-    # Two rings of radius 2 (80 nodes each, Δs = 0.157 ≈ h/2), each through the other's centre (offset =
-    # R: the symmetric Hopf link, linking number ±1, the rings 1.95 apart at first), each twisted 5
-    # turns, 1.9× Michell's threshold of 2.6 turns as in michell; contact at d = 0.78 with k = 10 as in
-    # plectoneme keeps the rings (and each ring's own strands) from passing through each other. Measured:
-    # the rings meet at t ≈ 3 and stay 0.84 apart; each buckles to writhe 1.19 (the same for both: the
-    # link is symmetric), the energy falls from 15.8 to 12.6 and is constant (to 1e-3) from t ≈ 16 on,
-    # and the linking number stays -1 at every frame; so t1 = 20.
-    "linked-rings": _applicable(
-        {
-            **EX4,
-            **_STOKES_RKC,
-            "shape": "hopf",
-            "radius": 2.0,
-            "offset": 1.0,
-            "nodes": 80,
-            "twist": 5,
-            "twist2": 5,
-            "amplitude": 0.05,
-            "contact_stiffness": 10.0,
-            "t1": 20.0,
-        }
-    ),
-}
 
 
 def resolve(base: dict, overrides: dict) -> dict:
