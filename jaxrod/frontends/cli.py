@@ -79,14 +79,20 @@ def _key_value(name: str, read, origin: str):
         raise ValueError(f"{origin}: {e}") from None
 
 
-def load_config(source: str, sets: list[str]) -> dict:
+def load_config(source: str, sets: list[str], itemsize: int = 4) -> dict:
     """The checked config of a preset name or TOML file, with `--set key=value` overrides (read with each
-    key's type). **Raises:** `ValueError` (one line, naming the file or the `--set` item), `OSError`."""
-    from .presets import PRESETS, ConfigError, check_run, config
+    key's type; a key may be set once), its scene refused if it cannot fit in memory at `itemsize` bytes
+    a number (`jaxrod.presets.require_memory`). **Raises:** `ValueError` (one line, naming the file or
+    the `--set` item), `OSError`."""
+    from .presets import KEYS, PRESETS, ConfigError, check_run, config, require_memory
 
     file_values, origin = {}, {}
     if source in PRESETS:
         preset = source
+    elif Path(source).is_dir():
+        raise IsADirectoryError(
+            f"{source} is a directory, neither a preset ({', '.join(PRESETS)}) nor a .toml file"
+        )
     elif source.endswith(".toml") or Path(source).is_file():
         path = Path(source)
         table = _read_toml(path)
@@ -102,17 +108,22 @@ def load_config(source: str, sets: list[str]) -> dict:
             origin[k] = f"{path}"
     else:
         raise ValueError(f"{source!r} is neither a preset ({', '.join(PRESETS)}) nor a .toml file")
-    overrides = dict(file_values)
+    overrides, given = dict(file_values), {}
     for item in sets:
         k, eq, text = item.partition("=")
         k = k.strip()
         if not eq or not k:
             raise ValueError(f"--set {item}: expected KEY=VALUE")
+        if k in given:
+            raise ValueError(f"--set {item}: {k} is set twice ({given[k]} and --set {item}); set it once")
+        if k in KEYS and not text.strip():
+            raise ValueError(f"--set {item}: no value for {k}; it must be {KEYS[k].accepted()}")
         overrides[k] = _key_value(k, lambda key: key.parse(text), f"--set {item}")
-        origin[k] = f"--set {item}"
+        origin[k] = given[k] = f"--set {item}"
     try:
         cfg = config(preset, **overrides)
         check_run(cfg, given=origin)
+        require_memory(cfg, itemsize)
     except ConfigError as e:
         where = origin.get(e.key, f"preset {preset}")
         raise ValueError(f"{where}: {e}") from None
@@ -133,9 +144,14 @@ def _check_file(path) -> Path:
 def _check_out(out: str, force: bool) -> Path:
     """`--out` checked before anything is built: its directory exists, it is not a directory, and it does
     not exist unless `--force` (`simulate` checks it again)."""
+    if not out.strip():
+        raise ValueError("--out must be a file name such as run.h5; got an empty string")
     p = Path(out)
     if p.is_dir():
         raise IsADirectoryError(f"--out {p} is a directory; give a file name such as run.h5")
+    above = next((q for q in p.parents if q.exists()), None)
+    if above is not None and not above.is_dir():
+        raise NotADirectoryError(f"--out {p}: {above} is a file, not a directory")
     if not p.parent.is_dir():
         raise FileNotFoundError(f"--out {p}: the directory {p.parent} does not exist")
     if p.exists() and not force:
@@ -196,7 +212,7 @@ def _enable_cache(args):
 def run(args) -> int:
     from .presets import run as run_config
 
-    cfg = load_config(args.source, args.set)
+    cfg = load_config(args.source, args.set, itemsize=4 if args.float32 else 8)
     out = _check_out(args.out, args.force)
     args.frames_file = out
     _enable_cache(args)

@@ -52,6 +52,7 @@ from .schema import (
     as_toml,
     check_keys,
     check_run,
+    config_dict,
     key_table,
 )
 
@@ -77,7 +78,10 @@ __all__ = [
     "check_keys",
     "check_run",
     "config",
+    "config_dict",
     "contact_distance",
+    "memory",
+    "require_memory",
     "key_table",
     "resolve",
     "run",
@@ -93,12 +97,18 @@ def resolve(base: dict, overrides: dict) -> dict:
     dropped; keys that apply and are missing get their defaults. Then those that need the rod: the rings of
     `hopf` link, contact does not push the initial rod at once, and for grid models the rod fits in the
     box (the run keys are checked against each other by `check_run`, as `run` does). **Raises:**
-    `ConfigError` naming the key (its `key`)."""
+    `ConfigError` naming the key (its `key`); `TypeError` if `base` or `overrides` is not a dict."""
+    config_dict("resolve", "base", base)
+    config_dict("resolve", "overrides", overrides)
     cfg = check_keys(base, overrides)
     model, shape = cfg["model"], cfg["shape"]
 
     def blame(*names):
         return next((n for n in names if n in overrides), names[0])
+
+    # before any rod is made (the checks below make the initial rods of some shapes): at the least 4
+    # bytes a number, whatever the dtype; `build` checks again with its own
+    require_memory(cfg, 4)
 
     if shape == "hopf" and cfg["offset"] >= 2:
         raise ConfigError(
@@ -172,6 +182,41 @@ def contact_distance(cfg: dict) -> float:
     return 2 * arc / cfg["nodes"]
 
 
+def memory(cfg: dict, itemsize: int) -> dict[str, float]:
+    """A lower bound of the memory (bytes) that the scene of a (checked) config holds in a step, by the key
+    that sets it: `n`, the force density and the velocity on the grid (3n³ numbers each, for the grid
+    models), and `nodes`, each rod's positions and triads before and after the step (2 × 12 numbers per
+    node); `itemsize`: bytes per number."""
+    rods = 2 if cfg["shape"] == "hopf" else 1
+    out = {"nodes": 2 * 12 * cfg["nodes"] * rods * itemsize}
+    if cfg["model"] in GRID_MODELS:
+        out["n"] = 2 * 3 * cfg["n"] ** 3 * itemsize
+    return out
+
+
+def require_memory(cfg: dict, itemsize: int, where: str = "") -> None:
+    """Refuse a config whose scene cannot fit in memory (`memory`, against `jaxrod._memory.available`)
+    before anything is allocated. The message names the key that needs most (`n` or `nodes`), its value
+    and the figure; `where` prefixes it (without one, `itemsize` is a lower bound: "4 bytes or more").
+    **Raises:** `ConfigError` naming that key."""
+    from .._memory import require
+
+    need = memory(cfg, itemsize)
+    key = max(need, key=need.get)
+    size = f"{itemsize} bytes{'' if where else ' or more'}"
+    if key == "n":
+        subject = f"the grid of n = {cfg['n']}"
+        what = f"its force density and velocity (2 × 3n³ numbers of {size}), with the rod,"
+    else:
+        subject = f"the rod of nodes = {cfg['nodes']}"
+        what = f"its positions and triads before and after a step (24 numbers a node, of {size})"
+    hint = "Take a smaller n." if key == "n" else "Take fewer nodes."
+    try:
+        require(f"{where}{subject}", what, sum(need.values()), hint)
+    except ValueError as e:
+        raise ConfigError(key, str(e)) from None
+
+
 def _rotate(rod: Rod, Q) -> Rod:
     """The rod turned by the rotation matrix Q (points and the rows of every triad)."""
     Q = jnp.asarray(Q, rod.X.dtype)
@@ -224,10 +269,14 @@ def _initial_gap(cfg: dict):
 def config(preset: str | None = None, **overrides) -> dict:
     """A full, checked config: the preset's values (default `michell`) updated by `overrides` (see
     `resolve`). **Raises:** `ValueError` for an unknown preset; `ConfigError` (a `ValueError`) naming the
-    key for an unknown key, a value of the wrong type or out of range, or a key that does not apply."""
+    key for an unknown key, a value of the wrong type or out of range, or a key that does not apply;
+    `TypeError` for a preset that is not a name."""
     name = "michell" if preset is None else preset
+    if not isinstance(name, str):
+        got = f"{type(name).__name__} {name!r}"
+        raise TypeError(f"config: preset must be the name of a preset ({', '.join(PRESETS)}); got {got}")
     if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; presets: {', '.join(PRESETS)}")
+        raise ValueError(f"config: unknown preset {name!r}; presets: {', '.join(PRESETS)}")
     return resolve(PRESETS[name], overrides)
 
 
@@ -235,12 +284,19 @@ def build(cfg: dict, dtype=None) -> Scene:
     """The `Scene` of a config (checked by `resolve`; missing keys at their defaults), the rod centred in
     the box for grid fluids. `dtype`: `"float32"` or `"float64"` (default JAX's default float; float64
     needs `jax_enable_x64`). **Raises:** `ConfigError` as `resolve`."""
-    cfg = resolve({}, cfg)
-    dtype = jnp.dtype(dtype) if dtype is not None else jnp.result_type(float)
-    if dtype not in (jnp.float32, jnp.float64):
-        raise ValueError(f"build: dtype must be float32 or float64; got {dtype}")
+    cfg = resolve({}, config_dict("build", "cfg", cfg))
+    try:
+        parsed = jnp.dtype(dtype) if dtype is not None else jnp.result_type(float)
+    except TypeError:  # not a dtype at all: NumPy's "data type 'x' not understood"
+        parsed = None
+    if parsed not in (jnp.float32, jnp.float64):
+        raise ValueError(
+            f"build: dtype must be float32 or float64; got {parsed if parsed is not None else repr(dtype)}"
+        )
+    dtype = parsed
     if dtype == jnp.float64 and not jax.config.jax_enable_x64:
         raise ValueError("build: dtype float64 needs jax.config.update('jax_enable_x64', True)")
+    require_memory(cfg, dtype.itemsize, "build: ")
     model = cfg["model"]
     rods = _rods(cfg, dtype)
     b = cfg["b"]
@@ -314,7 +370,7 @@ def run(
     `simulate` before any computing). `dtype` as in `build`. Returns the Trajectory."""
     from ..integrate.drivers import simulate
 
-    cfg = resolve({}, cfg)
+    cfg = resolve({}, config_dict("run", "cfg", cfg))
     check_run(cfg)
     attrs = {"config": json.dumps(cfg)} | ({"command": command} if command else {})
     return simulate(

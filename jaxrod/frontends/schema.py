@@ -45,6 +45,7 @@ import math
 import numbers
 import re
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 MODELS = ("navier-stokes", "unsteady-stokes", "stokes", "dry")
@@ -145,8 +146,17 @@ class Key:
             parts.append(f"{self.needs} ≠ 0")
         return ", ".join(parts) or "all"
 
-    def _reject(self, shown: str):
-        raise ConfigError(self.name, f"{self.name} must be {self.accepted()} (got {shown})")
+    def _reject(self, shown: str, value=None):
+        near = self._near(value)
+        hint = f"; did you mean {near!r}?" if near else ""
+        raise ConfigError(self.name, f"{self.name} must be {self.accepted()} (got {shown}{hint})")
+
+    def _near(self, value) -> str | None:
+        """The choice a string `value` was likely meant as (`'Stokes'`: `'stokes'`), or `None`."""
+        if not (self.choices and isinstance(value, str)):
+            return None
+        same = [c for c in self.choices if c.lower() == value.strip().lower()]
+        return (same or difflib.get_close_matches(value.strip().lower(), self.choices, n=1) or [None])[0]
 
     def check(self, value, shown: str | None = None):
         """`value` as the key's type, or `ConfigError` naming the key, the value (`shown`, default its repr)
@@ -163,7 +173,7 @@ class Key:
         if self.type is str:
             if isinstance(value, str) and value in self.choices:
                 return value
-            self._reject(shown)
+            self._reject(shown, value)
         if _is_bool(value):
             self._reject(shown)
         if self.type is int:
@@ -517,13 +527,48 @@ def _unknown(k) -> ConfigError:
     return ConfigError(str(k), f"unknown config key {k!r}{hint}; keys: {', '.join(KEYS)}")
 
 
+def config_dict(where: str, name: str, value) -> dict:
+    """`value` if it is a config (a dict of keys), else `TypeError` naming `where`, the argument `name`
+    and what was given; a preset's name points to `jaxrod.presets.config(name)`, which is its config."""
+    if isinstance(value, Mapping):
+        return value
+    got = f"the string {value!r}" if isinstance(value, str) else f"{type(value).__name__} {value!r}"
+    hint = (
+        f" (a preset's name: jaxrod.presets.config({value!r}) is its config)"
+        if isinstance(value, str) and value in PRESETS
+        else ""
+    )
+    raise TypeError(f"{where}: {name} must be a config, a dict of config keys; got {got}{hint}")
+
+
+def _check_mode(cfg: dict, given) -> None:
+    """The perturbation's mode against the ring's nodes: cos(mode·θ) at `nodes` points is resolved below
+    mode = nodes/2 only; above it, it is the cosine of a lower mode (it aliases)."""
+    if cfg["shape"] not in CLOSED_SHAPES or not cfg["amplitude"]:
+        return
+    mode, nodes = cfg["mode"], cfg["nodes"]
+    if 2 * mode < nodes:
+        return
+    m = mode % nodes
+    alias = min(m, nodes - m)
+    becomes = "it alternates from node to node" if alias == mode else f"on {nodes} nodes it is mode {alias}"
+    resolve = "for the ring's nodes to resolve the perturbation cos(mode·θ)"
+    if "mode" in given or "nodes" not in given:
+        name, rule = "mode", f"mode must be < nodes/2 = {nodes / 2:g} {resolve} (got mode = {mode}"
+    else:
+        name, rule = "nodes", f"nodes must be > 2·mode = {2 * mode} {resolve} (got nodes = {nodes}"
+    raise ConfigError(name, f"{rule}: {becomes}); take a smaller mode or more nodes")
+
+
 def check_keys(base: dict, overrides: dict) -> dict:
     """The complete config of `base` updated by `overrides`, each key checked on its own.
 
     Every value is checked against its key (`Key.check`). A key of `overrides` that does not apply to the
     resulting model and shape raises; one of `base` is dropped. Keys that apply and are missing get their
     defaults. `jaxrod.presets.resolve` adds the checks that need the rod. **Raises:** `ConfigError` naming
-    the key (its `key`)."""
+    the key (its `key`); `TypeError` if `base` or `overrides` is not a dict."""
+    config_dict("check_keys", "base", base)
+    config_dict("check_keys", "overrides", overrides)
     for k in (*base, *overrides):
         if k not in KEYS:
             raise _unknown(k)
@@ -549,6 +594,7 @@ def check_keys(base: dict, overrides: dict) -> dict:
                 cfg[name] = values[name]
             elif key.default is not None:
                 cfg[name] = key.default
+    _check_mode(cfg, overrides)
     return cfg
 
 
@@ -560,6 +606,7 @@ def check_run(cfg: dict, given=()) -> int:
     def blame(*names):
         return next((n for n in names if n in given), names[0])
 
+    config_dict("check_run", "cfg", cfg)
     method, model = cfg["method"], cfg["model"]
     if method != "midpoint" and model in INERTIAL_MODELS:
         raise ConfigError(
@@ -594,4 +641,5 @@ def key_table() -> str:
 
 def as_toml(cfg: dict) -> str:
     """A config as a flat TOML table (`jaxrod presets NAME`; `tomllib.loads` reads it back)."""
+    config_dict("as_toml", "cfg", cfg)
     return "\n".join(f"{k} = {json.dumps(v)}" for k, v in cfg.items()) + "\n"
