@@ -320,6 +320,21 @@ API_FITS = [
 API_RUNS = [
 ]  # fmt: skip
 
+# jaxrod.presets: a config's functions given something else than a config, a preset or a dtype
+API_PRESETS = [
+    ("presets build a preset's name", lambda: jaxrod.presets.build("michell"), TypeError, "cfg", r"build: cfg must be a config, a dict of config keys; got the string 'michell' \(a preset's name: jaxrod\.presets\.config\('michell'\) is its config\)"),
+    ("presets run a preset's name", lambda: jaxrod.presets.run("relax", "/tmp/unused.h5"), TypeError, "cfg", r"run: cfg must be a config, a dict of config keys; got the string 'relax' \(a preset's name"),
+    ("presets build a list", lambda: jaxrod.presets.build([("n", 16)]), TypeError, "cfg", r"build: cfg must be a config, a dict of config keys; got list \[\('n', 16\)\]$"),
+    ("presets as_toml a name", lambda: jaxrod.presets.as_toml("relax"), TypeError, "cfg", r"as_toml: cfg must be a config, a dict of config keys; got the string 'relax'"),
+    ("presets check_keys a name", lambda: jaxrod.presets.check_keys("relax", {}), TypeError, "base", r"check_keys: base must be a config, a dict of config keys; got the string 'relax'"),
+    ("presets check_run a name", lambda: jaxrod.presets.check_run("relax"), TypeError, "cfg", r"check_run: cfg must be a config, a dict of config keys; got the string 'relax'"),
+    ("presets resolve overrides a name", lambda: jaxrod.presets.resolve({}, "relax"), TypeError, "overrides", r"resolve: overrides must be a config, a dict of config keys; got the string 'relax'"),
+    ("presets config preset int", lambda: jaxrod.presets.config(42), TypeError, "preset", r"config: preset must be the name of a preset \(michell, .*\); got int 42"),
+    ("presets config unknown preset", lambda: jaxrod.presets.config("nosuch"), ValueError, "preset", r"config: unknown preset 'nosuch'; presets: michell, "),
+    ("presets build dtype nonsense", lambda: jaxrod.presets.build(jaxrod.presets.config("relax"), dtype="nonsense"), ValueError, "dtype", r"build: dtype must be float32 or float64; got 'nonsense'"),
+]  # fmt: skip
+API += API_PRESETS
+
 API += API_CONSTRUCTORS + API_FILES + API_FITS + API_RUNS
 
 
@@ -391,6 +406,22 @@ CLI = [
 
 # Issue 28's command-line rows
 CLI_28 = [
+    ("out under a file", ["run", "relax", "--out", __file__ + "/a.h5"], "--out", r"jaxrod run: --out \S*/test_bad_inputs\.py/a\.h5: \S*/test_bad_inputs\.py is a file, not a directory"),
+    ("out empty", ["run", "relax", "--out", ""], "--out", r"jaxrod run: --out must be a file name such as run\.h5; got an empty string"),
+    ("n too large for memory", ["run", "michell", "--set", "n=4096", "--out", "{tmp}/a.h5"], "n=4096", r"jaxrod run: --set n=4096: the grid of n = 4096: its force density and velocity \(2 × 3n³ numbers of 4 bytes or more\), with the rod, would need 1\.65 TB, more than .* memory \(.*\)\. Take a smaller n\."),
+    ("nodes too many for memory", ["run", "relax", "--set", "nodes=100000000000", "--out", "{tmp}/a.h5"], "nodes", r"jaxrod run: --set nodes=100000000000: the rod of nodes = 100000000000: its positions and triads .* would need 9\.6 TB, more than .* memory \(.*\)\. Take fewer nodes\."),
+    ("set twice", ["run", "relax", "--set", "nodes=16", "--set", "nodes=17", "--out", "{tmp}/a.h5"], "nodes", r"jaxrod run: --set nodes=17: nodes is set twice \(--set nodes=16 and --set nodes=17\); set it once"),
+    ("set empty value", ["run", "relax", "--set", "nodes=", "--out", "{tmp}/a.h5"], "nodes", r"jaxrod run: --set nodes=: no value for nodes; it must be an integer ≥ 3$"),
+    ("mode aliases", ["run", "relax", "--set", "mode=40", "--out", "{tmp}/a.h5"], "mode", r"jaxrod run: --set mode=40: mode must be < nodes/2 = 32 for the ring's nodes to resolve the perturbation cos\(mode·θ\) \(got mode = 40: on 64 nodes it is mode 24\)"),
+    ("nodes alias the mode", ["run", "relax", "--set", "nodes=4", "--out", "{tmp}/a.h5"], "nodes", r"jaxrod run: --set nodes=4: nodes must be > 2·mode = 4 for the ring's nodes to resolve the perturbation cos\(mode·θ\) \(got nodes = 4: it alternates from node to node\)"),
+    ("model in capitals", ["run", "relax", "--set", "model=Stokes", "--out", "{tmp}/a.h5"], "model", r"jaxrod run: --set model=Stokes: model must be one of 'navier-stokes', .* \(got Stokes; did you mean 'stokes'\?\)"),
+    ("method in capitals", ["run", "relax", "--set", "method=RKC", "--out", "{tmp}/a.h5"], "method", r"jaxrod run: --set method=RKC: method must be one of 'midpoint', .* \(got RKC; did you mean 'rkc'\?\)"),
+    ("kernel misspelt", ["run", "michell", "--set", "kernel=peskin", "--out", "{tmp}/a.h5"], "kernel", r"jaxrod run: --set kernel=peskin: kernel must be one of 'peskin4', 'cosine' \(got peskin; did you mean 'peskin4'\?\)"),
+    ("source a directory", ["run", "{tmp}", "--out", "{tmp}/a.h5"], "preset", r"jaxrod run: \S+ is a directory, neither a preset \(michell, .*\) nor a \.toml file"),
+    ("toml with a table", ["run", __file__.replace("tests/test_bad_inputs.py", "pyproject.toml"), "--out", "{tmp}/a.h5"], "pyproject.toml", r"jaxrod run: \S*/pyproject\.toml: \[\S+\] is a table; a config is one flat table of keys"),
+    ("info a directory", ["info", "{tmp}"], "is a directory", r"jaxrod info: \S+ is a directory, not an HDF5 file"),
+    ("plot a directory", ["plot", "{tmp}"], "is a directory", r"jaxrod plot: \S+ is a directory, not an HDF5 file"),
+    ("resume missing", ["resume", "{tmp}/missing.h5"], "missing.h5", r"jaxrod resume: \S*/missing\.h5 does not exist"),
 ]  # fmt: skip
 
 CLI += CLI_28

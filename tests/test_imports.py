@@ -1,9 +1,10 @@
-"""The import structure of the package (issue 27): `import jaxrod` loads no front end, and jaxrod's modules
-import one another without a cycle.
+"""The import structure of the package (issues 27, 28): `import jaxrod` loads none of jaxrod's modules (nor
+JAX), each public name loads on first use, and jaxrod's modules import one another without a cycle.
 
-`jaxrod.presets`, the one public module of the front ends, loads on first use (`jaxrod.__getattr__`,
-PEP 562; `jaxrod/presets.py` for `import jaxrod.presets`). Whether a module is loaded depends on what the
-process imported before, so those checks run each in a fresh interpreter. The import graph is read from
+Every public name and module of `jaxrod` loads on first use (`jaxrod.__getattr__`, PEP 562, from the
+tables `_NAMES` and `_MODULES`; a finder for `import jaxrod.io`, `import jaxrod.presets`, ...). Whether a
+module is loaded depends on what the process imported before, so those checks run each in a fresh
+interpreter. The import graph is read from
 the source with `ast`: an import at module level (also inside a top-level `if` or `try`, or a class body)
 runs when the module is imported and counts; one inside a function runs when the function is called (a
 lazy import) and does not.
@@ -47,6 +48,49 @@ def test_import_jaxrod_loads_no_front_end():
     assert Path(file).resolve() == PACKAGE / "__init__.py"  # this repository's package, not an install
     assert loaded == [], f"`import jaxrod` loaded {loaded}"
     assert same
+
+
+def test_import_jaxrod_loads_nothing_until_used():
+    """`import jaxrod` imports no module of jaxrod and neither JAX nor NumPy; `dir(jaxrod)` lists every
+    public name anyway, and using one loads its module (and what that needs), not the others."""
+    before, listed, after = _fresh(
+        "import json, sys, jaxrod\n"
+        "heavy = lambda: sorted(m for m in sys.modules if m.split('.')[0] in ('jax', 'numpy') or "
+        "m.startswith('jaxrod.'))\n"
+        "before = heavy()\n"
+        "listed = set(jaxrod._NAMES) | set(jaxrod._MODULES) <= set(dir(jaxrod))\n"
+        "jaxrod.Grid\n"
+        "print(json.dumps([before, listed, 'jaxrod.statics.relax' in sys.modules]))"
+    )
+    assert before == [] and listed and not after
+
+
+def _lazy_imports() -> dict[str, str]:
+    """The `if TYPE_CHECKING:` imports of `jaxrod/__init__.py` (for type checkers and the API reference),
+    as `{name: (module, name there)}`, the module relative as `_NAMES` and `_MODULES` write it."""
+    tree = ast.parse((PACKAGE / "__init__.py").read_text(encoding="utf-8"))
+    block = next(n for n in tree.body if isinstance(n, ast.If) and _type_checking(n))
+    out = {}
+    for node in block.body:
+        base = "." * node.level + (node.module or "")
+        for alias in node.names:
+            out[alias.asname or alias.name] = (base, alias.name)
+    return out
+
+
+def test_the_lazy_table_and_the_static_imports_agree():
+    """Each public name of `_NAMES` is imported from the same module in the `TYPE_CHECKING` block, and
+    each module of `_MODULES` too, and the block imports nothing else: a name added to one place only
+    fails here."""
+    import jaxrod
+
+    static = _lazy_imports()
+    table = {n: (m, n) for n, m in jaxrod._NAMES.items()}
+    for short, module in jaxrod._MODULES.items():
+        package, _, leaf = module.rpartition(".")
+        table[short] = (package or ".", leaf)
+    assert len(table) > 90  # the tables were read
+    assert static == table
 
 
 @pytest.mark.parametrize(

@@ -383,3 +383,69 @@ def test_michell_demo_small(tmp_path, capsys):
     assert s["energy_final"] < s["energy_initial"]
     assert (tmp_path / "michell.h5").exists() and (tmp_path / "michell.xdmf").exists()
     assert "growth rate" in capsys.readouterr().out
+
+
+def test_help_presets_and_version_import_no_jax():
+    """`jaxrod --help`, `run --help`, `presets`, `presets NAME` and `--version` answer without importing JAX
+    or NumPy (issue 28: they must answer at once; scripts/bench/bench_startup.py times them). A fact of
+    the process's `sys.modules`, in a fresh interpreter with this tree's jaxrod."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    code = (
+        "import contextlib, io, json, sys\n"
+        "from jaxrod.frontends import cli\n"
+        "out = io.StringIO()\n"
+        "with contextlib.redirect_stdout(out):\n"
+        "    rcs = [cli.main(a) for a in (['--help'], ['run', '--help'], ['presets'], ['presets', 'helix'],"
+        " ['--version'])]\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('jax', 'jaxlib', 'numpy', 'equinox'))\n"
+        "print(json.dumps([rcs, heavy, 'Config keys' in out.getvalue(), cli.__file__]))"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH"))))}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0, p.stderr
+    rcs, heavy, listed, where = json.loads(p.stdout.strip().splitlines()[-1])
+    assert where.startswith(root)  # this tree's command line, not an installed one
+    assert rcs == [0, 0, 0, 0, 0] and listed
+    assert heavy == [], f"--help/presets/--version imported {heavy[:5]}"
+
+
+def test_schema_names_the_library_choices():
+    """The CLI's method strings and kernels, spelt out in `schema` so that it needs no JAX, are the
+    library's: the stepper aliases and the delta kinds."""
+    from jaxrod.coupling.delta import KINDS
+    from jaxrod.frontends import schema
+    from jaxrod.integrate.engine import ALIASES
+
+    assert schema.METHODS == tuple(ALIASES)
+    assert schema.KINDS == KINDS
+
+
+def test_presets_name_prints_the_resolved_config(capsys):
+    """`jaxrod presets NAME` prints each preset's config without building a rod: the same TOML as the full
+    check `presets.config(NAME)`, which `tomllib` reads back to the same config."""
+    for name in presets.PRESETS:
+        assert cli.main(["presets", name]) == 0
+        text = capsys.readouterr().out
+        assert text.split("\n", 1)[1] == presets.as_toml(presets.config(name))
+        assert tomllib.loads(text) == presets.config(name)
+
+
+@pytest.mark.parametrize("error", ["StabilityError", "NonFiniteError"])
+def test_a_failed_run_is_one_line_with_status_1(tmp_path, monkeypatch, capsys, error):
+    """A run stopped as unstable (`jaxrod.StabilityError`) or non-finite: one line on stderr naming the
+    file that keeps the frames before it, status 1 (EXIT_FAILED). The run is replaced by one that writes
+    the file and raises, as `simulate` does."""
+    out = tmp_path / "x.h5"
+    kept = f"; the frames before it are in {out}" if error == "NonFiniteError" else ""
+
+    def stopped(cfg, path, **kwargs):
+        path.write_bytes(b"")
+        raise getattr(jaxrod, error)(f"simulate: unstable at step 12 (t = 0.12){kept}.")
+
+    monkeypatch.setattr(presets, "run", stopped)
+    rc = cli.main(["run", *RELAX, "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == cli.EXIT_FAILED == 1 and err.count("\n") == 1 and "Traceback" not in err
+    # the file named once: added to a message that lacks it, else the message as it is
+    tail = f"; the frames before it are in {out}" + ("." if kept else "")
+    assert err == f"jaxrod run: simulate: unstable at step 12 (t = 0.12){tail}\n"
