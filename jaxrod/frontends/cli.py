@@ -16,11 +16,12 @@ them with type, default, range and meaning). A TOML file is a flat table of them
 error, not 1).
 
 **Errors.** A user error (a bad value, key, file or option) prints one line, `jaxrod COMMAND: message`,
-to stderr and exits with status 2; a run whose state turned non-finite (`jaxrod.NonFiniteError`) prints
-one line naming the step and exits with 1, its frames up to then kept; Ctrl-C prints where the frames
-written so far are and exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one line
-`internal error: ...` and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised
-with its traceback instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
+to stderr and exits with status 2; a run stopped as unstable (`jaxrod.StabilityError`) or non-finite
+(`jaxrod.NonFiniteError`) prints one line naming the step and the file that keeps the frames up to then,
+and exits with 1; Ctrl-C prints where the frames written so far are and exits with 130 (`jaxrod resume
+FILE` continues). Anything else is a bug: one line `internal error: ...` and status 1. With the
+environment variable `JAXROD_DEBUG=1` every error is raised with its traceback instead. Warnings (e.g.
+`jaxrod.StabilityWarning`) print one line each.
 
 **Compilation cache.** `run` and `resume` keep JAX's compiled programs in a folder on disk
 (`jaxrod.enable_compilation_cache`), so that a second run of the same structure in a new process loads
@@ -366,8 +367,9 @@ Keys:
 """
 
 MAIN_EPILOG = """\
-Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run whose state turned non-finite
-(its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE continues).
+Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run stopped as unstable or
+non-finite (its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE
+continues).
 JAXROD_DEBUG=1 shows tracebacks. run and resume keep compiled programs in --cache-dir, else
 $JAXROD_CACHE_DIR, else ~/.cache/jaxrod/jax ($XDG_CACHE_HOME/jaxrod/jax); --no-cache or
 JAXROD_CACHE_DIR=off runs without."""
