@@ -16,11 +16,12 @@ them with type, default, range and meaning). A TOML file is a flat table of them
 error, not 1).
 
 **Errors.** A user error (a bad value, key, file or option) prints one line, `jaxrod COMMAND: message`,
-to stderr and exits with status 2; a run whose state turned non-finite (`jaxrod.NonFiniteError`) prints
-one line naming the step and exits with 1, its frames up to then kept; Ctrl-C prints where the frames
-written so far are and exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one line
-`internal error: ...` and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised
-with its traceback instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
+to stderr and exits with status 2; a run stopped as unstable (`jaxrod.StabilityError`) or non-finite
+(`jaxrod.NonFiniteError`) prints one line naming the step and the file that keeps the frames up to then,
+and exits with 1; Ctrl-C prints where the frames written so far are and exits with 130 (`jaxrod resume
+FILE` continues). Anything else is a bug: one line `internal error: ...` and status 1. With the
+environment variable `JAXROD_DEBUG=1` every error is raised with its traceback instead. Warnings (e.g.
+`jaxrod.StabilityWarning`) print one line each.
 
 **Compilation cache.** `run` and `resume` keep JAX's compiled programs in a folder on disk
 (`jaxrod.enable_compilation_cache`), so that a second run of the same structure in a new process loads
@@ -79,14 +80,20 @@ def _key_value(name: str, read, origin: str):
         raise ValueError(f"{origin}: {e}") from None
 
 
-def load_config(source: str, sets: list[str]) -> dict:
+def load_config(source: str, sets: list[str], itemsize: int = 4) -> dict:
     """The checked config of a preset name or TOML file, with `--set key=value` overrides (read with each
-    key's type). **Raises:** `ValueError` (one line, naming the file or the `--set` item), `OSError`."""
-    from .presets import PRESETS, ConfigError, check_run, config
+    key's type; a key may be set once), its scene refused if it cannot fit in memory at `itemsize` bytes
+    a number (`jaxrod.presets.require_memory`). **Raises:** `ValueError` (one line, naming the file or
+    the `--set` item), `OSError`."""
+    from .presets import KEYS, PRESETS, ConfigError, check_run, config, require_memory
 
     file_values, origin = {}, {}
     if source in PRESETS:
         preset = source
+    elif Path(source).is_dir():
+        raise IsADirectoryError(
+            f"{source} is a directory, neither a preset ({', '.join(PRESETS)}) nor a .toml file"
+        )
     elif source.endswith(".toml") or Path(source).is_file():
         path = Path(source)
         table = _read_toml(path)
@@ -102,17 +109,22 @@ def load_config(source: str, sets: list[str]) -> dict:
             origin[k] = f"{path}"
     else:
         raise ValueError(f"{source!r} is neither a preset ({', '.join(PRESETS)}) nor a .toml file")
-    overrides = dict(file_values)
+    overrides, given = dict(file_values), {}
     for item in sets:
         k, eq, text = item.partition("=")
         k = k.strip()
         if not eq or not k:
             raise ValueError(f"--set {item}: expected KEY=VALUE")
+        if k in given:
+            raise ValueError(f"--set {item}: {k} is set twice ({given[k]} and --set {item}); set it once")
+        if k in KEYS and not text.strip():
+            raise ValueError(f"--set {item}: no value for {k}; it must be {KEYS[k].accepted()}")
         overrides[k] = _key_value(k, lambda key: key.parse(text), f"--set {item}")
-        origin[k] = f"--set {item}"
+        origin[k] = given[k] = f"--set {item}"
     try:
         cfg = config(preset, **overrides)
         check_run(cfg, given=origin)
+        require_memory(cfg, itemsize)
     except ConfigError as e:
         where = origin.get(e.key, f"preset {preset}")
         raise ValueError(f"{where}: {e}") from None
@@ -133,9 +145,14 @@ def _check_file(path) -> Path:
 def _check_out(out: str, force: bool) -> Path:
     """`--out` checked before anything is built: its directory exists, it is not a directory, and it does
     not exist unless `--force` (`simulate` checks it again)."""
+    if not out.strip():
+        raise ValueError("--out must be a file name such as run.h5; got an empty string")
     p = Path(out)
     if p.is_dir():
         raise IsADirectoryError(f"--out {p} is a directory; give a file name such as run.h5")
+    above = next((q for q in p.parents if q.exists()), None)
+    if above is not None and not above.is_dir():
+        raise NotADirectoryError(f"--out {p}: {above} is a file, not a directory")
     if not p.parent.is_dir():
         raise FileNotFoundError(f"--out {p}: the directory {p.parent} does not exist")
     if p.exists() and not force:
@@ -196,7 +213,7 @@ def _enable_cache(args):
 def run(args) -> int:
     from .presets import run as run_config
 
-    cfg = load_config(args.source, args.set)
+    cfg = load_config(args.source, args.set, itemsize=4 if args.float32 else 8)
     out = _check_out(args.out, args.force)
     args.frames_file = out
     _enable_cache(args)
@@ -302,11 +319,11 @@ def plot(args) -> int:
 
 
 def presets_command(args) -> int:
-    from .presets import DESCRIPTIONS, PRESETS, as_toml, config, key_table
+    from .schema import DESCRIPTIONS, PRESETS, as_toml, check_keys, key_table
 
-    if args.name is not None:
+    if args.name is not None:  # a preset is a complete, checked config (tests/frontends/test_cli.py)
         print(f"# jaxrod preset {args.name}: {DESCRIPTIONS[args.name]}")
-        print(as_toml(config(args.name)), end="")
+        print(as_toml(check_keys(PRESETS[args.name], {})), end="")
         return 0
     print("Presets (jaxrod run PRESET; jaxrod presets NAME prints one as a TOML file):\n")
     width = max(map(len, PRESETS))
@@ -350,8 +367,9 @@ Keys:
 """
 
 MAIN_EPILOG = """\
-Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run whose state turned non-finite
-(its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE continues).
+Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run stopped as unstable or
+non-finite (its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE
+continues).
 JAXROD_DEBUG=1 shows tracebacks. run and resume keep compiled programs in --cache-dir, else
 $JAXROD_CACHE_DIR, else ~/.cache/jaxrod/jax ($XDG_CACHE_HOME/jaxrod/jax); --no-cache or
 JAXROD_CACHE_DIR=off runs without."""
@@ -371,7 +389,7 @@ def _cache_options(p: argparse.ArgumentParser):
 
 def parser() -> argparse.ArgumentParser:
     from .. import __version__
-    from .presets import PRESETS, key_table
+    from .schema import PRESETS, key_table
 
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
@@ -439,6 +457,25 @@ def _message(e: BaseException) -> str:
     return _one_line(str(e) or type(e).__name__)
 
 
+def _run_failures() -> tuple[type, ...]:
+    """The errors of a run that failed rather than of its input: `jaxrod.NonFiniteError` (the state turned
+    non-finite) and `jaxrod.StabilityError` (the run turned unstable). Imported only once an error is
+    caught, so that `--help` and `presets` import no JAX."""
+    from ..integrate.drivers import NonFiniteError
+    from ..integrate.timestep import StabilityError
+
+    return NonFiniteError, StabilityError
+
+
+def _failure(e: BaseException, out) -> str:
+    """The one line of a failed run: its error, and where the frames before the failure are (unless the
+    message says so already)."""
+    text = _message(e)
+    if out is not None and Path(out).is_file() and str(out) not in text:
+        text = f"{text.rstrip('.')}; the frames before it are in {out}"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line `argv` (default `sys.argv[1:]`); returns the exit status (see the module
     docstring): 0, 1 (a non-finite run, an internal error), 2 (a usage or input error), 130 (Ctrl-C)."""
@@ -447,8 +484,6 @@ def main(argv: list[str] | None = None) -> int:
         args = parser().parse_args(argv)
     except SystemExit as e:  # --help, --version, usage errors (argparse prints them)
         return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
-    from ..integrate.drivers import NonFiniteError  # after the parser: --help and usage errors need no run
-
     args.argv = argv
     name = f"jaxrod {args.command}"
     debug = os.environ.get("JAXROD_DEBUG", "") not in ("", "0")
@@ -474,11 +509,6 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 say("interrupted")
             return EXIT_INTERRUPTED
-        except NonFiniteError as e:
-            if debug:
-                raise
-            say(_message(e))
-            return EXIT_FAILED
         except BrokenPipeError:  # e.g. `jaxrod presets | head`
             try:
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -493,6 +523,9 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as e:
             if debug:
                 raise
+            if isinstance(e, _run_failures()):
+                say(_failure(e, getattr(args, "frames_file", None)))
+                return EXIT_FAILED
             say(
                 f"internal error: {type(e).__name__}: {_message(e)} (please report it; JAXROD_DEBUG=1 "
                 "shows the traceback)"
