@@ -30,15 +30,26 @@ def _path(path, where: str) -> Path:
     return Path(path)
 
 
-def _open(path, where: str, *, jaxrod_file: bool = True):
+def _open(path, where: str, *, kind: str | None = "run"):
     """`h5py.File(path, "r")` (SWMR) with one-line errors: `FileNotFoundError`, `IsADirectoryError`,
-    `FileFormatError` for a file that is not HDF5 or (with `jaxrod_file`) not written by `simulate`."""
+    `FileFormatError` for a file that is empty, an XDMF sidecar, not HDF5, cut short, or not of `kind`:
+    `"run"` a file of `simulate` (an ensemble file is named as such), `"ensemble"` one of
+    `save_ensemble` (a file of `simulate` is named as such), `None` any HDF5 file."""
     path = _path(path, where)
     if not path.exists():
         raise FileNotFoundError(f"{where}: no such file at path {path}")
     if path.is_dir():
         raise IsADirectoryError(f"{where}: {path} is a directory, not an HDF5 file.")
     size, stored = path.stat().st_size, _stored_eof(path)
+    if size == 0:
+        raise FileFormatError(f"{where}: the file at path {path} is empty (0 bytes), not an HDF5 file.")
+    sidecar = _xdmf_data(path)
+    if sidecar is not None:
+        target = f", {sidecar}" if sidecar else ""
+        raise FileFormatError(
+            f"{where}: the file at path {path} is an XDMF file (the ParaView sidecar of "
+            f"jaxrod.io.write_xdmf), not HDF5; read the HDF5 file it points to{target}."
+        )
     if stored is not None and size < stored:
         raise FileFormatError(
             f"{where}: {path} is damaged: it was cut short ({size} of its {stored} bytes are there), so no "
@@ -57,31 +68,90 @@ def _open(path, where: str, *, jaxrod_file: bool = True):
             raise FileFormatError(
                 f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
-    if jaxrod_file and not _is_jaxrod(f):
+    problem = _kind_problem(f, kind)
+    if problem:
         f.close()
-        raise FileFormatError(
-            f"{where}: {path} is an HDF5 file but not one written by jaxrod.simulate (it lacks /t, /rod/X or "
-            "the rod.ds and rod.closed attributes, or for several rods the scene.rods attribute and "
-            "/rods/0/X)."
-        )
+        raise FileFormatError(f"{where}: {path} {problem}")
     return f
+
+
+def _kind_problem(f, kind: str | None) -> str:
+    """Why an open file is not of `kind` (`_open`), as the end of a sentence naming it; '' if it is."""
+    if kind == "run" and _is_ensemble(f):
+        return "is an ensemble file (jaxrod.io.save_ensemble); read it with jaxrod.io.load_ensemble."
+    if kind == "ensemble" and _is_jaxrod(f):
+        return "is the file of one run (jaxrod.simulate), not an ensemble file; read it with jaxrod.load."
+    if kind == "run" and not _is_jaxrod(f):
+        return (
+            "is an HDF5 file but not one written by jaxrod.simulate (it lacks /t, /rod/X or the rod.ds and "
+            "rod.closed attributes, or for several rods the scene.rods attribute and /rods/0/X)"
+            + _version_note(f)
+            + "."
+        )
+    if kind == "ensemble" and not _is_ensemble(f):
+        return (
+            "is not a file written by jaxrod.io.save_ensemble (it lacks /t (B, T) or /rod/X (B, T, Mx, 3))"
+            + (_version_note(f) + ".")
+        )
+    return ""
+
+
+def _version_note(f) -> str:
+    """`" (jaxrod X wrote it; this is jaxrod Y)"` for a file whose `jaxrod.version` is not this one's."""
+    v = f.attrs.get("jaxrod.version")
+    v = v.decode() if isinstance(v, bytes) else v
+    if v is None or str(v) == _version():
+        return ""
+    return f"; its jaxrod.version attribute says jaxrod {v} wrote it, and this is jaxrod {_version()}"
+
+
+def _dataset(f, name: str, ndim: int) -> bool:
+    """Whether `f[name]` is a dataset of `ndim` axes."""
+    return name in f and isinstance(f[name], h5py.Dataset) and f[name].ndim == ndim
+
+
+def _is_ensemble(f) -> bool:
+    """Whether an open file has the layout of `save_ensemble`'s files: `/t` (B, T), `/rod/X` (B, T, Mx, 3)."""
+    return _dataset(f, "t", 2) and _dataset(f, "rod/X", 4) and _dataset(f, "rod/D", 5) and "rod.ds" in f.attrs
 
 
 def _is_jaxrod(f) -> bool:
     """Whether an open file has the layout of `simulate`'s files: one rod or several (`jaxrod.io`)."""
-    if "t" not in f:
+    if not _dataset(f, "t", 1):
         return False
     if "scene.rods" in f.attrs:
         n = f.attrs["scene.rods"]
         return (
             np.ndim(n) == 0
+            and np.issubdtype(np.asarray(n).dtype, np.integer)
             and int(n) >= 1
             and all(
-                f"rods/{j}/X" in f and f"rods/{j}/D" in f and "ds" in f[f"rods/{j}"].attrs
+                _dataset(f, f"rods/{j}/X", 3)
+                and _dataset(f, f"rods/{j}/D", 4)
+                and "ds" in f[f"rods/{j}"].attrs
                 for j in range(int(n))
             )
         )
-    return "rod/X" in f and "rod.ds" in f.attrs and "rod.closed" in f.attrs
+    return (
+        _dataset(f, "rod/X", 3)
+        and _dataset(f, "rod/D", 4)
+        and "rod.ds" in f.attrs
+        and "rod.closed" in f.attrs
+    )
+
+
+def _xdmf_data(path: Path) -> str | None:
+    """For an XDMF file (XML whose root is `Xdmf`), the HDF5 file its data items name ('' if none);
+    `None` for any other file."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    text = head.lstrip().decode("utf-8", "replace")
+    if not (text.startswith("<?xml") or text.startswith("<Xdmf")) or "<Xdmf" not in text:
+        return None
+    import re
+
+    m = re.search(r'Format="HDF"\s*>\s*([^:<]+):', text)
+    return (path.parent / m.group(1)).as_posix() if m else ""
 
 
 def _several(f) -> bool:

@@ -1,4 +1,5 @@
-"""Pictures of rods: the twist angle of the material frame and a 3D tube rendering.
+"""Pictures of rods: the twist angle of the material frame, a 3D tube rendering, and the series of a
+trajectory against time.
 
 Only NumPy is imported at module level; matplotlib is imported inside the functions, and figures are
 drawn on an Agg canvas (no interactive backend is selected, global pyplot state is not touched), so
@@ -11,7 +12,7 @@ import numpy as np
 
 from ..scene.state import as_rods
 
-__all__ = ["twist_angle", "plot_rod"]
+__all__ = ["twist_angle", "plot_rod", "plot_series"]
 
 _STRIPE_WIDTH = 0.25  # angular width (rad) of the D¹ stripe on the tube
 _STRIPE_COLOR = "#ffc400"  # not in the 'twilight' colormap, so it stands out everywhere
@@ -148,7 +149,8 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
     - `rod`: a single `jaxrod.Rod`, closed or open, or a tuple (or list) of rods (the rods of a
       several-rod scene, `Trajectory.rod(i)` of a several-rod trajectory): every rod is drawn in the
       same axes, each with its own twist angle.
-    - `path`: if given, the figure is saved there as PNG (dpi 120).
+    - `path`: if given, the figure is saved there (dpi 120), in the format of its suffix (.png, .pdf,
+      .svg, …: `_figure_path`); an existing figure there is replaced.
     - `radius`: tube radius; default 0.04 × the rods' extent (the largest side of the bounding box
       of their centerline points).
     - `ax`: an existing 3D axes (`projection="3d"`) to draw into; default: a new figure on an Agg
@@ -160,7 +162,8 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
 
     The `matplotlib.figure.Figure`.
 
-    **Raises:** `ValueError` for a batched rod, an empty tuple or a non-positive radius.
+    **Raises:** `ValueError` for a batched rod, an empty tuple, a non-positive radius or a `path`
+    whose suffix is not an image format; `FileNotFoundError` for a `path` whose folder does not exist.
     """
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -169,6 +172,8 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
+    if path is not None:
+        path = _figure_path("plot_rod", path)
     rods = as_rods(rod)
     if not rods:
         raise ValueError(
@@ -236,4 +241,132 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
         cb.set_label("twist angle of D¹ (rad)")
     if path is not None:
         fig.savefig(path, dpi=120, bbox_inches="tight")
+    return fig
+
+
+# The suffixes of the figure files that `plot_rod` and `plot_series` write (matplotlib's Agg formats).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
+
+
+def _figure_path(where: str, path):
+    """`path` as a `Path` for a figure: a str or os.PathLike, with an image suffix (so a data file,
+    `run.h5`, is never written over by a figure), in a folder that exists, and not a folder."""
+    from pathlib import Path
+
+    if not isinstance(path, (str, Path)) and not hasattr(path, "__fspath__"):
+        raise TypeError(f"{where}: path must be a str or os.PathLike; got {type(path).__name__} {path!r}.")
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{where}: path = {path} is a directory; give a file name such as rod.png.")
+    if path.suffix.lower() not in FIGURE_SUFFIXES:
+        got = f"the suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ValueError(
+            f"{where}: path = {path} must end in an image format's suffix ({', '.join(FIGURE_SUFFIXES)}); "
+            f"got {got}."
+        )
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"{where}: the folder of path = {path} does not exist: {path.parent}")
+    return path
+
+
+def plot_series(tr, path=None, *, terms=None):
+    """The series of a trajectory against time, one panel each, every panel with data:
+
+    - **energy**: the potential energy `tr.energy`, labelled "potential energy" (the elastic energy of
+      eq. (70) plus the scene's terms), or "elastic energy" when `terms == 0` (a scene without terms),
+      and the potential plus the fluid's kinetic energy when that is not zero (Navier–Stokes);
+    - **writhe** of each closed rod (`jaxrod.diagnostics.writhe_series`), only if a rod is closed;
+    - **linking number** of each pair of closed rods (`mutual_linking_series`), only with two or more;
+    - **mode amplitudes** 2 and 3 of each closed rod with enough points (mode m needs M > 2m;
+      `mode_series`), on a log scale when every amplitude is positive;
+    - **end-to-end distance** |X_last − X_0| of each open rod, only if a rod is open.
+
+    A trajectory of several rods labels each curve "rod j". The figure is drawn on an Agg canvas.
+
+    **Arguments:**
+
+    - `tr`: a `jaxrod.Trajectory` of one run (`jaxrod.load`, `simulate`), of one rod or several.
+    - `path`: if given, the figure is saved there (dpi 100), in the format of its suffix.
+    - `terms`: the number of energy terms of the scene (a file's `terms.count` attribute, 0 when
+      absent); `None` (unknown) labels the energy "potential".
+
+    **Returns:** the `matplotlib.figure.Figure`; its axes are the panels, in the order above, each
+    titled by its quantity.
+
+    **Raises:** `TypeError` for a `tr` that is not a `Trajectory` or a `terms` that is not an integer;
+    `ValueError` for an ensemble trajectory (take a member, `tr.member(i)`), an empty one or
+    `terms < 0`; the errors of `plot_rod` for `path`.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from .. import _checks
+    from ..analysis.diagnostics import mode_series, mutual_linking_series, writhe_series
+    from .trajectory import Trajectory
+
+    where = "plot_series"
+    _checks.instance(where, "tr", tr, Trajectory, "jaxrod.Trajectory")
+    if np.ndim(tr.t) != 1:
+        raise ValueError(
+            f"{where}: tr must be one run's trajectory (t of shape (T,)); got t of shape {np.shape(tr.t)} "
+            "(an ensemble: take one member, tr.member(i))."
+        )
+    if len(tr) == 0:
+        raise ValueError(f"{where}: tr has no frames; there is nothing to draw.")
+    if terms is not None:
+        terms = _checks.integer(where, "terms", terms, 0)
+    if path is not None:
+        path = _figure_path(where, path)
+
+    t = np.asarray(tr.t)
+    label = (lambda j: f"rod {j}") if tr.several else (lambda j: None)
+    parts = [(j, tr.part(j)) for j in range(tr.n_rods)]
+    rings = [(j, p) for j, p in parts if p.closed]
+    lines = [(j, p) for j, p in parts if not p.closed]
+    marker = "o" if len(t) == 1 else None  # a single frame shows as points, not as an invisible line
+
+    panels = []  # (title, ylabel, [(label, values)], log)
+    name = "elastic" if terms == 0 else "potential"
+    energy = [(f"{name} energy", np.asarray(tr.energy))]
+    if np.any(np.asarray(tr.kinetic_energy) != 0):
+        energy.append((f"{name} + kinetic energy", np.asarray(tr.total_energy)))
+    panels.append(("energy", "energy", energy, False))
+    if rings:
+        panels.append(("writhe", "writhe", [(label(j), writhe_series(p)) for j, p in rings], False))
+    if len(rings) >= 2:
+        pairs = [(i, j) for n, (i, _) in enumerate(rings) for j, _ in rings[n + 1 :]]
+        curves = [(f"rods {i} and {j}", mutual_linking_series(tr, i, j)) for i, j in pairs]
+        panels.append(("linking number", "linking number", curves, False))
+    curves = []
+    for j, p in rings:
+        modes = [m for m in (2, 3) if 2 * m < p.X.shape[1]]
+        if modes:
+            A = mode_series(p, modes)
+            curves += [
+                (", ".join(filter(None, (label(j), f"mode {m}"))), A[:, k]) for k, m in enumerate(modes)
+            ]
+    if curves:
+        log = all(np.all(np.asarray(v) > 0) for _, v in curves)
+        panels.append(("mode amplitudes", "amplitude", curves, log))
+    if lines:
+        ends = [
+            (label(j), np.linalg.norm(np.asarray(p.X)[:, -1] - np.asarray(p.X)[:, 0], axis=-1))
+            for j, p in lines
+        ]
+        panels.append(("end-to-end distance", "|X_last − X_0|", ends, False))
+
+    fig = Figure(figsize=(4.0 * len(panels), 3.6))
+    FigureCanvasAgg(fig)
+    for k, (title, ylabel, curves, log) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        for lab, v in curves:
+            (ax.semilogy if log else ax.plot)(t, v, label=lab, marker=marker)
+        ax.set_title(title)
+        ax.set_xlabel("t")
+        ax.set_ylabel(ylabel)
+        if any(lab for lab, _ in curves):
+            ax.legend()
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=100)
     return fig

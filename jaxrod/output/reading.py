@@ -46,14 +46,32 @@ def velocity(path, i: int = -1) -> np.ndarray:
 
 def attributes(path) -> dict:
     """The root attributes of a file (scene and run parameters, versions, command line); for a file of
-    several rods also those of each rod's group, as `rods/<j>/<name>` (`rods/0/ds`, …)."""
-    show = lambda v: v.tolist() if isinstance(v, np.ndarray) else v
-    with _open(path, "attributes", jaxrod_file=False) as f:
-        out = {k: show(v) for k, v in f.attrs.items()}
+    several rods also those of each rod's group, as `rods/<j>/<name>` (`rods/0/ds`, …). Any HDF5 file.
+
+    The values are plain Python objects (`plain`): a number is an `int`, `float`, `complex` or `bool`,
+    a string a `str`, and an array a list (nested for more than one axis) of them, whatever its size:
+    `moduli.a` is `[a1, a2, a3]` and the `points` of a one-point `Tether` `[k]`, never NumPy scalars
+    or arrays."""
+    with _open(path, "attributes", kind=None) as f:
+        out = {k: plain(v) for k, v in f.attrs.items()}
         if _several(f) and "rods" in f:
             for j in f["rods"]:
-                out.update({f"rods/{j}/{k}": show(v) for k, v in f[f"rods/{j}"].attrs.items()})
+                out.update({f"rods/{j}/{k}": plain(v) for k, v in f[f"rods/{j}"].attrs.items()})
         return out
+
+
+def plain(v):
+    """An HDF5 attribute as a plain Python object: NumPy scalars as `int`, `float`, `complex`, `bool`;
+    bytes as `str`; arrays as (nested) lists of those; an empty attribute as `None`."""
+    if isinstance(v, h5py.Empty):
+        return None
+    if isinstance(v, np.ndarray):
+        return [plain(x) for x in v] if v.ndim else plain(v[()])
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    return v
 
 
 def datasets(path) -> dict:
@@ -64,6 +82,6 @@ def datasets(path) -> dict:
         if isinstance(obj, h5py.Dataset):
             out[name] = (obj.shape, str(obj.dtype))
 
-    with _open(path, "datasets", jaxrod_file=False) as f:
+    with _open(path, "datasets", kind=None) as f:
         f.visititems(visit)
     return out

@@ -14,40 +14,73 @@ import numpy as np
 
 from .. import _checks
 from ..scene import Scene
-from .layout import FRAMES, PER_ROD, _frame_count, _frame_datasets, _path, _version, rod_groups
+from .layout import FRAMES, PER_ROD, _first_line, _frame_count, _frame_datasets, _path, _version, rod_groups
+
+# The suffixes of an output file: an HDF5 file, whose XDMF sidecar (`write_xdmf`) goes next to it with the
+# suffix .xdmf (an output named `run.xdmf` would be replaced by its own sidecar).
+SUFFIXES = (".h5", ".hdf5")
 
 
-def check_output(path, overwrite: bool, where: str = "simulate") -> Path:
-    """The checks on an output path before any computing: its folder exists, it is not a folder, and an
-    existing file is only replaced with `overwrite=True` (`FileExistsError` otherwise)."""
-    path = _path(path, f"{where}: out")
+def check_output(path, overwrite, where: str = "simulate", name: str = "out", resumable: bool = True) -> Path:
+    """The checks on an output path before any computing, each refused in one line naming the path: it
+    ends in .h5 or .hdf5 (`ValueError`), it is not a folder (`IsADirectoryError`), its folder exists
+    (`FileNotFoundError`; `NotADirectoryError` when a parent is a file), and an existing file is only
+    replaced with `overwrite=True` (`FileExistsError`; the message points to `resume=` when the file
+    can be continued, `resumable`)."""
+    path = _path(path, f"{where}: {name}")
     overwrite = _checks.boolean(where, "overwrite", overwrite)
     if path.is_dir():
-        raise IsADirectoryError(f"{where}: out = {path} is a directory; give a file name such as run.h5.")
+        raise IsADirectoryError(f"{where}: {name} = {path} is a directory; give a file name such as run.h5.")
+    if path.suffix.lower() not in SUFFIXES:
+        got = f"the suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ValueError(
+            f"{where}: {name} = {path} must end in .h5 or .hdf5 (an HDF5 file; its XDMF sidecar is written "
+            f"next to it as .xdmf); got {got}."
+        )
     if not path.parent.is_dir():
-        raise FileNotFoundError(f"{where}: the folder of out = {path} does not exist: {path.parent}")
+        above = next((p for p in path.parents if p.exists()), None)
+        if above is not None and not above.is_dir():
+            raise NotADirectoryError(
+                f"{where}: the folder of {name} = {path} cannot exist: {above} is a file, not a folder."
+            )
+        raise FileNotFoundError(f"{where}: the folder of {name} = {path} does not exist: {path.parent}")
     if path.exists() and not overwrite:
+        cont = f", or resume={str(path)!r} (CLI: jaxrod resume) to continue it" if resumable else ""
+        cli = " (CLI: --force)" if resumable else ""
         raise FileExistsError(
-            f"{where}: out = {path} exists; pass overwrite=True (CLI: --force) to replace it, or "
-            f"resume={str(path)!r} (CLI: jaxrod resume) to continue it."
+            f"{where}: {name} = {path} exists; pass overwrite=True{cli} to replace it{cont}."
         )
     return path
 
 
+# The attributes that jaxrod writes itself (`scene_attrs`, the run's `run.*`, the versions): a user's
+# `attrs` may not take these names, or names in these namespaces, which would replace them.
+RESERVED_PREFIXES = ("scene.", "rod.", "rods/", "moduli.", "fluid.", "terms.", "run.")
+RESERVED_NAMES = ("dtype", "jaxrod.version", "jax.version")
+
+
 def check_attrs(attrs, where: str = "simulate") -> dict:
-    """`attrs` as a dict of HDF5-storable attributes (str keys; numbers, strings, booleans or numeric
-    arrays as values)."""
+    """`attrs` as a dict of HDF5-storable attributes, checked before any file is touched: str keys that
+    are not jaxrod's own (`RESERVED_NAMES`, `RESERVED_PREFIXES`: `ValueError`), and values that HDF5
+    stores as attributes (numbers, strings, booleans, numeric arrays under 64 KiB; `TypeError` or
+    `ValueError` otherwise), each tried on an HDF5 file in memory."""
     if attrs is None:
         return {}
     _checks.instance(where, "attrs", attrs, dict, "dict of HDF5 attributes")
     for k, v in attrs.items():
         if not isinstance(k, str) or not k:
             raise TypeError(f"{where}: attrs keys must be non-empty strings; got {_checks.show(k)}.")
+        if k in RESERVED_NAMES or k.startswith(RESERVED_PREFIXES):
+            raise ValueError(
+                f"{where}: attrs[{k!r}] would replace an attribute that jaxrod writes itself (the names "
+                f"{', '.join(RESERVED_NAMES)} and those starting with {', '.join(RESERVED_PREFIXES)} are "
+                "jaxrod's); give it another name."
+            )
         ok = isinstance(v, (str, bytes, bool, int, float, np.bool_, np.number))
         if not ok:
             try:
                 a = np.asarray(v)
-                ok = a.dtype != object and (np.issubdtype(a.dtype, np.number) or a.dtype.kind in "bSU")
+                ok = a.dtype != object and (np.issubdtype(a.dtype, np.number) or a.dtype.kind in "bS")
             except Exception:
                 ok = False
         if not ok:
@@ -55,7 +88,23 @@ def check_attrs(attrs, where: str = "simulate") -> dict:
                 f"{where}: attrs[{k!r}] must be a number, string, boolean or numeric array (an HDF5 "
                 f"attribute); got {type(v).__name__} {_checks.show(v)}."
             )
+        _try_attribute(where, k, v)
     return dict(attrs)
+
+
+def _try_attribute(where: str, k: str, v):
+    """Store `v` as an attribute of an HDF5 file in memory: what HDF5 refuses (an integer beyond 64 bits,
+    an attribute over 64 KiB) is refused before the real file is made."""
+    with h5py.File(f"check-attrs-{id(v)}", "w", driver="core", backing_store=False) as f:
+        try:
+            f.attrs[k] = v
+        except (TypeError, ValueError, OSError, OverflowError) as e:
+            size = f"{np.asarray(v).nbytes} bytes" if isinstance(v, (list, tuple, np.ndarray)) else "a scalar"
+            raise ValueError(
+                f"{where}: attrs[{k!r}] cannot be stored as an HDF5 attribute ({size}; an attribute holds a "
+                f"number, a string or a numeric array of up to 64 KiB): {_first_line(e)}; got "
+                f"{type(v).__name__} {_checks.show(v)}."
+            ) from None
 
 
 def scene_attrs(scene: Scene) -> dict:
@@ -127,6 +176,14 @@ class Writer:
                 self.f.create_dataset("complete_frames", data=np.array([_frame_count(self.f)], np.int64))
             self.f.swmr_mode = True
             return
+        # Before the file is made: the scene's own attributes, and that `attrs` replaces none of them.
+        own = scene_attrs(scene)
+        clash = sorted(set(own) & set(attrs or {}))
+        if clash:
+            raise ValueError(
+                f"Writer: attrs {clash} would replace the scene's own attributes (jaxrod.io.scene_attrs); "
+                "give them other names."
+            )
         self.f = f = h5py.File(self.path, "w", libver="latest")
         # Unwritten or lost chunks read as the fill value: NaN (and step −1), never as zeros, so that a
         # damaged file is detected (`complete_frames`).
@@ -165,7 +222,7 @@ class Writer:
         if self.ns:
             f.create_dataset("state/u", shape=(2, 3, n, n, n), dtype=dt)
             f.create_dataset("state/frames", data=np.zeros(2, np.int64))
-        for k, v in {**scene_attrs(scene), **(attrs or {})}.items():
+        for k, v in {**own, **(attrs or {})}.items():
             f.attrs[k] = v
         f.swmr_mode = True
         f.flush()

@@ -6,18 +6,29 @@ from pathlib import Path
 
 import numpy as np
 
-from .layout import _frame_datasets, _open, _rod_layouts, _several, complete_frames
+from .layout import _frame_datasets, _open, _path, _rod_layouts, _several, _xdmf_data, complete_frames
 
 
 def write_xdmf(path, xdmf_path=None) -> Path:
     """Write an XDMF sidecar next to the HDF5 file so that ParaView opens the rod as a polyline with the
     director fields D¹, D², D³ on its segments (one segment per triad), and the velocity snapshots on the
     grid. A file of several rods gives one temporal collection per rod (`rod 0`, `rod 1`, …), which
-    ParaView shows together as blocks of one dataset. Returns the sidecar's path."""
-    path = Path(path)
-    xdmf_path = Path(xdmf_path) if xdmf_path else path.with_suffix(".xdmf")
+    ParaView shows together as blocks of one dataset. Returns the sidecar's path.
+
+    `xdmf_path` (default: `path` with the suffix .xdmf) must end in .xdmf or .xmf. An existing XDMF
+    file there is replaced (it holds no data, only references into the HDF5 file, and is written anew
+    from it); any other existing file is refused (`FileExistsError`), and so is the HDF5 file itself.
+    **Raises:** the errors of `jaxrod.load` for `path` (`FileFormatError` for a file that is not one
+    of `simulate`'s); `ValueError`, `FileExistsError`, `IsADirectoryError`, `FileNotFoundError` for
+    `xdmf_path`."""
+    where = "write_xdmf"
+    path = _path(path, f"{where}: path")
+    xdmf_path = (
+        _path(xdmf_path, f"{where}: xdmf_path") if xdmf_path is not None else path.with_suffix(".xdmf")
+    )
     h5 = path.name
-    with _open(path, "write_xdmf") as f:
+    with _open(path, where) as f:
+        _check_sidecar(path, xdmf_path)
         T = complete_frames(f)[0]
         names = _frame_datasets(f)
         # The collection and grid names of rod j: "rod" of a one-rod file, "rod j" of a file of several.
@@ -80,6 +91,25 @@ def write_xdmf(path, xdmf_path=None) -> Path:
         f'<Xdmf Version="3.0"><Domain>{body}</Domain></Xdmf>\n'
     )
     return xdmf_path
+
+
+def _check_sidecar(path: Path, xdmf_path: Path):
+    """The checks of `write_xdmf`'s `xdmf_path` against the data file `path` (see `write_xdmf`)."""
+    where = "write_xdmf"
+    if xdmf_path.suffix.lower() not in (".xdmf", ".xmf"):
+        got = f"the suffix {xdmf_path.suffix!r}" if xdmf_path.suffix else "no suffix"
+        raise ValueError(f"{where}: xdmf_path = {xdmf_path} must end in .xdmf or .xmf; got {got}.")
+    if xdmf_path.is_dir():
+        raise IsADirectoryError(f"{where}: xdmf_path = {xdmf_path} is a directory; give a file name.")
+    if not xdmf_path.parent.is_dir():
+        raise FileNotFoundError(
+            f"{where}: the folder of xdmf_path = {xdmf_path} does not exist: {xdmf_path.parent}"
+        )
+    if xdmf_path.exists() and (xdmf_path.samefile(path) or _xdmf_data(xdmf_path) is None):
+        raise FileExistsError(
+            f"{where}: xdmf_path = {xdmf_path} exists and is not an XDMF file (only an XDMF sidecar is "
+            "replaced); give another path."
+        )
 
 
 def _hyperslab(h5, name, full, start, count, prec) -> str:
