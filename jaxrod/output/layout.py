@@ -39,7 +39,7 @@ def _open(path, where: str, *, kind: str | None = "run"):
     if not path.exists():
         raise FileNotFoundError(f"{where}: no such file at path {path}")
     if path.is_dir():
-        raise IsADirectoryError(f"{where}: {path} is a directory, not an HDF5 file.")
+        raise IsADirectoryError(f"{where}: path = {path} is a directory, not an HDF5 file.")
     size, stored = path.stat().st_size, _stored_eof(path)
     if size == 0:
         raise FileFormatError(f"{where}: the file at path {path} is empty (0 bytes), not an HDF5 file.")
@@ -52,8 +52,8 @@ def _open(path, where: str, *, kind: str | None = "run"):
         )
     if stored is not None and size < stored:
         raise FileFormatError(
-            f"{where}: {path} is damaged: it was cut short ({size} of its {stored} bytes are there), so no "
-            "frame of it can be trusted."
+            f"{where}: the file at path {path} is damaged: it was cut short ({size} of its {stored} bytes "
+            "are there), so no frame of it can be trusted."
         )
     try:  # a normal read first: HDF5 then checks the file's integrity itself
         f = h5py.File(path, "r", libver="latest")
@@ -68,30 +68,33 @@ def _open(path, where: str, *, kind: str | None = "run"):
             raise FileFormatError(
                 f"{where}: the file at path {path} is not a readable HDF5 file ({_first_line(e)})."
             ) from None
-    problem = _kind_problem(f, kind)
+    problem = _kind_problem(f, path, kind)
     if problem:
         f.close()
-        raise FileFormatError(f"{where}: {path} {problem}")
+        raise FileFormatError(f"{where}: {problem}")
     return f
 
 
-def _kind_problem(f, kind: str | None) -> str:
-    """Why an open file is not of `kind` (`_open`), as the end of a sentence naming it; '' if it is."""
+def _kind_problem(f, path, kind: str | None) -> str:
+    """Why the open file `f` at `path` is not of `kind` (`_open`), a sentence naming it; '' if it is."""
+    at = f"the file at path {path}"
     if kind == "run" and _is_ensemble(f):
-        return "is an ensemble file (jaxrod.io.save_ensemble); read it with jaxrod.io.load_ensemble."
+        return f"{at} is an ensemble file (jaxrod.io.save_ensemble); read it with jaxrod.io.load_ensemble."
     if kind == "ensemble" and _is_jaxrod(f):
-        return "is the file of one run (jaxrod.simulate), not an ensemble file; read it with jaxrod.load."
+        return (
+            f"{at} is the file of one run (jaxrod.simulate), not an ensemble file; read it with jaxrod.load."
+        )
     if kind == "run" and not _is_jaxrod(f):
         return (
-            "is an HDF5 file but not one written by jaxrod.simulate (it lacks /t, /rod/X or the rod.ds and "
-            "rod.closed attributes, or for several rods the scene.rods attribute and /rods/0/X)"
+            f"{path} is an HDF5 file but not one written by jaxrod.simulate (it lacks /t, /rod/X or the "
+            "rod.ds and rod.closed attributes, or for several rods the scene.rods attribute and /rods/0/X)"
             + _version_note(f)
             + "."
         )
     if kind == "ensemble" and not _is_ensemble(f):
         return (
-            "is not a file written by jaxrod.io.save_ensemble (it lacks /t (B, T) or /rod/X (B, T, Mx, 3))"
-            + (_version_note(f) + ".")
+            f"{at} is not a file written by jaxrod.io.save_ensemble (it lacks /t (B, T), "
+            "/rod/X (B, T, Mx, 3) or the rod.ds attribute)" + _version_note(f) + "."
         )
     return ""
 
@@ -273,7 +276,7 @@ def _good_frames(f, path, where: str) -> int:
     good, recorded = complete_frames(f)
     if good == 0:
         raise FileFormatError(
-            f"{where}: {path} holds no complete frame"
+            f"{where}: the file at path {path} holds no complete frame"
             + (f" ({recorded} recorded, the first one damaged)." if recorded else ".")
         )
     if good < recorded:

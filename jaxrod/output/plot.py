@@ -19,12 +19,17 @@ _STRIPE_COLOR = "#ffc400"  # not in the 'twilight' colormap, so it stands out ev
 _CMAP = "twilight"
 
 
-def _single_rod_arrays(rod):
+def _single_rod_arrays(rod, where: str = "plot_rod"):
+    from ..rod.rod import Rod
+
+    if not isinstance(rod, Rod):
+        raise TypeError(f"{where}: rod must be a jaxrod.Rod; got {type(rod).__name__}.")
     D = np.asarray(rod.D, dtype=np.float64)
     X = np.asarray(rod.X, dtype=np.float64)
     if D.ndim != 3:
         raise ValueError(
-            f"expected a single rod with D of shape (M, 3, 3); got {D.shape} (index a batch first)."
+            f"{where}: rod must be a single rod, with D of shape (M, 3, 3); got D of shape {D.shape} (a "
+            "batch: index it first)."
         )
     return X, D
 
@@ -72,7 +77,7 @@ def twist_angle(rod) -> np.ndarray:
     **Raises:** `ValueError` for a batched rod, or when two consecutive D³ are antiparallel (the
     minimal rotation is then undefined).
     """
-    _, D = _single_rod_arrays(rod)
+    _, D = _single_rod_arrays(rod, "twist_angle")
     M = D.shape[0]
     if M == 1:
         return np.zeros(1)
@@ -172,20 +177,29 @@ def plot_rod(rod, path=None, *, radius=None, ax=None, title=None, colorbar=True)
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
+    from .. import _checks
+
+    where = "plot_rod"
     if path is not None:
-        path = _figure_path("plot_rod", path)
+        path = _figure_path(where, path)
+    colorbar = _checks.boolean(where, "colorbar", colorbar)
+    if title is not None and not isinstance(title, str):
+        raise TypeError(f"{where}: title must be a string; got {type(title).__name__} {_checks.show(title)}.")
+    if ax is not None and not hasattr(ax, "plot_surface"):
+        raise TypeError(
+            f"{where}: ax must be a matplotlib 3D axes (fig.add_subplot(projection='3d')); got "
+            f"{type(ax).__name__} {_checks.show(ax)}."
+        )
     rods = as_rods(rod)
     if not rods:
         raise ValueError(
-            "plot_rod: rod must be a jaxrod.Rod or a non-empty tuple of rods; got an empty tuple."
+            f"{where}: rod must be a jaxrod.Rod or a non-empty tuple of rods; got an empty tuple."
         )
-    X = np.concatenate([_single_rod_arrays(r)[0] for r in rods])
+    X = np.concatenate([_single_rod_arrays(r, where)[0] for r in rods])
     extent = float(np.max(np.ptp(X, axis=0)))
     if radius is None:
         radius = 0.04 * extent if extent > 0 else 0.5 * float(np.min([np.asarray(r.ds) for r in rods]))
-    radius = float(radius)
-    if not radius > 0:
-        raise ValueError(f"plot_rod: radius must be positive; got {radius!r}.")
+    radius = _checks.real(where, "radius", radius, positive=True)
 
     if ax is None:
         fig = Figure(figsize=(7.5, 6.0))

@@ -13,6 +13,9 @@ from jaxtyping import Array, Float
 from ..rod.rod import Rod
 from ..scene.state import form, tuple_of
 
+# The fields that hold one entry per rod of a scene of several (tuples).
+PER_ROD_FIELDS = ("X", "D")
+
 
 def _index(where: str, name: str, i, size: int) -> int:
     """`i` as an index into `size` items (negative from the end), or `TypeError`/`IndexError`."""
@@ -50,6 +53,39 @@ class Trajectory(eqx.Module):
     u: Float[Array, "3 n n n"] | None = None
     closed: bool | tuple = eqx.field(static=True, default=True)
 
+    def __check_init__(self):
+        """Every field with the frames of `t`: `energy`, `kinetic_energy`, `step` of the shape of `t`, `X`
+        and `D` (each rod's) with it as their leading axes; for several rods `D`, `ds` and `closed`
+        tuples of as many rods as `X`. Shapes only, so it holds under `jit` and `vmap` too."""
+        T = tuple(np.shape(self.t))
+        if len(T) not in (1, 2):
+            raise ValueError(
+                f"Trajectory: t must have shape (T,) (or (B, T) for an ensemble); got shape {T}."
+            )
+        several = isinstance(self.X, tuple)
+        if several:
+            for name in ("D", "ds", "closed"):
+                v = getattr(self, name)
+                if not isinstance(v, tuple) or len(v) != len(self.X):
+                    got = f"a tuple of {len(v)}" if isinstance(v, tuple) else f"{type(v).__name__}"
+                    raise ValueError(
+                        f"Trajectory: X is a tuple of {len(self.X)} rods, so {name} must be a tuple of "
+                        f"{len(self.X)} too; got {got}."
+                    )
+        for name in ("energy", "kinetic_energy", "step"):
+            shape = tuple(np.shape(getattr(self, name)))
+            if shape != T:
+                raise ValueError(f"Trajectory: {name} must have the shape of t, {T}; got {shape}.")
+        for name in PER_ROD_FIELDS:
+            for j, v in enumerate(tuple_of(several, getattr(self, name))):
+                shape = tuple(np.shape(v))
+                if shape[: len(T)] != T:
+                    which = f"{name}[{j}]" if several else name
+                    raise ValueError(
+                        f"Trajectory: {which} must have the frames of t, {T}, as its leading axes; got shape "
+                        f"{shape}."
+                    )
+
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
@@ -57,7 +93,10 @@ class Trajectory(eqx.Module):
         """The `jaxrod.Rod` of frame `i` (default: the last); a tuple of rods for several rods."""
         T = len(self)
         if np.ndim(self.t) != 1:
-            raise ValueError("Trajectory.rod: an ensemble trajectory; take a member first (tr.member(i)).")
+            raise ValueError(
+                f"Trajectory.rod: an ensemble trajectory (t of shape {np.shape(self.t)}); take a member "
+                "first, tr.member(i)."
+            )
         i = _index("Trajectory.rod", "frame index i", i, T)
         rods = tuple(
             Rod(jnp.asarray(X[i]), jnp.asarray(D[i]), ds, closed=c) for X, D, ds, c in self._per_rod()
@@ -99,7 +138,10 @@ class Trajectory(eqx.Module):
     def member(self, i: int) -> Trajectory:
         """Member `i` of an ensemble trajectory (`jaxrod.ensemble`: every array has a leading batch axis)."""
         if np.ndim(self.t) != 2:
-            raise ValueError("Trajectory.member: not an ensemble trajectory (t has no batch axis).")
+            raise ValueError(
+                f"Trajectory.member: this is one run's trajectory (t of shape {np.shape(self.t)}), not an "
+                "ensemble's (t of shape (B, T)); its frames are tr.rod(i)."
+            )
         B = int(np.shape(self.t)[0])
         i = _index("Trajectory.member", "member index i", i, B)
         return jax.tree.map(lambda x: x[i], self)

@@ -23,20 +23,14 @@ SUFFIXES = (".h5", ".hdf5")
 
 def check_output(path, overwrite, where: str = "simulate", name: str = "out", resumable: bool = True) -> Path:
     """The checks on an output path before any computing, each refused in one line naming the path: it
-    ends in .h5 or .hdf5 (`ValueError`), it is not a folder (`IsADirectoryError`), its folder exists
-    (`FileNotFoundError`; `NotADirectoryError` when a parent is a file), and an existing file is only
-    replaced with `overwrite=True` (`FileExistsError`; the message points to `resume=` when the file
-    can be continued, `resumable`)."""
+    is not a folder (`IsADirectoryError`), its folder exists (`FileNotFoundError`; `NotADirectoryError`
+    when a parent is a file), an existing file is only replaced with `overwrite=True`
+    (`FileExistsError`, whatever the file; the message points to `resume=` when the file can be
+    continued, `resumable`), and it ends in .h5 or .hdf5 (`ValueError`)."""
     path = _path(path, f"{where}: {name}")
     overwrite = _checks.boolean(where, "overwrite", overwrite)
     if path.is_dir():
         raise IsADirectoryError(f"{where}: {name} = {path} is a directory; give a file name such as run.h5.")
-    if path.suffix.lower() not in SUFFIXES:
-        got = f"the suffix {path.suffix!r}" if path.suffix else "no suffix"
-        raise ValueError(
-            f"{where}: {name} = {path} must end in .h5 or .hdf5 (an HDF5 file; its XDMF sidecar is written "
-            f"next to it as .xdmf); got {got}."
-        )
     if not path.parent.is_dir():
         above = next((p for p in path.parents if p.exists()), None)
         if above is not None and not above.is_dir():
@@ -49,6 +43,12 @@ def check_output(path, overwrite, where: str = "simulate", name: str = "out", re
         cli = " (CLI: --force)" if resumable else ""
         raise FileExistsError(
             f"{where}: {name} = {path} exists; pass overwrite=True{cli} to replace it{cont}."
+        )
+    if path.suffix.lower() not in SUFFIXES:
+        got = f"the suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise ValueError(
+            f"{where}: {name} = {path} must end in .h5 or .hdf5 (an HDF5 file; its XDMF sidecar is written "
+            f"next to it as .xdmf); got {got}."
         )
     return path
 

@@ -106,3 +106,112 @@ def test_demo_small(tmp_path, capsys):
     assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk["rel_diff"] == summary["rel_diff"]
+
+
+# The series plot (`plot_series`, drawn by `jaxrod plot`): every panel has data, and a quantity of closed
+# rods only (writhe, linking, modes) is drawn only when a rod is closed. The trajectories repeat fixed
+# rods, whose series are known exactly.
+
+
+def _still(rods, T=3, kinetic=0.0):
+    """A trajectory of `T` frames at which `rods` (one or a tuple) stay as they are."""
+    several = isinstance(rods, tuple)
+    parts = rods if several else (rods,)
+    pick = lambda f: tuple(f(r) for r in parts) if several else f(parts[0])
+    return jaxrod.Trajectory(
+        t=np.arange(T) * 0.5,
+        X=pick(lambda r: np.repeat(np.asarray(r.X, np.float64)[None], T, 0)),
+        D=pick(lambda r: np.repeat(np.asarray(r.D, np.float64)[None], T, 0)),
+        energy=np.linspace(2.0, 1.0, T),
+        kinetic_energy=np.full(T, kinetic),
+        step=np.arange(T),
+        ds=pick(lambda r: r.ds),
+        closed=pick(lambda r: r.closed),
+    )
+
+
+def _moved(rod, R, c):
+    """`rod` rotated by `R` and moved by `c` (points and each triad's directors)."""
+    X, D = np.asarray(rod.X, np.float64), np.asarray(rod.D, np.float64)
+    return jaxrod.Rod(X @ R.T + c, D @ R.T, rod.ds, closed=rod.closed)
+
+
+QUARTER_X = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # a quarter turn about x: the xy plane to xz
+RING = jaxrod.ring(24, 1.0, 1)  # flat, in the xy plane, centred at 0
+BENT = jaxrod.ring(24, 1.0, 1, perturbation=(2, 0.1))
+LINE = jaxrod.straight(8, 1.5)  # from (0, 0, 0) to (0, 0, 1.5)
+
+
+def _panels(fig):
+    """`{title: axes}` of a figure, each checked to hold data: a line of every frame, finite."""
+    out = {}
+    for ax in fig.axes:
+        lines = ax.get_lines()
+        assert lines, f"panel {ax.get_title()!r} is empty"
+        for line in lines:
+            assert np.isfinite(line.get_ydata()).all() and len(line.get_xdata()) == 3, ax.get_title()
+        out[ax.get_title()] = ax
+    return out
+
+
+def _ys(ax):
+    return {line.get_label(): np.asarray(line.get_ydata()) for line in ax.get_lines()}
+
+
+def test_series_of_an_open_rod_has_no_empty_panel(tmp_path):
+    from jaxrod.output.plot import plot_series
+
+    path = tmp_path / "series.png"
+    fig = plot_series(_still(LINE), path)
+    panels = _panels(fig)
+    assert list(panels) == ["energy", "end-to-end distance"]  # no writhe or modes of an open rod
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A straight rod of length 1.5: |X_last − X_0| = 1.5, to round-off of one subtraction.
+    np.testing.assert_allclose(panels["end-to-end distance"].get_lines()[0].get_ydata(), 1.5, rtol=1e-14)
+    assert panels["energy"].get_ylabel() == "energy" and panels["energy"].get_xlabel() == "t"
+
+
+def test_series_of_a_ring():
+    from jaxrod.output.plot import plot_series
+
+    panels = _panels(plot_series(_still(BENT)))
+    assert list(panels) == ["energy", "writhe", "mode amplitudes"]
+    assert panels["mode amplitudes"].get_yscale() == "log"  # every amplitude of the bent ring is > 0
+    assert set(_ys(panels["mode amplitudes"])) == {"mode 2", "mode 3"}
+    tr = _still(RING)
+    panels = _panels(plot_series(tr))
+    # A planar ring has writhe 0: the Gauss integral of a plane curve vanishes term by term (round-off).
+    assert np.abs(panels["writhe"].get_lines()[0].get_ydata()).max() < 1e-12
+    # A regular polygon's Fourier modes 2 and 3 vanish (its points are equally spaced on one circle):
+    # round-off of sums of 24 unit terms, ≲ 1e-15.
+    assert all(np.abs(y).max() < 1e-12 for y in _ys(panels["mode amplitudes"]).values())
+
+
+def test_series_of_several_rods_mixed_and_linked():
+    from jaxrod.output.plot import plot_series
+
+    panels = _panels(plot_series(_still((BENT, _moved(LINE, np.eye(3), [3.0, 0, 0])))))
+    assert list(panels) == ["energy", "writhe", "mode amplitudes", "end-to-end distance"]
+    assert set(_ys(panels["writhe"])) == {"rod 0"} and set(_ys(panels["end-to-end distance"])) == {"rod 1"}
+    assert set(_ys(panels["mode amplitudes"])) == {"rod 0, mode 2", "rod 0, mode 3"}
+    # Two rings of a Hopf link (B in the xz plane through A's centre line): the linking number of
+    # the two polygons is ±1, an integer up to round-off.
+    hopf = (RING, _moved(RING, QUARTER_X, [1.0, 0, 0]), _moved(LINE, np.eye(3), [5.0, 0, 0]))
+    panels = _panels(plot_series(_still(hopf)))
+    assert list(panels) == ["energy", "writhe", "linking number", "mode amplitudes", "end-to-end distance"]
+    lk = _ys(panels["linking number"])
+    assert list(lk) == ["rods 0 and 1"] and np.abs(np.abs(lk["rods 0 and 1"]) - 1).max() < 1e-9
+
+
+@pytest.mark.parametrize("terms, label", [(None, "potential"), (2, "potential"), (0, "elastic")])
+def test_series_energy_label(terms, label):
+    from jaxrod.output.plot import plot_series
+
+    tr = _still(RING)
+    ys = _ys(_panels(plot_series(tr, terms=terms))["energy"])
+    assert list(ys) == [f"{label} energy"]
+    np.testing.assert_array_equal(ys[f"{label} energy"], tr.energy)
+    # With a fluid's kinetic energy (Navier–Stokes), its sum with the potential energy too.
+    ys = _ys(_panels(plot_series(_still(RING, kinetic=0.25), terms=terms))["energy"])
+    assert list(ys) == [f"{label} energy", f"{label} + kinetic energy"]
+    np.testing.assert_array_equal(ys[f"{label} + kinetic energy"], tr.energy + 0.25)
