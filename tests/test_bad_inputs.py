@@ -14,12 +14,17 @@ from its start, `jaxrod <command>: `, and name the row's key or option; and no o
 the pattern, so that each pattern tells its error apart from every other.
 """
 
+import atexit
 import contextlib
 import inspect
 import io
 import re
+import shutil
+import tempfile
+from pathlib import Path
 
 import h5py
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -307,7 +312,100 @@ API_CONSTRUCTORS = [
 
 
 # files: io, load, save_ensemble, attributes, plots
+# The files of these rows, written once at import with jaxrod's own writers (no run) in a folder of their own,
+# removed at exit: a run's file and its XDMF sidecar, an ensemble file, an empty file, a copy cut short, a text
+# file named .xdmf, and a plain file `afile` (a parent that is a file).
+FILES = Path(tempfile.mkdtemp(prefix="jaxrod-bad-inputs-"))
+atexit.register(shutil.rmtree, FILES, True)
+RUN_FILE, ENS_FILE, EMPTY_FILE, CUT_FILE, NOTES_FILE, AFILE = (
+    FILES / n for n in ("run.h5", "ens.h5", "empty.h5", "cut.h5", "notes.xdmf", "afile")
+)
+with jaxrod.io.Writer(RUN_FILE, DRY) as _w:
+    _w.append(
+        {
+            "t": np.zeros(1),
+            "step": np.zeros(1, np.int64),
+            "X": (np.asarray(ROD.X)[None],),
+            "D": (np.asarray(ROD.D)[None],),
+            "energy": np.zeros(1),
+            "kinetic_energy": np.zeros(1),
+        }
+    )
+XDMF_FILE = jaxrod.io.write_xdmf(RUN_FILE)
+ENS = jax.tree.map(lambda x: np.stack([np.asarray(x)] * 2), TR)  # an ensemble of 2 members
+jaxrod.io.save_ensemble(ENS_FILE, ENS, {"a1": [1.0, 2.0]})
+EMPTY_FILE.write_bytes(b"")
+CUT_FILE.write_bytes(RUN_FILE.read_bytes()[:1000])
+NOTES_FILE.write_text("my notes")
+AFILE.write_text("a file")
+_plot = __import__("jaxrod.output.plot").output.plot
+
 API_FILES = [
+    # files of another kind
+    ("load ensemble file", lambda: jaxrod.load(ENS_FILE), FileFormatError, "path", r"load: the file at path \S*/ens\.h5 is an ensemble file \(jaxrod\.io\.save_ensemble\); read it with jaxrod\.io\.load_ensemble\.$"),
+    ("load_ensemble run file", lambda: jaxrod.io.load_ensemble(RUN_FILE), FileFormatError, "path", r"load_ensemble: the file at path \S*/run\.h5 is the file of one run \(jaxrod\.simulate\), not an ensemble file; read it with jaxrod\.load\.$"),
+    ("load_ensemble empty", lambda: jaxrod.io.load_ensemble(EMPTY_FILE), FileFormatError, "path", r"load_ensemble: the file at path \S*/empty\.h5 is empty \(0 bytes\), not an HDF5 file"),
+    ("load_ensemble xdmf", lambda: jaxrod.io.load_ensemble(XDMF_FILE), FileFormatError, "path", r"load_ensemble: the file at path \S*/run\.xdmf is an XDMF file .*not HDF5; read the HDF5 file it points to, \S*/run\.h5\.$"),
+    ("load empty", lambda: jaxrod.load(EMPTY_FILE), FileFormatError, "path", r"load: the file at path \S*/empty\.h5 is empty \(0 bytes\), not an HDF5 file"),
+    ("load cut short", lambda: jaxrod.load(CUT_FILE), FileFormatError, "path", r"load: the file at path \S*/cut\.h5 is damaged: it was cut short \(1000 of its \d+ bytes are there\)"),
+    ("load directory", lambda: jaxrod.load(FILES), IsADirectoryError, "path", r"load: path = \S+ is a directory, not an HDF5 file"),
+    ("attributes xdmf", lambda: jaxrod.io.attributes(XDMF_FILE), FileFormatError, "path", r"attributes: the file at path \S*/run\.xdmf is an XDMF file \(the ParaView sidecar of jaxrod\.io\.write_xdmf\)"),
+    ("attributes text file", lambda: jaxrod.io.attributes(NOTES_FILE), FileFormatError, "path", r"attributes: the file at path \S*/notes\.xdmf is not a readable HDF5 file"),
+    ("datasets directory", lambda: jaxrod.io.datasets(FILES), IsADirectoryError, "path", r"datasets: path = \S+ is a directory, not an HDF5 file"),
+    ("datasets cut short", lambda: jaxrod.io.datasets(CUT_FILE), FileFormatError, "path", r"datasets: the file at path \S*/cut\.h5 is damaged: it was cut short"),
+    ("velocity ensemble file", lambda: jaxrod.io.velocity(ENS_FILE), FileFormatError, "path", r"velocity: the file at path \S*/ens\.h5 is an ensemble file"),
+    ("velocity no snapshots", lambda: jaxrod.io.velocity(RUN_FILE), ValueError, "save_fluid", r"velocity: \S*/run\.h5 holds no velocity snapshots \(simulate\(\.\.\., save_fluid=True\)\)"),
+    ("resume ensemble file", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume=ENS_FILE, progress=False), FileFormatError, "resume", r"simulate: resume: the file at path \S*/ens\.h5 is an ensemble file \(jaxrod\.io\.save_ensemble\)"),
+    ("resume empty file", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume=EMPTY_FILE, progress=False), FileFormatError, "resume", r"simulate: resume: the file at path \S*/empty\.h5 is empty"),
+    ("resume xdmf", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume=XDMF_FILE, progress=False), FileFormatError, "resume", r"simulate: resume: the file at path \S*/run\.xdmf is an XDMF file"),
+    ("write_xdmf ensemble file", lambda: jaxrod.io.write_xdmf(ENS_FILE), FileFormatError, "path", r"write_xdmf: the file at path \S*/ens\.h5 is an ensemble file"),
+    # never overwritten without overwrite=True; never a data file replaced by a sidecar or a figure
+    ("save_ensemble existing", lambda: jaxrod.io.save_ensemble(ENS_FILE, ENS, {}), FileExistsError, "overwrite=True", r"save_ensemble: path = \S*/ens\.h5 exists; pass overwrite=True to replace it\.$"),
+    ("save_ensemble over a run", lambda: jaxrod.io.save_ensemble(RUN_FILE, ENS, {}), FileExistsError, "path", r"save_ensemble: path = \S*/run\.h5 exists; pass overwrite=True"),
+    ("save_ensemble overwrite str", lambda: jaxrod.io.save_ensemble(ENS_FILE, ENS, {}, overwrite="yes"), TypeError, "overwrite", r"save_ensemble: overwrite must be True or False; got 'yes'"),
+    ("save_ensemble suffix", lambda: jaxrod.io.save_ensemble(FILES / "ens.npz", ENS, {}), ValueError, "path", r"save_ensemble: path = \S*/ens\.npz must end in \.h5 or \.hdf5 .*; got the suffix '\.npz'"),
+    ("save_ensemble under a file", lambda: jaxrod.io.save_ensemble(AFILE / "ens.h5", ENS, {}), NotADirectoryError, "path", r"save_ensemble: the folder of path = \S*/afile/ens\.h5 cannot exist: \S*/afile is a file, not a folder"),
+    ("save_ensemble one run", lambda: jaxrod.io.save_ensemble(FILES / "new.h5", TR, {}), ValueError, "trajectory", r"save_ensemble: trajectory must be an ensemble's \(jaxrod\.ensemble: t of shape \(B, T\)\); got t of shape \(3,\)"),
+    ("save_ensemble values size", lambda: jaxrod.io.save_ensemble(FILES / "new.h5", ENS, {"a1": [1.0, 2.0, 3.0]}), ValueError, "values", r"save_ensemble: values\['a1'\] must have one entry per member, a leading size of 2 .*; got shape \(3,\)"),
+    ("save_ensemble values name", lambda: jaxrod.io.save_ensemble(FILES / "new.h5", ENS, {"a/1": [1.0, 2.0]}), ValueError, "values", r"save_ensemble: values keys must be non-empty names without '/' .*; got 'a/1'"),
+    ("save_ensemble values str", lambda: jaxrod.io.save_ensemble(FILES / "new.h5", ENS, {"tag": ["x", "y"]}), TypeError, "values", r"save_ensemble: values\['tag'\] must be a numeric array with one entry per member; got list \['x', 'y'\]"),
+    ("save_ensemble attrs reserved", lambda: jaxrod.io.save_ensemble(FILES / "new.h5", ENS, {}, {"rod.ds": 1.0}), ValueError, "attrs", r"save_ensemble: attrs\['rod\.ds'\] would replace an attribute that jaxrod writes itself"),
+    ("write_xdmf onto the data", lambda: jaxrod.io.write_xdmf(RUN_FILE, RUN_FILE), ValueError, "xdmf_path", r"write_xdmf: xdmf_path = \S*/run\.h5 must end in \.xdmf or \.xmf; got the suffix '\.h5'"),
+    ("write_xdmf onto notes", lambda: jaxrod.io.write_xdmf(RUN_FILE, NOTES_FILE), FileExistsError, "xdmf_path", r"write_xdmf: xdmf_path = \S*/notes\.xdmf exists and is not an XDMF file"),
+    ("write_xdmf folder", lambda: jaxrod.io.write_xdmf(RUN_FILE, FILES / "no" / "run.xdmf"), FileNotFoundError, "xdmf_path", r"write_xdmf: the folder of xdmf_path = \S*/no/run\.xdmf does not exist"),
+    # simulate's attrs and out
+    ("simulate attrs run.dt", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=FILES / "new.h5", attrs={"run.dt": 0.5}, progress=False), ValueError, "attrs", r"simulate: attrs\['run\.dt'\] would replace an attribute that jaxrod writes itself .*; give it another name\.$"),
+    ("simulate attrs dtype", lambda: jaxrod.simulate(DRY, 0.01, 0.001, attrs={"dtype": "float32"}, progress=False), ValueError, "attrs", r"simulate: attrs\['dtype'\] would replace an attribute that jaxrod writes itself"),
+    ("simulate attrs strings", lambda: jaxrod.simulate(DRY, 0.01, 0.001, attrs={"tags": ["a", "b"]}, progress=False), TypeError, "attrs", r"simulate: attrs\['tags'\] must be a number, string, boolean or numeric array .*; got list \['a', 'b'\]"),
+    ("simulate attrs huge", lambda: jaxrod.simulate(DRY, 0.01, 0.001, attrs={"big": np.zeros(10_000)}, progress=False), ValueError, "attrs", r"simulate: attrs\['big'\] cannot be stored as an HDF5 attribute \(80000 bytes; .*up to 64 KiB\)"),
+    ("simulate attrs int overflow", lambda: jaxrod.simulate(DRY, 0.01, 0.001, attrs={"n": 2**70}, progress=False), ValueError, "attrs", r"simulate: attrs\['n'\] cannot be stored as an HDF5 attribute \(a scalar;"),
+    ("simulate out under a file", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=AFILE / "x.h5", progress=False), NotADirectoryError, "out", r"simulate: the folder of out = \S*/afile/x\.h5 cannot exist: \S*/afile is a file, not a folder"),
+    ("simulate out suffix", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=FILES / "ring.xdmf", progress=False), ValueError, "out", r"simulate: out = \S*/ring\.xdmf must end in \.h5 or \.hdf5 .*; got the suffix '\.xdmf'"),
+    ("simulate out no suffix", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=FILES / "ring", progress=False), ValueError, "out", r"simulate: out = \S*/ring must end in \.h5 or \.hdf5 .*; got no suffix"),
+    ("simulate out directory", lambda: jaxrod.simulate(DRY, 0.01, 0.001, out=FILES, progress=False), IsADirectoryError, "out", r"simulate: out = \S+ is a directory; give a file name such as run\.h5"),
+    # Trajectory
+    ("Trajectory energy frames", lambda: jaxrod.Trajectory(t=np.arange(3.0), X=np.zeros((3, 4, 3)), D=np.zeros((3, 3, 3, 3)), energy=np.zeros(2), kinetic_energy=np.zeros(3), step=np.arange(3), ds=0.1, closed=False), ValueError, "energy", r"Trajectory: energy must have the shape of t, \(3,\); got \(2,\)"),
+    ("Trajectory X frames", lambda: jaxrod.Trajectory(t=np.arange(3.0), X=np.zeros((2, 4, 3)), D=np.zeros((3, 3, 3, 3)), energy=np.zeros(3), kinetic_energy=np.zeros(3), step=np.arange(3), ds=0.1, closed=False), ValueError, "X", r"Trajectory: X must have the frames of t, \(3,\), as its leading axes; got shape \(2, 4, 3\)"),
+    ("Trajectory rods count", lambda: jaxrod.Trajectory(t=np.arange(3.0), X=(np.zeros((3, 4, 3)),) * 2, D=(np.zeros((3, 3, 3, 3)),), energy=np.zeros(3), kinetic_energy=np.zeros(3), step=np.arange(3), ds=(0.1, 0.1), closed=(False, False)), ValueError, "D", r"Trajectory: X is a tuple of 2 rods, so D must be a tuple of 2 too; got a tuple of 1"),
+    ("Trajectory t 3-D", lambda: jaxrod.Trajectory(t=np.zeros((1, 1, 3)), X=np.zeros((1, 1, 3, 4, 3)), D=np.zeros((1, 1, 3, 3, 3, 3)), energy=np.zeros((1, 1, 3)), kinetic_energy=np.zeros((1, 1, 3)), step=np.zeros((1, 1, 3)), ds=0.1), ValueError, "t", r"Trajectory: t must have shape \(T,\) \(or \(B, T\) for an ensemble\); got shape \(1, 1, 3\)"),
+    ("Trajectory part range", lambda: TR2.part(2), IndexError, "j", r"Trajectory\.part: rod index j must be in \[-2, 1\]; got 2"),
+    ("Trajectory member of one run", lambda: TR.member(0), ValueError, "t", r"Trajectory\.member: this is one run's trajectory \(t of shape \(3,\)\), not an ensemble's"),
+    ("Trajectory rod of an ensemble", lambda: ENS.rod(0), ValueError, "t", r"Trajectory\.rod: an ensemble trajectory \(t of shape \(2, 3\)\); take a member first, tr\.member\(i\)"),
+    ("Trajectory member range", lambda: ENS.member(2), IndexError, "i", r"Trajectory\.member: member index i must be in \[-2, 1\]; got 2"),
+    # plots
+    ("plot_rod path suffix", lambda: _plot.plot_rod(ROD, FILES / "rod.h5"), ValueError, "path", r"plot_rod: path = \S*/rod\.h5 must end in an image format's suffix \(\.png, .*; got the suffix '\.h5'"),
+    ("plot_rod path folder", lambda: _plot.plot_rod(ROD, FILES / "no" / "rod.png"), FileNotFoundError, "path", r"plot_rod: the folder of path = \S*/no/rod\.png does not exist"),
+    ("plot_rod radius str", lambda: _plot.plot_rod(ROD, radius="thin"), TypeError, "radius", r"plot_rod: radius must be a real number; got str 'thin'"),
+    ("plot_rod radius negative", lambda: _plot.plot_rod(ROD, radius=-0.1), ValueError, "radius", r"plot_rod: radius must be positive and finite; got -0\.1"),
+    ("plot_rod ax", lambda: _plot.plot_rod(ROD, ax=3), TypeError, "ax", r"plot_rod: ax must be a matplotlib 3D axes .*; got int 3"),
+    ("plot_rod colorbar", lambda: _plot.plot_rod(ROD, colorbar="no"), TypeError, "colorbar", r"plot_rod: colorbar must be True or False; got 'no'"),
+    ("plot_rod batched", lambda: _plot.plot_rod(jax.tree.map(lambda x: np.stack([x, x]), ROD)), ValueError, "rod", r"plot_rod: rod must be a single rod, with D of shape \(M, 3, 3\); got D of shape \(2, 16, 3, 3\)"),
+    ("plot_rod not a rod", lambda: _plot.plot_rod((ROD, "x")), TypeError, "rod", r"plot_rod: rod must be a jaxrod\.Rod; got str"),
+    ("twist_angle batched", lambda: _plot.twist_angle(jax.tree.map(lambda x: np.stack([x, x]), ROD)), ValueError, "rod", r"twist_angle: rod must be a single rod"),
+    ("plot_series type", lambda: _plot.plot_series(ROD), TypeError, "tr", r"plot_series: tr must be a jaxrod\.Trajectory; got a Rod"),
+    ("plot_series ensemble", lambda: _plot.plot_series(ENS), ValueError, "tr", r"plot_series: tr must be one run's trajectory \(t of shape \(T,\)\); got t of shape \(2, 3\)"),
+    ("plot_series terms", lambda: _plot.plot_series(TR, terms=-1), ValueError, "terms", r"plot_series: terms must be an integer ≥ 0; got -1"),
+    ("plot_series path", lambda: _plot.plot_series(TR, FILES / "series.h5"), ValueError, "path", r"plot_series: path = \S*/series\.h5 must end in an image format's suffix"),
 ]  # fmt: skip
 
 
