@@ -46,6 +46,14 @@ current restart state, is flushed, and only then is its frame count written (and
 process killed at any point leaves a file whose frames and restart state agree (`read_restart` uses
 the slot with the larger complete frame count and truncates frames written after it).
 
+**Overwriting, attributes, errors.** No file is replaced without `overwrite=True` (`simulate`'s `out`,
+`save_ensemble`'s `path`: `FileExistsError`); an output path must end in .h5 or .hdf5 (`check_output`).
+A user's `attrs` may not take jaxrod's own names (`check_attrs`: `dtype`, the versions, and the names in
+`scene.`, `rod.`, `rods/`, `moduli.`, `fluid.`, `terms.`, `run.`). `attributes` returns plain Python
+values (arrays as lists). Every reader names a file of another kind in one line (`FileFormatError`): an
+ensemble file given to `load`, a run's file given to `load_ensemble`, an XDMF sidecar, an empty, foreign
+or truncated file.
+
 **Modules.** The names of this module come from the file modules of `jaxrod.output` (the only modules
 that import h5py), one part of the files each:
 
