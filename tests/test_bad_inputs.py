@@ -320,18 +320,14 @@ atexit.register(shutil.rmtree, FILES, True)
 RUN_FILE, ENS_FILE, EMPTY_FILE, CUT_FILE, NOTES_FILE, AFILE = (
     FILES / n for n in ("run.h5", "ens.h5", "empty.h5", "cut.h5", "notes.xdmf", "afile")
 )
+_FRAME = {"t": np.zeros(1), "step": np.zeros(1, np.int64), "X": (np.asarray(ROD.X)[None],), "D": (np.asarray(ROD.D)[None],), "energy": np.zeros(1), "kinetic_energy": np.zeros(1)}  # fmt: skip
 with jaxrod.io.Writer(RUN_FILE, DRY) as _w:
-    _w.append(
-        {
-            "t": np.zeros(1),
-            "step": np.zeros(1, np.int64),
-            "X": (np.asarray(ROD.X)[None],),
-            "D": (np.asarray(ROD.D)[None],),
-            "energy": np.zeros(1),
-            "kinetic_energy": np.zeros(1),
-        }
-    )
+    _w.append(_FRAME)
 XDMF_FILE = jaxrod.io.write_xdmf(RUN_FILE)
+NS_FILE = FILES / "ns.h5"  # a Navier–Stokes run's file with one velocity snapshot
+with jaxrod.io.Writer(NS_FILE, jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0)), fluid_snapshots=True) as _w:  # fmt: skip
+    _w.append(_FRAME)
+    _w.snapshot(0.0, np.zeros((3, 8, 8, 8)))
 ENS = jax.tree.map(lambda x: np.stack([np.asarray(x)] * 2), TR)  # an ensemble of 2 members
 jaxrod.io.save_ensemble(ENS_FILE, ENS, {"a1": [1.0, 2.0]})
 EMPTY_FILE.write_bytes(b"")
@@ -354,6 +350,10 @@ API_FILES = [
     ("datasets directory", lambda: jaxrod.io.datasets(FILES), IsADirectoryError, "path", r"datasets: path = \S+ is a directory, not an HDF5 file"),
     ("datasets cut short", lambda: jaxrod.io.datasets(CUT_FILE), FileFormatError, "path", r"datasets: the file at path \S*/cut\.h5 is damaged: it was cut short"),
     ("velocity ensemble file", lambda: jaxrod.io.velocity(ENS_FILE), FileFormatError, "path", r"velocity: the file at path \S*/ens\.h5 is an ensemble file"),
+    ("velocity index", lambda: jaxrod.io.velocity(NS_FILE, 1), ValueError, "i", r"velocity: i must be an integer in \[-1, 0\]; got 1"),
+    ("velocity index str", lambda: jaxrod.io.velocity(NS_FILE, "last"), TypeError, "i", r"velocity: i must be an integer in \[-1, 0\]; got 'last'"),
+    ("attributes path int", lambda: jaxrod.io.attributes(3), TypeError, "path", r"attributes: a file path must be a str or os\.PathLike; got 3"),
+    ("write_xdmf path int", lambda: jaxrod.io.write_xdmf(3), TypeError, "path", r"write_xdmf: path: a file path must be a str or os\.PathLike; got 3"),
     ("velocity no snapshots", lambda: jaxrod.io.velocity(RUN_FILE), ValueError, "save_fluid", r"velocity: \S*/run\.h5 holds no velocity snapshots \(simulate\(\.\.\., save_fluid=True\)\)"),
     ("resume ensemble file", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume=ENS_FILE, progress=False), FileFormatError, "resume", r"simulate: resume: the file at path \S*/ens\.h5 is an ensemble file \(jaxrod\.io\.save_ensemble\)"),
     ("resume empty file", lambda: jaxrod.simulate(DRY, 0.01, 0.001, resume=EMPTY_FILE, progress=False), FileFormatError, "resume", r"simulate: resume: the file at path \S*/empty\.h5 is empty"),
