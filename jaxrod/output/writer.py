@@ -161,7 +161,11 @@ def command_line() -> str:
 
 
 class Writer:
-    """Streaming HDF5 writer of `simulate` (see `jaxrod.io`). Use as a context manager."""
+    """Streaming HDF5 writer of `simulate` (see `jaxrod.io`). Use as a context manager.
+
+    A new file (not `resume`) replaces whatever is at `path`: check the path first with `check_output`
+    (as `simulate` does), which refuses an existing file without `overwrite=True`. `attrs` may not
+    replace the scene's own attributes (`scene_attrs`), checked before the file is made."""
 
     def __init__(self, path, scene: Scene, attrs: dict | None = None, *, fluid_snapshots=False, resume=False):
         self.path = Path(path)
