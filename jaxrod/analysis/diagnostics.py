@@ -183,26 +183,17 @@ def growth_rate(t, amplitude, *, upto=None, skip=0.2) -> float:
     return float(np.polyfit(t[start:end], np.log(A[start:end]), 1)[0])
 
 
-def _series_labels(several: bool):
-    """How `plot_file` draws the series of a file: `(energy, rod_label, fewest)`, the name of the
-    energy, the label of rod j's curves, and the fewest points of a ring whose writhe and modes are
-    drawn. A file of one rod: its elastic energy, unlabelled, every ring; of several rods: the potential
-    energy (the terms' included), "rod j", and rings of more than 6 points (modes 2 and 3 need them)."""
-    if several:
-        return "potential", (lambda j: f"rod {j}"), 7
-    return "elastic", (lambda j: None), 0
-
-
 def plot_file(path, out=None, *, frames: int = 6, gif: bool = False) -> list[Path]:
     """The figures of `jaxrod plot`: `<stem>_snapshots.png` (3D rods coloured by twist angle),
-    `<stem>_series.png` (energy, writhe and mode amplitudes against time) and, with `gif`, an animation.
+    `<stem>_series.png` (`jaxrod.output.plot.plot_series`: energy, and writhe, linking and mode amplitudes
+    of the closed rods, end-to-end distance of the open ones, against time) and, with `gif`, an animation.
     A file of several rods draws every rod in each snapshot, and the writhe and mode amplitudes of each
     closed rod. Returns the paths written."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from ..output.io import load
-    from ..output.plot import plot_rod
+    from ..output.io import attributes, load
+    from ..output.plot import plot_rod, plot_series
 
     frames = _checks.integer("plot", "frames", frames, 1)
     gif = _checks.boolean("plot", "gif", gif)
@@ -226,37 +217,8 @@ def plot_file(path, out=None, *, frames: int = 6, gif: bool = False) -> list[Pat
     fig.savefig(p, dpi=100)
     written.append(p)
 
-    fig = Figure(figsize=(12, 3.6))
-    FigureCanvasAgg(fig)
-    t = np.asarray(tr.t)
-    energy, rod_label, fewest = _series_labels(tr.several)
-    ax = fig.add_subplot(1, 3, 1)
-    ax.plot(t, tr.energy, label=energy)
-    if np.any(np.asarray(tr.kinetic_energy) != 0):
-        ax.plot(t, tr.total_energy, label=f"{energy} + kinetic")
-    ax.set_xlabel("t")
-    ax.set_ylabel("energy")
-    ax.legend()
-    # The writhe and mode amplitudes of every closed rod of enough points.
-    parts = [(j, tr.part(j)) for j in range(tr.n_rods)]
-    rings = [(j, p) for j, p in parts if p.closed and p.X.shape[1] >= fewest]
-    if rings:
-        ax_w, ax_m = fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)
-        for j, part in rings:
-            ax_w.plot(t, writhe_series(part), label=rod_label(j))
-            A = mode_series(part, (2, 3))
-            for k, m in enumerate((2, 3)):
-                ax_m.semilogy(t, A[:, k], label=", ".join(filter(None, (rod_label(j), f"mode {m}"))))
-        ax_w.set_xlabel("t")
-        ax_w.set_ylabel("writhe")
-        if rod_label(0):
-            ax_w.legend()
-        ax_m.set_xlabel("t")
-        ax_m.set_ylabel("amplitude")
-        ax_m.legend()
-    fig.tight_layout()
     p = out / f"{path.stem}_series.png"
-    fig.savefig(p, dpi=100)
+    plot_series(tr, p, terms=int(attributes(path).get("terms.count", 0)))
     written.append(p)
 
     if gif:
