@@ -463,12 +463,33 @@ class Contact(AbstractTerm):
             )
         self.check(rods, "Contact.prepare")
         exclude = self.exclude if self.exclude is not None else self.default_exclude(rods)
+        self._check_some_pair(rods, exclude)
         capacity = self.capacity
         S = sum(rods[i].D.shape[-3] for i in self._chosen(rods))
         if capacity is None and self._method(S) == "cells":
             needed = dataclasses.replace(self, exclude=exclude).needed_capacity(rods)
             capacity = min(S, max(MIN_CAPACITY, 4 * needed))
         return dataclasses.replace(self, exclude=exclude, capacity=capacity)
+
+    def _check_some_pair(self, rods, exclude: int) -> None:
+        """`ValueError` when `exclude` leaves no pair at all: one rod taking part (pairs across rods are
+        never excluded) whose index distances along it (≤ M/2 closed, ≤ M − 1 open) are all ≤ exclude.
+        Such a term adds no force, yet its springs would still lower `jaxrod.stable_dt`."""
+        chosen = self._chosen(rods)
+        if len(chosen) != 1:
+            return
+        r = rods[chosen[0]]
+        M = r.D.shape[-3]
+        reach = M // 2 if r.closed else M - 1
+        if exclude >= reach:
+            d = float(np.max(np.asarray(self.distance)))
+            how = "given" if self.exclude is not None else f"⌈r/Δs⌉ + 1 for the distance d = {d:g}"
+            raise ValueError(
+                f"Contact.prepare: Contact distance d = {d:g} with exclude = {exclude} ({how}) excludes "
+                f"every pair of rod {chosen[0]} ({M} segments, {'closed' if r.closed else 'open'}: index "
+                f"distances ≤ {reach}); the term would do nothing but lower stable_dt. Use a smaller "
+                "distance (or exclude), or a finer rod."
+            )
 
     # --- the term ----------------------------------------------------------------------------------
 
@@ -537,9 +558,10 @@ class Contact(AbstractTerm):
                 d = float(np.max(np.asarray(self.distance)))
                 if self.exclude < reach and self.exclude * ds <= d:
                     raise ValueError(
-                        f"{where}: Contact exclude must exceed d/Δs = {d / ds:.3g} on rod {i} (else the "
-                        f"rod's own neighbours repel at rest; the default is {self.default_exclude(rods)}); "
-                        f"got {self.exclude}."
+                        f"{where}: Contact exclude must exceed d/Δs = {d / ds:.3g} on rod {i} for the "
+                        f"distance d = {d:g} (Δs = {ds:g}; else the rod's own neighbours repel at rest; the "
+                        f"default is {self.default_exclude(rods)}); got exclude = {self.exclude}. Lower the "
+                        "distance or raise exclude."
                     )
 
     def springs(self, rods):

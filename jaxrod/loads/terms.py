@@ -112,8 +112,9 @@ def _rod_index(where: str, rod) -> int:
     return _checks.integer(where, "rod (index into the scene's rods)", rod, 0)
 
 
-def _indices(where: str, name: str, value) -> tuple[int, ...]:
-    """A tuple of non-negative integer indices from an int or a sequence of ints."""
+def _indices(where: str, name: str, value, distinct: bool = True) -> tuple[int, ...]:
+    """A tuple of non-negative integer indices from an int or a sequence of ints; `distinct`: refuse one
+    given twice (it would count twice: a spring of twice the stiffness, a force twice over)."""
     try:
         seq = list(np.atleast_1d(np.asarray(value)).ravel()) if not isinstance(value, int) else [value]
     except Exception:
@@ -125,6 +126,12 @@ def _indices(where: str, name: str, value) -> tuple[int, ...]:
         if int(v) < 0:
             raise ValueError(f"{where}: {name} must be non-negative indices; got {_checks.show(value)}.")
         out.append(int(v))
+    if distinct and len(set(out)) < len(out):
+        twice = next(i for i in out if out.count(i) > 1)
+        raise ValueError(
+            f"{where}: {name} must be distinct indices; got {_checks.show(value)} (index {twice} more than "
+            "once, which would count it twice)."
+        )
     return tuple(out)
 
 
@@ -156,9 +163,17 @@ def _triad_array(where: str, name: str, value, count: int | None = None):
         _checks.finite_values(where, name, T)
         Tn = np.asarray(T, np.float64)
         err = np.abs(np.einsum("qij,qkj->qik", Tn, Tn) - np.eye(3)).max()
-        if err > max(1e-8, 100 * float(np.finfo(T.dtype).eps)) or np.any(np.linalg.det(Tn) < 0):
+        if err > max(1e-8, 100 * float(np.finfo(T.dtype).eps)):
             raise ValueError(
                 f"{where}: {name} must be orthonormal right-handed triads; max |TTᵀ − I| = {err:.3g}."
+            )
+        det = np.linalg.det(Tn)
+        if np.any(det < 0):
+            q = int(np.flatnonzero(det < 0)[0])
+            at = f"triad {q} of {name}" if T.shape[0] > 1 else name
+            raise ValueError(
+                f"{where}: {name} must be orthonormal right-handed triads (D¹ × D² = D³); {at} is "
+                f"left-handed (det = {det[q]:.3g}): got {_checks.show(value)}. Flip the sign of one row."
             )
     return T
 
@@ -296,6 +311,113 @@ class Tether(AbstractTerm):
             "rod": self.rod,
             "points": list(self.points),
             "triads": list(self.triads),
+        }
+
+
+class Clamp(AbstractTerm):
+    """A clamp: one triad of a rod and its position held together, by a translational and a rotational
+    spring, at a rod's end (`triad=0` or `triad=-1`) or at any node.
+
+        E = ½ k |X(s_q) − Y|² + ¼ k_r Σᵢ |Dⁱ_q − Tⁱ|²      (≈ ½ k |X − Y|² + ½ k_r φ² for a small angle φ)
+
+    X(s_q) = ½(X[q] + X[q+1]) (open rod; ½(X[q−1] + X[q]) closed) is the position of triad q, the
+    midpoint of the edge it sees (`jaxrod.Rod.triad_points`), so the clamp holds the material point s_q
+    in place and its cross-section (the triad) in orientation: the clamped boundary condition of a rod
+    at s_q (position and frame prescribed), imposed by penalty. The rotational part is `Tether`'s
+    (module docstring); `Clamp(q, k, k_r, rod_at=rod)` is `Tether` of the triad together with its point.
+
+    **Arguments:**
+
+    - `triad`: q, the clamped triad (static; negative counts from the end, so `-1` is the last).
+    - `stiffness`: k, force per length (> 0; an array leaf); `rotational_stiffness`: k_r, torque per
+      angle (> 0; an array leaf). Large against the loads (the clamp gives by load/k).
+    - `target` `(3,)`, `target_triad` `(3, 3)`: where to hold them (default: the triad's position and
+      triad in `rod_at`, the rod where it starts).
+    - `rod`: which rod of the scene (static; default 0); `rod_at`: a `jaxrod.Rod` for the defaults and
+      the negative index.
+
+    **Raises:** `ValueError` naming the parameter for an index out of range, a target of another shape,
+    a target triad that is not orthonormal and right-handed, or a non-positive stiffness.
+    """
+
+    target: Float[Array, " 3"]
+    target_triad: Float[Array, "3 3"]
+    stiffness: Float[Array, ""]
+    rotational_stiffness: Float[Array, ""]
+    triad: int = eqx.field(static=True)
+    rod: int = eqx.field(static=True)
+
+    parameters = (
+        Parameter("stiffness", positive=True, scaling=True),
+        Parameter("rotational_stiffness", positive=True, scaling=True),
+        Parameter("target", shape=(3,)),
+    )
+
+    def __init__(
+        self,
+        triad: int = 0,
+        stiffness=1.0,
+        rotational_stiffness=1.0,
+        *,
+        target=None,
+        target_triad=None,
+        rod: int = 0,
+        rod_at: Rod | None = None,
+    ):
+        w = "Clamp"
+        self.rod = _rod_index(w, rod)
+        q = _checks.integer(w, "triad", triad)
+        if rod_at is not None:
+            _checks.instance(w, "rod_at", rod_at, Rod, "jaxrod.Rod")
+            M = rod_at.D.shape[-3]
+            if not -M <= q < M:
+                raise ValueError(f"Clamp: triad must be in [{-M}, {M - 1}] (rod_at has {M} triads); got {q}.")
+            q = q % M
+        elif q < 0:
+            raise ValueError(f"Clamp: a negative triad ({q}) counts from the end: give rod_at=the rod.")
+        self.triad = q
+        if target is None or target_triad is None:
+            if rod_at is None:
+                raise ValueError(
+                    "Clamp: target (3,) and target_triad (3, 3) are needed (or give rod_at=the rod, to hold "
+                    "the triad where it starts)."
+                )
+        dtype = None if rod_at is None else rod_at.X.dtype
+        Y = rod_at.triad_points()[q] if target is None else target
+        self.target = _checks.float_array(w, "target", Y, dtype)
+        dtype = self.target.dtype
+        T = rod_at.D[q] if target_triad is None else target_triad
+        self.target_triad = _triad_array(w, "target_triad", T, 1)[0].astype(dtype)
+        self.stiffness = _checks.float_array(w, "stiffness", stiffness, dtype)
+        self.rotational_stiffness = _checks.float_array(
+            w, "rotational_stiffness", rotational_stiffness, dtype
+        )
+
+    def energy(self, rods, t):
+        rod = rods[self.rod]
+        X = rod.triad_points()[self.triad]
+        D = rod.D[self.triad]
+        return 0.5 * self.stiffness * jnp.sum((X - self.target) ** 2) + self.rotational_stiffness * (
+            rotational_penalty(D[None], self.target_triad[None])
+        )
+
+    def check(self, rods, where):
+        _check_rod(where, self.rod, rods)
+        _check_range(where, "Clamp triad", (self.triad,), rods[self.rod].D.shape[-3], self.rod, "triads")
+
+    def springs(self, rods):
+        # the point spring k acts on the midpoint of two points: its Hessian in them has the largest
+        # eigenvalue k/2 (both moving together), a point spring of k/2
+        return 0.5 * float(np.max(np.asarray(self.stiffness))), float(
+            np.max(np.asarray(self.rotational_stiffness))
+        )
+
+    def attributes(self):
+        return {
+            **super().attributes(),
+            "rod": self.rod,
+            "triad": self.triad,
+            "target_triad": np.asarray(self.target_triad, np.float64),
         }
 
 

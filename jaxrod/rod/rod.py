@@ -22,7 +22,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _checks
-from .rotation import rotate_triads
+from .rotation import expmap, rotate_triads
 
 _ORTHO_TOL = 1e-8  # float64; lower precisions use 100 machine epsilons
 
@@ -80,6 +80,11 @@ class Rod(eqx.Module):
             )
         if M < (3 if self.closed else 1):
             raise ValueError(f"Rod: need at least {3 if self.closed else 1} triads; got M = {M}.")
+        if ds.shape not in ((), X.shape[:-2]):
+            raise ValueError(
+                f"Rod: ds must be a positive scalar (one spacing per rod; or one per member of a batch "
+                f"{X.shape[:-2]}); got {_checks.show(ds)} (shape {ds.shape})."
+            )
         if not _is_concrete(X, D, ds):
             return
         if np.any(~(np.asarray(ds) > 0)):
@@ -132,6 +137,75 @@ class Rod(eqx.Module):
         if self.closed:
             return self.D, jnp.roll(self.D, -1, axis=-3)
         return self.D[..., :-1, :, :], self.D[..., 1:, :, :]
+
+    # --- copies: moved, turned, replaced ----------------------------------------------------------
+
+    def replace(self, *, X=None, D=None, ds=None, closed=None) -> Rod:
+        """A copy with the given fields replaced (the others kept), checked like a new `Rod`: e.g.
+        `rod.replace(ds=1.01 * rod.ds)` for a pre-stretched copy. The arrays are shared, not copied
+        (JAX arrays are immutable)."""
+        return Rod(
+            self.X if X is None else X,
+            self.D if D is None else D,
+            self.ds if ds is None else ds,
+            closed=self.closed if closed is None else closed,
+        )
+
+    def translated(self, v) -> Rod:
+        """The rod moved rigidly by the vector `v` `(3,)`: X + v, the triads unchanged."""
+        v = _checks.float_array("Rod.translated", "v", v, self.X.dtype)
+        if v.shape != (3,):
+            raise ValueError(f"Rod.translated: v must be a vector of 3 components; got {_checks.show(v)}.")
+        _checks.finite_values("Rod.translated", "v", v)
+        return Rod(self.X + v, self.D, self.ds, closed=self.closed)
+
+    def rotated(self, rotation, about=None) -> Rod:
+        """The rod turned rigidly by `rotation` about the point `about` (default: the centroid of the
+        centerline points, which stays in place).
+
+        `rotation` is a rotation matrix R `(3, 3)` (orthonormal, det = +1) or a rotation vector θ `(3,)`
+        (R = exp(θ×): the angle |θ| about θ/|θ|, right-handed). The points become
+        X' = about + R (X − about) and each director D'ⁱ = R Dⁱ (rows: D' = D Rᵀ), so the triads stay
+        orthonormal and right-handed (to round-off) and every strain of eq. (68), hence the elastic
+        energy (eq. 70), is unchanged: it is invariant under rigid motions.
+        """
+        w = "Rod.rotated"
+        dtype = self.X.dtype
+        r = _checks.float_array(w, "rotation", rotation, dtype)
+        if r.shape == (3,):
+            _checks.finite_values(w, "rotation", r)
+            R = expmap(r)
+        elif r.shape == (3, 3):
+            _checks.finite_values(w, "rotation", r)
+            R = r
+            if not _checks.is_traced(R):
+                Rn = np.asarray(R, np.float64)
+                err = float(np.abs(Rn @ Rn.T - np.eye(3)).max())
+                if err > _ortho_tol(dtype):
+                    raise ValueError(
+                        f"{w}: rotation must be a rotation matrix (orthonormal) or a rotation vector (3,); "
+                        f"got {_checks.show(rotation)} with max |RRᵀ − I| = {err:.3g}."
+                    )
+                if np.linalg.det(Rn) < 0:
+                    raise ValueError(
+                        f"{w}: rotation is a reflection (det = {np.linalg.det(Rn):.3g}), not a rotation; it "
+                        "would make the triads left-handed. Give a rotation matrix with det = +1."
+                    )
+        else:
+            raise ValueError(
+                f"{w}: rotation must be a rotation matrix (3, 3) or a rotation vector (3,); got "
+                f"{_checks.show(rotation)} (shape {tuple(r.shape)})."
+            )
+        if about is None:
+            c = jnp.mean(self.X, axis=-2)
+        else:
+            c = _checks.float_array(w, "about", about, dtype)
+            if c.shape != (3,):
+                raise ValueError(f"{w}: about must be a point (3 components); got {_checks.show(about)}.")
+            _checks.finite_values(w, "about", c)
+        X = c + (self.X - c) @ R.T
+        D = self.D @ R.T
+        return Rod(X, D, self.ds, closed=self.closed)
 
 
 class Moduli(eqx.Module):
@@ -219,6 +293,17 @@ def _perturbation_pairs(perturbation):
     return pairs
 
 
+def _check_turns(where: str, name: str, turns: float, n: int) -> None:
+    """`ValueError` unless `turns` turns over `n` triads turn neighbours by less than π (|turns| < n/2):
+    eq. (68) sees a turn φ between neighbouring triads as sin φ/Δs, so a turn of π or more aliases to a
+    smaller twist of the other sign (π itself to none)."""
+    if not abs(turns) < n / 2:
+        raise ValueError(
+            f"{where}: {name} must be less than n/2 = {n / 2:g} turns in magnitude for n = {n} triads (a "
+            f"neighbouring pair then turns by less than π; more aliases to a lower twist); got {turns:g}."
+        )
+
+
 def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) -> Rod:
     """A closed circular rod of `n` triads in the xy-plane, counter-clockwise about +z.
 
@@ -249,6 +334,7 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
         hint=" (Whole turns, so that the triads close; give a fractional excess as an intrinsic twist, "
         "Moduli(kappa=(0, 0, κ₃)).)",
     )
+    _check_turns("ring", "twist", twist, n)
     dtype = _checks.float_dtype("ring", dtype)
     k = np.arange(n)
     th_x = 2 * np.pi * (k + 0.5) / n
@@ -263,7 +349,14 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
         z = np.zeros(n)
         dz = np.zeros(n)  # dz/dθ at the triads, for the tangent
         for mode, amp in pairs:
-            mode = _checks.integer("ring", "perturbation mode", mode, 1)
+            mode = _checks.integer(
+                "ring",
+                "perturbation mode",
+                mode,
+                1,
+                (n - 1) // 2,
+                hint=f" (n = {n} triads resolve the modes below n/2; a higher mode aliases to a lower one.)",
+            )
             amp = _checks.real("ring", "perturbation amplitude", amp)
             z = z + amp * np.cos(mode * th_x)
             dz = dz - amp * mode * np.sin(mode * th_d)
@@ -284,6 +377,7 @@ def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
     n = _checks.integer("straight", "n", n, 1)
     Ln = _checks.real("straight", "length", length, positive=True)
     twist = _checks.real("straight", "twist", twist)
+    _check_turns("straight", "twist", twist, n)
     dtype = _checks.float_dtype("straight", dtype)
     ds = Ln / n
     j = np.arange(n + 1)
@@ -295,26 +389,77 @@ def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
     return Rod(jnp.asarray(X, dtype), D, jnp.asarray(ds, dtype), closed=False)
 
 
-def helix(n: int, radius: float, pitch: float, length: float, *, dtype=None) -> Rod:
-    """An open rod of `n` triads lying on the helix (r cos φ, r sin φ, c φ), c = pitch/(2π).
+def helix(
+    n: int, radius: float, pitch: float, length: float, *, natural: bool = False, dtype=None
+) -> Rod | tuple[Rod, Float[Array, " 3"]]:
+    """An open rod of `n` triads lying on the helix (r cos φ, r sin φ, c φ), c = pitch/(2π), Δs = length/n.
 
-    Points are spaced by arclength, X[j] at s = jΔs (Δs = length/n, j = 0..n); the triads at the edge
-    midpoints are the Frenet frames D¹ = normal, D² = binormal, D³ = tangent, so the continuum
-    curvatures are K = (0, κ, τ) with κ = r/(r² + c²) and τ = c/(r² + c²)
-    (`jaxrod.analytic.helix_curvatures`). A right-handed helix has pitch > 0.
+    A right-handed helix has pitch > 0 (pitch = 0 winds the rod on a circle).
+
+    **`natural=False`** (default): the points X[j] sit on the helix at arclength s = jΔs (j = 0..n) and
+    the triads at the edge midpoints are the Frenet frames D¹ = normal, D² = binormal, D³ = tangent, so
+    the continuum curvatures are K = (0, κ, τ) with κ = r/(r² + c²) and τ = c/(r² + c²)
+    (`jaxrod.analytic.helix_curvatures`). Returns the `Rod`.
+
+    **`natural=True`**: a helix that is exactly stress-free in the discrete energy (eq. 70), for a rod
+    whose rest shape is this helix. Returns `(rod, kappa)`; give `kappa` to the moduli,
+    `jaxrod.Moduli(a, b, kappa)`, since a rod's intrinsic curvature and twist live there. Here the points
+    sit on the helix at equal angles δ chosen so that every chord |X[j+1] − X[j]| is exactly Δs, each
+    triad has D³ along its chord and D¹ the inward normal (perpendicular to the chord), so the
+    shear/stretch strains are Γ = (0, 0, 1) exactly; the helix's screw symmetry maps every triad onto the
+    next by the same rotation, so the curvatures of eq. (68) are one vector on every link, and
+    `kappa` = that vector makes the bending term zero too: E = 0, every force and couple vanishes (to
+    round-off), whatever a and b. `kappa` equals (0, κ, τ) of the continuum helix to O(Δs²): it is
+    the discrete rest state of that helix (the CLI's `natural = true`, which uses the continuum
+    (0, κ, τ), leaves an O(Δs²) residual stress).
+
+    **Raises:** `ValueError` for n < 1, radius ≤ 0, length ≤ 0, a non-finite pitch, or a helix too
+    coarse for its triads (neighbouring triads turning by π or more, Δs √(κ² + τ²) ≥ π, which eq. (68)
+    cannot tell from a smaller turn).
     """
     n = _checks.integer("helix", "n", n, 1)
     r = _checks.real("helix", "radius", radius, positive=True)
     Ln = _checks.real("helix", "length", length, positive=True)
     c = _checks.real("helix", "pitch", pitch) / (2 * np.pi)
+    natural = _checks.boolean("helix", "natural", natural)
     dtype = _checks.float_dtype("helix", dtype)
     ds = Ln / n
     w = np.sqrt(r * r + c * c)
-    phi_x = np.arange(n + 1) * ds / w
-    phi_d = (np.arange(n) + 0.5) * ds / w
+    if not ds / w < np.pi:
+        raise ValueError(
+            f"helix: n must resolve the helix: its triads turn by Δs√(κ² + τ²) = {ds / w:.3g} rad ≥ π "
+            f"between neighbours (Δs = length/n = {ds:.3g}); got n = {n}. Use n > {int(Ln / (np.pi * w))}."
+        )
+    if not natural:
+        phi_x = np.arange(n + 1) * ds / w
+        phi_d = (np.arange(n) + 0.5) * ds / w
+        X = np.stack([r * np.cos(phi_x), r * np.sin(phi_x), c * phi_x], -1)
+        t = np.stack([-r * np.sin(phi_d), r * np.cos(phi_d), c * np.ones(n)], -1) / w
+        nrm = np.stack([-np.cos(phi_d), -np.sin(phi_d), np.zeros(n)], -1)
+        bnm = np.cross(t, nrm)
+        D = np.stack([nrm, bnm, t], axis=-2)
+        return Rod(jnp.asarray(X, dtype), jnp.asarray(D, dtype), jnp.asarray(ds, dtype), closed=False)
+    # δ with chord² = 4r² sin²(δ/2) + c²δ² = Δs²: increasing in δ on (0, π], Newton from the arc's δ
+    # (the chord is shorter than the arc, so δ grows; a few steps reach round-off).
+    delta = ds / w
+    for _ in range(50):
+        f = 4 * r * r * np.sin(delta / 2) ** 2 + c * c * delta * delta - ds * ds
+        step = f / (2 * r * r * np.sin(delta) + 2 * c * c * delta)
+        delta -= step
+        if abs(step) <= 1e-16 * delta:
+            break
+    # n + 1 triads: the extra one, which the helix would have next, gives the link of a rod of one triad
+    phi_x = np.arange(n + 2) * delta
+    phi_d = (np.arange(n + 1) + 0.5) * delta
     X = np.stack([r * np.cos(phi_x), r * np.sin(phi_x), c * phi_x], -1)
-    t = np.stack([-r * np.sin(phi_d), r * np.cos(phi_d), c * np.ones(n)], -1) / w
-    nrm = np.stack([-np.cos(phi_d), -np.sin(phi_d), np.zeros(n)], -1)
-    bnm = np.cross(t, nrm)
-    D = np.stack([nrm, bnm, t], axis=-2)
-    return Rod(jnp.asarray(X, dtype), jnp.asarray(D, dtype), jnp.asarray(ds, dtype), closed=False)
+    chord = X[1:] - X[:-1]
+    t = chord / np.linalg.norm(chord, axis=-1, keepdims=True)
+    nrm = np.stack([-np.cos(phi_d), -np.sin(phi_d), np.zeros(n + 1)], -1)  # ⟂ the chord (no radial part)
+    D = np.stack([nrm, np.cross(t, nrm), t], axis=-2)
+    # eq. (68) on the first link; every link has the same, by the screw symmetry. (i, j, k) cyclic.
+    kappa = np.array(
+        [D[1, (i + 1) % 3] @ D[0, (i + 2) % 3] - D[0, (i + 1) % 3] @ D[1, (i + 2) % 3] for i in range(3)]
+    )
+    kappa = kappa / (2 * ds)
+    rod = Rod(jnp.asarray(X[: n + 1], dtype), jnp.asarray(D[:n], dtype), jnp.asarray(ds, dtype), closed=False)
+    return rod, jnp.asarray(kappa, dtype)

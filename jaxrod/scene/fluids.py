@@ -59,7 +59,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .. import _checks, _declare
+from .. import _checks, _declare, _memory
 from .._declare import Parameter
 from ..coupling.delta import Delta
 from ..coupling.exchange import forcing, rod_velocities, velocities_at
@@ -225,8 +225,29 @@ def _grid_fluid_init(self, where, grid, mu, delta):
     )
 
 
-def _check_grid_fluid(fluid):
-    fluid.delta.cells(fluid.grid)  # ValueError unless c/h is a positive integer
+def _check_grid_fluid(fluid, where: str, held: int):
+    """The grid model's construction checks: c/h a positive integer (`Delta.cells`), a support of the
+    delta (4c/h points per direction) narrower than the box, and the fields it holds (`held` velocity-sized
+    real fields `(3, n, n, n)` besides the transform of one) within the memory (`jaxrod._memory`)."""
+    grid, delta = fluid.grid, fluid.delta
+    cells = delta.cells(grid)  # ValueError unless c/h is a positive integer
+    if 4 * cells >= grid.n:
+        raise ValueError(
+            f"{where}: delta's support (4c = {4 * delta.width:g}, {4 * cells} cells of h = {grid.h:g}) must "
+            f"be narrower than the box (length {grid.length:g}, n = {grid.n} cells), else it wraps around "
+            f"the periodic box onto itself; got delta width c = {delta.width:g}. Use a narrower delta or a "
+            f"finer grid (n > {4 * cells})."
+        )
+    n, item = grid.n, jnp.dtype(grid.dtype).itemsize
+    field = 3 * n**3 * item
+    transform = 3 * n * n * (n // 2 + 1) * 2 * item  # rfftn of a vector field, complex
+    _memory.require(
+        where,
+        f"the fluid on the grid n = {n} ({held} velocity-sized fields (3, n, n, n) and one transform, "
+        f"{jnp.dtype(grid.dtype)})",
+        held * field + transform,
+        "Use a smaller grid n.",
+    )
 
 
 def _check_in_box(fluid, rod):
@@ -275,7 +296,8 @@ class Stokes(AbstractQuasiStatic):
         _grid_fluid_init(self, "Stokes", grid, mu, delta)
 
     def __check_init__(self):
-        _check_grid_fluid(self)
+        # the force density, the velocity and the transform of the force: held at once in a solve
+        _check_grid_fluid(self, "Stokes", 2)
 
     def rates(self, scene, rod: Rod, t=None):
         """(U, Ω) of `rod` (one `Rod` or a tuple) at time `t`: spread the loads of every rod, one
@@ -324,7 +346,8 @@ class NavierStokes(AbstractFluid):
         self.advect = _checks.boolean("NavierStokes", "advect", advect)
 
     def __check_init__(self):
-        _check_grid_fluid(self)
+        # uⁿ, uⁿ⁺¹, the force density and the transform: held at once in a step
+        _check_grid_fluid(self, "NavierStokes", 3)
 
     @property
     def kind(self) -> str:
@@ -333,7 +356,17 @@ class NavierStokes(AbstractFluid):
     def initial_velocity(self, u, dtype):
         """u at rest (zeros `(3, n, n, n)`) unless given."""
         n = self.grid.n
-        return jnp.zeros((3, n, n, n), dtype) if u is None else _checks.float_array("Scene", "u", u, dtype)
+        if u is None:
+            return jnp.zeros((3, n, n, n), dtype)
+        given = getattr(u, "dtype", None)
+        want = jnp.dtype(dtype)
+        if given is not None and jnp.issubdtype(given, jnp.floating) and jnp.dtype(given) != want:
+            given = jnp.dtype(given)
+            raise TypeError(
+                f"Scene: u must have the scene's dtype {want} (the rod's); got a {given} array. Convert it, "
+                f"u.astype(jnp.{want}), or build the scene in {given}."
+            )
+        return _checks.float_array("Scene", "u", u, dtype)
 
     def step(self, scene, state: State, dt) -> State:
         """The Lai–Peskin step of the module docstring: the rod to the midpoint with uⁿ, one

@@ -24,6 +24,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _checks
@@ -171,6 +172,7 @@ class Scene(eqx.Module):
             if self.u.shape != (3, n, n, n):
                 raise ValueError(f"Scene: u must have shape (3, {n}, {n}, {n}); got {self.u.shape}.")
             _checks.finite_values("Scene", "u", self.u)
+            _check_divergence_free(self.fluid.grid, self.u)
 
     @property
     def rod(self) -> Rod | tuple[Rod, ...]:
@@ -208,6 +210,26 @@ class Scene(eqx.Module):
         """The fluid model's name: `"stokes"`, `"navier-stokes"` (or `"unsteady-stokes"` without advection),
         `"dry"`, or that of a model of your own."""
         return self.fluid.kind
+
+
+def _check_divergence_free(grid, u) -> None:
+    """`ValueError` unless the concrete `u` is discretely divergence-free on `grid`, in the grid's own
+    symbols (those of the projection, `Grid.symbols`): max |Σⱼ dⱼ ûⱼ| ≤ √ε max|d| max|û| (ε of the
+    dtype; a flow from `jaxrod.stokes_solve` or a step sits at round-off, ~ε)."""
+    if _checks.is_traced(u):
+        return
+    d, _ = grid.symbols()
+    uh = np.fft.rfftn(np.asarray(u, np.float64), axes=(1, 2, 3))
+    div_hat = 1j * sum(np.asarray(d[j], np.float64) * uh[j] for j in range(3))  # ∇_h·u ↔ i d·û
+    dmax = max(float(np.max(np.abs(np.asarray(dj, np.float64)))) for dj in d)
+    scale = dmax * float(np.max(np.abs(uh)))
+    if scale > 0 and float(np.abs(div_hat).max()) > np.sqrt(float(np.finfo(u.dtype).eps)) * scale:
+        div = float(np.max(np.abs(np.fft.irfftn(div_hat, s=u.shape[1:], axes=(0, 1, 2)))))
+        raise ValueError(
+            "Scene: u must be discretely divergence-free (∇_h·u = 0, e.g. the output of "
+            f"jaxrod.stokes_solve); got max |∇_h·u| = {div:.3g} against max |u|/h = "
+            f"{float(np.max(np.abs(u))) / grid.h:.3g}."
+        )
 
 
 def centered(rod: Rod, length: float) -> Rod:
