@@ -303,6 +303,83 @@ API = [
 
 # constructors, terms and conveniences
 API_CONSTRUCTORS = [
+    # aliased modes and twists: refused, not folded onto a lower one
+    ("ring mode above n/2", lambda: jaxrod.ring(16, 1.0, 1, perturbation=(9, 0.1)), ValueError, "perturbation", r"ring: perturbation mode must be an integer in \[1, 7\]; got 9\. \(n = 16 triads resolve the modes below n/2"),
+    ("ring mode n/2", lambda: jaxrod.ring(16, 1.0, 1, perturbation=(8, 0.1)), ValueError, "perturbation", r"ring: perturbation mode must be an integer in \[1, 7\]; got 8\."),
+    ("ring mode in a list", lambda: jaxrod.ring(12, 1.0, 0, perturbation=[(2, 0.1), (11, 0.05)]), ValueError, "perturbation", r"ring: perturbation mode must be an integer in \[1, 5\]; got 11\."),
+    ("ring twist n/2", lambda: jaxrod.ring(16, 1.0, 8), ValueError, "twist", r"ring: twist must be less than n/2 = 8 turns in magnitude for n = 16 triads .*; got 8\."),
+    ("ring twist negative", lambda: jaxrod.ring(16, 1.0, -9), ValueError, "twist", r"ring: twist must be less than n/2 = 8 turns in magnitude .*; got -9\."),
+    ("straight twist n/2", lambda: jaxrod.straight(8, 1.0, twist=4.5), ValueError, "twist", r"straight: twist must be less than n/2 = 4 turns in magnitude for n = 8 triads .*; got 4\.5\."),
+    ("helix too coarse", lambda: jaxrod.helix(2, 1.0, 1.0, 20.0), ValueError, "n", r"helix: n must resolve the helix: its triads turn by Δs√\(κ² \+ τ²\) = 9\.88 rad ≥ π .*; got n = 2\."),
+    ("helix radius 0", lambda: jaxrod.helix(8, 0.0, 1.0, 2.0), ValueError, "radius", r"helix: radius must be positive and finite; got 0\.0"),
+    ("helix length vector", lambda: jaxrod.helix(8, 1.0, 1.0, [1.0, 2.0]), TypeError, "length", r"helix: length must be a real number; got list \[1\.0, 2\.0\]"),
+    ("helix pitch nan", lambda: jaxrod.helix(8, 1.0, nan, 2.0), ValueError, "pitch", r"helix: pitch must be finite; got nan"),
+    ("helix natural str", lambda: jaxrod.helix(8, 1.0, 1.0, 2.0, natural="yes"), TypeError, "natural", r"helix: natural must be True or False; got 'yes'"),
+    ("Grid n 2", lambda: jaxrod.Grid(2, 1.0), ValueError, "n", r"Grid: n must be an integer ≥ 4; got 2\."),
+    ("Grid length vector", lambda: jaxrod.Grid(8, [1.0, 2.0]), TypeError, "length", r"Grid: length must be a real number; got list \[1\.0, 2\.0\]"),
+    ("Grid length inf", lambda: jaxrod.Grid(8, inf), ValueError, "length", r"Grid: length must be positive and finite; got inf"),
+    ("Delta width vector", lambda: jaxrod.Delta([0.5, 0.5]), TypeError, "width", r"Delta: width must be a real number; got list \[0\.5, 0\.5\]"),
+    # a delta wider than the periodic box wraps onto itself
+    ("Stokes delta wider than box", lambda: jaxrod.Stokes(GRID, 1.0, jaxrod.Delta(2 * GRID.h)), ValueError, "delta", r"Stokes: delta's support \(4c = 4, 8 cells of h = 0\.5\) must be narrower than the box \(length 4, n = 8 cells\).*; got delta width c = 1\."),
+    ("NS default delta on n = 4", lambda: jaxrod.NavierStokes(jaxrod.Grid(4, 4.0), 1.0, 1.0), ValueError, "delta", r"NavierStokes: delta's support \(4c = 4, 4 cells of h = 1\) must be narrower than the box .*; got delta width c = 1\."),
+    # memory, before allocating
+    ("Stokes n 4096", lambda: jaxrod.Stokes(jaxrod.Grid(4096, 1.0), 1.0), ValueError, "n", r"Stokes: the fluid on the grid n = 4096 \(2 velocity-sized fields \(3, n, n, n\) and one transform, float64\) would need 4\.95 TB, more than "),
+    ("NS n 4096", lambda: jaxrod.NavierStokes(jaxrod.Grid(4096, 1.0), 1.0, 1.0), ValueError, "n", r"NavierStokes: the fluid on the grid n = 4096 \(3 velocity-sized fields .*\) would need 6\.6 TB, more than "),
+    # vectors where scalars belong, arrays of the wrong length
+    ("NS mu vector", lambda: jaxrod.NavierStokes(GRID, 1.0, [1.0, 2.0]), ValueError, "mu", r"NavierStokes: mu must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Dry rotational_drag vector", lambda: jaxrod.Dry(1.0, [1.0, 1.0, 1.0]), ValueError, "rotational_drag", r"Dry: rotational_drag must be a positive scalar; got \[1\.0, 1\.0, 1\.0\] \(shape \(3,\)\)"),
+    ("Moduli zero twist modulus", lambda: jaxrod.Moduli([1.0, 1.0, 0.0], 1.0), ValueError, "a", r"Moduli: every component of a must be positive and finite, in \(0, inf\); got \[1\.0, 1\.0, 0\.0\] \(first at index \(2,\)\)"),
+    ("Moduli kappa 2 comps", lambda: jaxrod.Moduli(1.0, 1.0, [0.0, 1.0]), ValueError, "kappa", r"Moduli: kappa must have 3 components; got shape \(2,\)"),
+    ("Rod ds vector", lambda: jaxrod.Rod(ROD.X, ROD.D, [0.1, 0.2]), ValueError, "ds", r"Rod: ds must be a positive scalar .*; got \[0\.1, 0\.2\] \(shape \(2,\)\)"),
+    ("Motor stiffness vector", lambda: jaxrod.Motor(0, 1.0, [1.0, 2.0], initial=np.eye(3)), ValueError, "stiffness", r"Motor: stiffness must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Contact stiffness vector", lambda: jaxrod.Contact(0.3, [1.0, 2.0]), ValueError, "stiffness", r"Contact: stiffness must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("BodyForce scalar", lambda: jaxrod.BodyForce(1.0), ValueError, "force", r"BodyForce: force must have shape \(3,\); got \(\)"),
+    ("Tether targets 2 comps", lambda: jaxrod.Tether((0,), [[0.0, 0.0]]), ValueError, "targets", r"Tether: targets must have shape \(1, 3\); got \(1, 2\)"),
+    # the conveniences
+    ("Rod.translated 2 comps", lambda: ROD.translated([1.0, 2.0]), ValueError, "v", r"Rod\.translated: v must be a vector of 3 components; got \[1\.0, 2\.0\]"),
+    ("Rod.translated nan", lambda: ROD.translated([1.0, nan, 0.0]), ValueError, "v", r"Rod\.translated: every component of v must be finite; got \[1\.0, nan, 0\.0\]"),
+    ("Rod.rotated reflection", lambda: ROD.rotated(np.diag([1.0, 1.0, -1.0])), ValueError, "rotation", r"Rod\.rotated: rotation is a reflection \(det = -1\), not a rotation"),
+    ("Rod.rotated not orthonormal", lambda: ROD.rotated(2 * np.eye(3)), ValueError, "rotation", r"Rod\.rotated: rotation must be a rotation matrix \(orthonormal\) or a rotation vector \(3,\); got .* max \|RRᵀ − I\| = 3"),
+    ("Rod.rotated shape", lambda: ROD.rotated([1.0, 2.0]), ValueError, "rotation", r"Rod\.rotated: rotation must be a rotation matrix \(3, 3\) or a rotation vector \(3,\); got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Rod.rotated about", lambda: ROD.rotated([0.0, 0.0, 1.0], about=[0.0, 0.0]), ValueError, "about", r"Rod\.rotated: about must be a point \(3 components\); got \[0\.0, 0\.0\]"),
+    ("Rod.replace ds", lambda: ROD.replace(ds=-1.0), ValueError, "ds", r"Rod: ds must be a positive spacing; got -1\.0"),
+    # the initial velocity
+    ("Scene u float32", lambda: jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0), u=jnp.zeros((3, 8, 8, 8), jnp.float32)), TypeError, "u", r"Scene: u must have the scene's dtype float64 \(the rod's\); got a float32 array"),
+    ("Scene u divergence", lambda: jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0), u=jnp.sin(GRID.coordinates() * np.pi / 2)), ValueError, "u", r"Scene: u must be discretely divergence-free \(∇_h·u = 0, .*\); got max \|∇_h·u\| = 4\.24 against max \|u\|/h = 2"),
+    ("Scene u shape", lambda: jaxrod.Scene(centered(ROD, 4.0), M, jaxrod.NavierStokes(GRID, 1.0, 1.0), u=jnp.zeros((3, 4, 4, 4))), ValueError, "u", r"Scene: u must have shape \(3, 8, 8, 8\); got \(3, 4, 4, 4\)"),
+    # contact: a distance that leaves no pair, a distance too large for its exclude
+    ("Contact excludes every pair", lambda: jaxrod.Contact(3.0).prepare((ROD,)), ValueError, "distance", r"Contact\.prepare: Contact distance d = 3 with exclude = \d+ \(⌈r/Δs⌉ \+ 1 for the distance d = 3\) excludes every pair of rod 0 \(16 segments, closed: index distances ≤ 8\)"),
+    ("Contact exclude given beyond reach", lambda: jaxrod.Contact(0.1, exclude=8).prepare((ROD,)), ValueError, "exclude", r"Contact\.prepare: Contact distance d = 0\.1 with exclude = 8 \(given\) excludes every pair of rod 0"),
+    ("Contact distance too large for exclude", lambda: jaxrod.Contact(0.5, exclude=1).prepare((ROD,)), ValueError, "distance", r"Contact\.prepare: Contact exclude must exceed d/Δs = 1\.27 on rod 0 for the distance d = 0\.5 .*; got exclude = 1\."),
+    ("Contact rods twice", lambda: jaxrod.Contact(0.3, rods=(0, 0)), ValueError, "rods", r"Contact: rods must be distinct indices; got \(0, 0\)"),
+    # left-handed triads are named so
+    ("Motor initial left-handed", lambda: jaxrod.Motor(0, 1.0, 1.0, initial=np.diag([1.0, 1.0, -1.0])), ValueError, "initial", r"Motor: initial must be orthonormal right-handed triads \(D¹ × D² = D³\); initial is left-handed \(det = -1\)"),
+    ("Tether target triad left-handed", lambda: jaxrod.Tether(triads=(0, 1), target_triads=np.stack([np.eye(3), np.diag([-1.0, 1.0, 1.0])])), ValueError, "target_triads", r"Tether: target_triads must be orthonormal right-handed triads .*; triad 1 of target_triads is left-handed \(det = -1\)"),
+    # indices: twice, out of range
+    ("Tether points twice", lambda: jaxrod.Tether((0, 0), np.zeros((2, 3))), ValueError, "points", r"Tether: points must be distinct indices; got \(0, 0\) \(index 0 more than once"),
+    ("Tether triads twice", lambda: jaxrod.Tether(triads=[3, 1, 3], target_triads=np.stack([np.eye(3)] * 3)), ValueError, "triads", r"Tether: triads must be distinct indices; got \[3, 1, 3\] \(index 3 more than once"),
+    ("BodyForce rods twice", lambda: jaxrod.BodyForce([0.0, 0.0, 1.0], rods=(1, 1)), ValueError, "rods", r"BodyForce: rods must be distinct indices; got \(1, 1\)"),
+    ("Tether rod_at point range", lambda: jaxrod.Tether((20,), rod_at=ROD), ValueError, "points", r"Tether: points must be in \[0, 15\] \(rod 0 has 16 centerline points\); got 20"),
+    ("Tether rod in two-rod scene", lambda: jaxrod.Scene(TWO.rod, M, jaxrod.Dry(), terms=(jaxrod.Tether((0,), [[0.0, 0, 0]], rod=2),)), ValueError, "terms", r"Scene: terms must name rods in \[0, 1\] \(the scene has 2 rods\); got 2\."),
+    ("Tether point range in second rod", lambda: jaxrod.Scene(TWO.rod, M, jaxrod.Dry(), terms=(jaxrod.Tether((9,), [[0.0, 0, 0]], rod=1),)), ValueError, "points", r"Scene: Tether points must be in \[0, 8\] \(rod 1 has 9 centerline points\); got 9"),
+    # the new terms
+    ("Clamp targets missing", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(0), ValueError, "target", r"Clamp: target \(3,\) and target_triad \(3, 3\) are needed"),
+    ("Clamp triad range", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(20, rod_at=ROD), ValueError, "triad", r"Clamp: triad must be in \[-16, 15\] \(rod_at has 16 triads\); got 20"),
+    ("Clamp target 2 comps", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(0, target=[0.0, 0.0], target_triad=np.eye(3)), ValueError, "target", r"Clamp: target must be a finite vector \(3 components\); got \[0\.0, 0\.0\] \(shape \(2,\)\)"),
+    ("Clamp stiffness vector", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(0, [1.0, 2.0], rod_at=ROD), ValueError, "stiffness", r"Clamp: stiffness must be a positive scalar; got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("Clamp rotational_stiffness 0", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(0, 1.0, 0.0, rod_at=ROD), ValueError, "rotational_stiffness", r"Clamp: every component of rotational_stiffness must be positive and finite, in \(0, inf\); got 0\.0"),
+    ("Clamp target_triad left-handed", lambda: __import__("jaxrod.loads.terms").loads.terms.Clamp(0, target=[0.0, 0, 0], target_triad=-np.eye(3)), ValueError, "target_triad", r"Clamp: target_triad must be orthonormal right-handed triads .*; target_triad is left-handed \(det = -1\)"),
+    ("Clamp triad in scene", lambda: jaxrod.Scene(ROD, M, jaxrod.Dry(), terms=(__import__("jaxrod.loads.terms").loads.terms.Clamp(16, target=[0.0, 0, 0], target_triad=np.eye(3)),)), ValueError, "triad", r"Scene: Clamp triad must be in \[0, 15\] \(rod 0 has 16 triads\); got 16"),
+    ("PointForce force 2 comps", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(0, [1.0, 2.0]), ValueError, "force", r"PointForce: force must be a finite vector \(3 components\); got \[1\.0, 2\.0\] \(shape \(2,\)\)"),
+    ("PointForce force nan", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(0, [1.0, nan, 0.0]), ValueError, "force", r"PointForce: every component of force must be finite; got \[1\.0, nan, 0\.0\]"),
+    ("PointForce profile", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(0, [0.0, 0, 1], profile=2.0), TypeError, "profile", r"PointForce: profile must be a callable of t .* or None; got float 2\.0"),
+    ("PointForce point range", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(17, [0.0, 0, 1], rod_at=ROD), ValueError, "point", r"PointForce: point must be in \[-16, 15\] \(rod_at has 16 centerline points\); got 17"),
+    ("PointForce negative point", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(-1, [0.0, 0, 1]), ValueError, "point", r"PointForce: a negative point \(-1\) counts from the end: give rod_at=the rod"),
+    ("PointForce point in scene", lambda: jaxrod.Scene(ROD, M, jaxrod.Dry(), terms=(__import__("jaxrod.loads.point").loads.point.PointForce(16, [0.0, 0, 1]),)), ValueError, "point", r"Scene: PointForce point must be in \[0, 15\] \(rod 0 has 16 centerline points\); got 16"),
+    ("PointCouple reference missing", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, [0.0, 0, 1]), ValueError, "reference", r"PointCouple: reference \(3, 3\), the triad's reference orientation, is needed"),
+    ("PointCouple couple scalar", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, 1.0, reference=np.eye(3)), ValueError, "couple", r"PointCouple: couple must be a finite vector \(3 components\); got 1\.0 \(shape \(\)\)"),
+    ("PointCouple reference left-handed", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, [0.0, 0, 1], reference=np.diag([1.0, -1.0, 1.0])), ValueError, "reference", r"PointCouple: reference must be orthonormal right-handed triads .*; reference is left-handed \(det = -1\)"),
+    ("PointCouple triad in two-rod scene", lambda: jaxrod.Scene(TWO.rod, M, jaxrod.Dry(), terms=(__import__("jaxrod.loads.point").loads.point.PointCouple(8, [0.0, 0, 1], reference=np.eye(3), rod=1),)), ValueError, "triad", r"Scene: PointCouple triad must be in \[0, 7\] \(rod 1 has 8 triads\); got 8"),
 ]  # fmt: skip
 
 

@@ -349,14 +349,12 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
         z = np.zeros(n)
         dz = np.zeros(n)  # dz/dθ at the triads, for the tangent
         for mode, amp in pairs:
-            mode = _checks.integer(
-                "ring",
-                "perturbation mode",
-                mode,
-                1,
-                (n - 1) // 2,
-                hint=f" (n = {n} triads resolve the modes below n/2; a higher mode aliases to a lower one.)",
-            )
+            mode = _checks.integer("ring", "perturbation mode", mode, 1)
+            if mode > (n - 1) // 2:
+                raise ValueError(
+                    f"ring: perturbation mode must be an integer in [1, {(n - 1) // 2}]; got {mode}. "
+                    f"(n = {n} triads resolve the modes below n/2; a higher mode aliases to a lower one.)"
+                )
             amp = _checks.real("ring", "perturbation amplitude", amp)
             z = z + amp * np.cos(mode * th_x)
             dz = dz - amp * mode * np.sin(mode * th_d)
