@@ -388,7 +388,7 @@ def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
 
 
 def helix(
-    n: int, radius: float, pitch: float, length: float, *, natural: bool = False, dtype=None
+    n: int, radius: float, pitch: float, length: float, *, dtype=None, natural: bool = False
 ) -> Rod | tuple[Rod, Float[Array, " 3"]]:
     """An open rod of `n` triads lying on the helix (r cos φ, r sin φ, c φ), c = pitch/(2π), Δs = length/n.
 
