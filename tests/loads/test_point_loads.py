@@ -179,3 +179,26 @@ def test_declared_parameters_by_name():
     ):
         jaxrod.set_parameter(scene, "terms[1].force", 1.0)
     assert scene.passive
+
+
+def test_run_file_and_resume_with_the_new_terms(tmp_path):
+    """A clamped rod under a ramped tip force (not passive) and a couple runs, is written with the terms'
+    attributes (the profile by its qualified name) and resumes to the uninterrupted run exactly (the same steps)."""
+    rod = jaxrod.straight(8, 1.0)
+    terms = (
+        Clamp(0, 100.0, 10.0, rod_at=rod),
+        PointForce(-1, [0.05, 0, 0], rod_at=rod, profile=lambda t: jnp.minimum(t, 1.0)),
+        PointCouple(-1, [0, 0, 0.01], rod_at=rod),
+    )
+    scene = jaxrod.Scene(rod, jaxrod.Moduli(1.0, 20.0), jaxrod.Dry(), terms=terms)
+    assert not scene.passive
+    dt = 0.5 * jaxrod.stable_dt(scene)
+    whole = jaxrod.solve(scene, 100 * dt, dt, save_every=50)
+    path = tmp_path / "a.h5"
+    jaxrod.simulate(scene, 50 * dt, dt, save_every=50, out=path, progress=False)
+    attrs = jaxrod.io.attributes(path)
+    assert attrs["terms.0.kind"] == "Clamp" and attrs["terms.1.profile"].endswith("<lambda>")
+    assert attrs["terms.2.profile"] == "constant"
+    resumed = jaxrod.simulate(scene, 100 * dt, dt, save_every=50, resume=path, progress=False)
+    assert float(np.abs(np.asarray(resumed.X[-1]) - np.asarray(whole.X[-1])).max()) <= 1e-15
+    assert float(np.abs(np.asarray(whole.X[-1]) - np.asarray(rod.X)).max()) > 1e-6  # it moved
