@@ -370,8 +370,12 @@ class Contact(AbstractTerm):
 
     `prepare(rods)` returns the term with `exclude` and `capacity` fixed from concrete rods; the `Scene`
     calls it with its initial rods. **Raises:** `ValueError` naming the parameter for a non-positive or
-    non-finite d, k or β, `exclude < 1`, `capacity < 1` or an unknown method; `energy` raises (through
-    `eqx.error_if`, inside `jit`) when a segment has more candidates than `capacity`.
+    non-finite d, k or β, `exclude < 1`, `capacity < 1` or an unknown method; at `prepare` (the `Scene`),
+    naming the distance and `exclude`, for an `exclude` (given, or the default for the distance) that
+    leaves no pair at all (one rod, every index distance within it: the term would add no force yet
+    lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's neighbours would repel at
+    rest); `energy` raises (through `eqx.error_if`, inside `jit`) when a segment has more candidates
+    than `capacity`.
     """
 
     distance: Float[Array, ""]

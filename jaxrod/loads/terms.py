@@ -1,5 +1,5 @@
 """Energy terms added to the elastic energy of eq. (70): tethers and clamps, motors, body forces (and
-contact, `jaxrod.loads.contact`).
+contact, `jaxrod.loads.contact`; point forces and couples, `jaxrod.loads.point`).
 
 Every load of a scene is an energy. The total potential energy of a `Scene` is
 
@@ -31,6 +31,10 @@ on them) and whose indices (which rod, which points) are static. It provides
 | `Tether(triads=..., target_triads=..., rotational_stiffness=k_r)` | ¼ k_r Σ_q Σᵢ |Dⁱ_q − Tⁱ_q|² |
 | `Motor(triad, rate, stiffness)` | ¼ k_r Σᵢ |Dⁱ − Tⁱ(t)|², T(t) = exp(φ(t) â×) T(0), φ = ω t |
 | `BodyForce(force)` | −Σ_p F·X_p w_p, w_p = Δs (½Δs at the ends of an open rod) |
+| `Clamp(triad, stiffness, rotational_stiffness)` | ½ k |X(s_q) − Y|² + ¼ k_r Σᵢ |Dⁱ_q − Tⁱ|² |
+
+Point forces and couples, constant or driven in time, are in `jaxrod.loads.point` (`PointForce`,
+`PointCouple`).
 
 **The rotational penalty.** For the rotation R = D Tᵀ taking the target triad to the triad, by an angle
 φ, Σᵢ |Dⁱ − Tⁱ|² = 2(3 − tr R) = 4(1 − cos φ), so ¼ k_r Σᵢ |Dⁱ − Tⁱ|² = k_r (1 − cos φ) = ½ k_r φ² + O(φ⁴):
