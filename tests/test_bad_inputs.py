@@ -379,6 +379,10 @@ API_CONSTRUCTORS = [
     ("PointCouple reference missing", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, [0.0, 0, 1]), ValueError, "reference", r"PointCouple: reference \(3, 3\), the triad's reference orientation, is needed"),
     ("PointCouple couple scalar", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, 1.0, reference=np.eye(3)), ValueError, "couple", r"PointCouple: couple must be a finite vector \(3 components\); got 1\.0 \(shape \(\)\)"),
     ("PointCouple reference left-handed", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, [0.0, 0, 1], reference=np.diag([1.0, -1.0, 1.0])), ValueError, "reference", r"PointCouple: reference must be orthonormal right-handed triads .*; reference is left-handed \(det = -1\)"),
+    ("BodyForce rods empty", lambda: jaxrod.BodyForce([0.0, 0.0, 1.0], rods=()), ValueError, "rods", r"BodyForce: rods must name at least one rod \(or be None, for all rods\); got \(\)"),
+    ("PointForce profile shape", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(0, [0.0, 0, 1], profile=lambda t: jnp.ones(2) * t), ValueError, "profile", r"PointForce: profile must return a scalar or a \(3,\) vector \(it scales the load\); got a value of shape \(2,\)"),
+    ("PointCouple profile arity", lambda: __import__("jaxrod.loads.point").loads.point.PointCouple(0, [0.0, 0, 1], reference=np.eye(3), profile=lambda: 1.0), TypeError, "profile", r"PointCouple: profile must be a callable of one argument t, written in jax\.numpy .*raised TypeError"),
+    ("PointForce profile numpy", lambda: __import__("jaxrod.loads.point").loads.point.PointForce(0, [0.0, 0, 1], profile=lambda t: float(t)), TypeError, "profile", r"PointForce: profile must be a callable of one argument t, written in jax\.numpy"),
     ("PointCouple triad in two-rod scene", lambda: jaxrod.Scene(TWO.rod, M, jaxrod.Dry(), terms=(__import__("jaxrod.loads.point").loads.point.PointCouple(8, [0.0, 0, 1], reference=np.eye(3), rod=1),)), ValueError, "triad", r"Scene: PointCouple triad must be in \[0, 7\] \(rod 1 has 8 triads\); got 8"),
 ]  # fmt: skip
 

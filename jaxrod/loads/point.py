@@ -34,6 +34,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -59,10 +60,28 @@ def _index(where: str, name: str, value, size: int | None, what: str) -> int:
 
 
 def _profile(where: str, profile):
-    if profile is not None and not callable(profile):
+    """`profile` if it is `None` or a callable whose value at t = 0 is a scalar or a `(3,)` vector."""
+    if profile is None:
+        return None
+    if not callable(profile):
         raise TypeError(
             f"{where}: profile must be a callable of t (e.g. lambda t: jnp.sin(t)) or None; got "
             f"{type(profile).__name__} {_checks.show(profile)}."
+        )
+    try:
+        out = jax.eval_shape(profile, jax.ShapeDtypeStruct((), jnp.result_type(float)))
+    except Exception as e:  # a callable of another signature, or not written in jax.numpy
+        msg = " ".join(str(e).split())[:120]
+        raise TypeError(
+            f"{where}: profile must be a callable of one argument t, written in jax.numpy (it is traced "
+            f"with the step); calling {_profile_name(profile)} with a traced t raised {type(e).__name__}: "
+            f"{msg}"
+        ) from None
+    shape = tuple(getattr(out, "shape", ()))
+    if shape not in ((), (3,)):
+        raise ValueError(
+            f"{where}: profile must return a scalar or a (3,) vector (it scales the load); got a value of "
+            f"shape {shape} from {_profile_name(profile)}."
         )
     return profile
 

@@ -542,6 +542,11 @@ class BodyForce(AbstractTerm):
             raise ValueError(f"BodyForce: force must have shape (3,); got {tuple(f.shape)}.")
         self.force = f
         self.rods = None if rods is None else _indices("BodyForce", "rods", rods)
+        if self.rods == ():
+            raise ValueError(
+                "BodyForce: rods must name at least one rod (or be None, for all rods); got () (the force "
+                "would act on nothing)."
+            )
 
     def _chosen(self, rods):
         return range(len(rods)) if self.rods is None else self.rods
