@@ -284,6 +284,11 @@ class Stokes(AbstractQuasiStatic):
 
     **Arguments:** `grid` (`jaxrod.Grid`), `mu` the viscosity (> 0; an array leaf), `delta` the
     regularized delta (`jaxrod.Delta`; its width c must be an integer multiple of h).
+
+    **Raises:** `ValueError` for a vector or non-positive μ, a delta whose width is not a multiple of h
+    or whose support 4c reaches across the box (4c/h ≥ n: it would wrap onto itself), and a grid whose
+    fields (the force, the velocity and the transform of one, a lower bound of what a solve holds)
+    exceed the memory, with the figure (`jaxrod._memory.require`), before anything is allocated.
     """
 
     grid: Grid
@@ -327,6 +332,8 @@ class NavierStokes(AbstractFluid):
 
     **Arguments:** `grid`, `rho` the density (> 0), `mu` the viscosity (> 0), `delta`, and `advect`
     (static; `False` drops S_h(u)u: unsteady Stokes).
+
+    **Raises:** as `Stokes`; the memory estimate counts uⁿ, uⁿ⁺¹, the force and one transform.
     """
 
     grid: Grid

@@ -52,12 +52,14 @@ class Scene(eqx.Module):
       used for every rod).
     - `fluid`: `Stokes`, `NavierStokes` or `Dry`.
     - `terms`: energy terms added to eq. (70) (`jaxrod.Contact`, `jaxrod.Tether`, `jaxrod.Motor`,
-      `jaxrod.BodyForce`, or a `jaxrod.AbstractTerm` of your own); their forces and couples come by AD
+      `jaxrod.BodyForce`, `jaxrod.loads.terms.Clamp`, `jaxrod.loads.point.PointForce` and `PointCouple`,
+      or a `jaxrod.AbstractTerm` of your own); their forces and couples come by AD
       with the elastic ones (`jaxrod.loads.total`). Default none: the scene of eq. (70) alone.
     - `couples` (static): exchange couples with the fluid (eqs. 95 and 98). `False` skips them (see the
       module docstring).
-    - `u`: the initial velocity `(3, n, n, n)` for `NavierStokes` (default: fluid at rest); must be
-      discretely divergence-free (e.g. the output of `jaxrod.stokes_solve`).
+    - `u`: the initial velocity `(3, n, n, n)` for `NavierStokes` (default: fluid at rest), of the rod's
+      dtype; must be discretely divergence-free in the grid's symbols (e.g. the output of
+      `jaxrod.stokes_solve`; checked to √ε of its scale).
 
     A scene of one rod (not a tuple) and no terms compiles and runs exactly as before terms existed.
 
@@ -74,7 +76,8 @@ class Scene(eqx.Module):
     **Raises:** `TypeError` for a rod, moduli, term or fluid of the wrong type, rods of different dtypes, or
     a grid of another dtype than the rod; `ValueError` naming the parameter for an empty tuple of rods, a
     tuple of moduli of another length, a rod outside the box [0, L)³, NaN or Inf in a rod or in `u`, a
-    `u` of the wrong shape, or a term that does not fit the rods (an index out of range).
+    `u` of the wrong shape or not divergence-free, or a term that does not fit the rods (an index out of
+    range, a `Contact` whose exclusion leaves no pair); `TypeError` for a `u` of another dtype.
     """
 
     rods: tuple[Rod, ...]
