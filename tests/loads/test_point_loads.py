@@ -183,7 +183,8 @@ def test_declared_parameters_by_name():
 
 def test_run_file_and_resume_with_the_new_terms(tmp_path):
     """A clamped rod under a ramped tip force (not passive) and a couple runs, is written with the terms'
-    attributes (the profile by its qualified name) and resumes to the uninterrupted run exactly (the same steps)."""
+    attributes (the profile by its qualified name) and resumes to the uninterrupted run exactly (the
+    same steps)."""
     rod = jaxrod.straight(8, 1.0)
     terms = (
         Clamp(0, 100.0, 10.0, rod_at=rod),
