@@ -24,6 +24,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _checks
@@ -51,12 +52,14 @@ class Scene(eqx.Module):
       used for every rod).
     - `fluid`: `Stokes`, `NavierStokes` or `Dry`.
     - `terms`: energy terms added to eq. (70) (`jaxrod.Contact`, `jaxrod.Tether`, `jaxrod.Motor`,
-      `jaxrod.BodyForce`, or a `jaxrod.AbstractTerm` of your own); their forces and couples come by AD
+      `jaxrod.BodyForce`, `jaxrod.loads.terms.Clamp`, `jaxrod.loads.point.PointForce` and `PointCouple`,
+      or a `jaxrod.AbstractTerm` of your own); their forces and couples come by AD
       with the elastic ones (`jaxrod.loads.total`). Default none: the scene of eq. (70) alone.
     - `couples` (static): exchange couples with the fluid (eqs. 95 and 98). `False` skips them (see the
       module docstring).
-    - `u`: the initial velocity `(3, n, n, n)` for `NavierStokes` (default: fluid at rest); must be
-      discretely divergence-free (e.g. the output of `jaxrod.stokes_solve`).
+    - `u`: the initial velocity `(3, n, n, n)` for `NavierStokes` (default: fluid at rest), of the rod's
+      dtype; must be discretely divergence-free in the grid's symbols (e.g. the output of
+      `jaxrod.stokes_solve`; checked to √ε of its scale).
 
     A scene of one rod (not a tuple) and no terms compiles and runs exactly as before terms existed.
 
@@ -73,7 +76,8 @@ class Scene(eqx.Module):
     **Raises:** `TypeError` for a rod, moduli, term or fluid of the wrong type, rods of different dtypes, or
     a grid of another dtype than the rod; `ValueError` naming the parameter for an empty tuple of rods, a
     tuple of moduli of another length, a rod outside the box [0, L)³, NaN or Inf in a rod or in `u`, a
-    `u` of the wrong shape, or a term that does not fit the rods (an index out of range).
+    `u` of the wrong shape or not divergence-free, or a term that does not fit the rods (an index out of
+    range, a `Contact` whose exclusion leaves no pair); `TypeError` for a `u` of another dtype.
     """
 
     rods: tuple[Rod, ...]
@@ -171,6 +175,7 @@ class Scene(eqx.Module):
             if self.u.shape != (3, n, n, n):
                 raise ValueError(f"Scene: u must have shape (3, {n}, {n}, {n}); got {self.u.shape}.")
             _checks.finite_values("Scene", "u", self.u)
+            _check_divergence_free(self.fluid.grid, self.u)
 
     @property
     def rod(self) -> Rod | tuple[Rod, ...]:
@@ -208,6 +213,26 @@ class Scene(eqx.Module):
         """The fluid model's name: `"stokes"`, `"navier-stokes"` (or `"unsteady-stokes"` without advection),
         `"dry"`, or that of a model of your own."""
         return self.fluid.kind
+
+
+def _check_divergence_free(grid, u) -> None:
+    """`ValueError` unless the concrete `u` is discretely divergence-free on `grid`, in the grid's own
+    symbols (those of the projection, `Grid.symbols`): max |Σⱼ dⱼ ûⱼ| ≤ √ε max|d| max|û| (ε of the
+    dtype; a flow from `jaxrod.stokes_solve` or a step sits at round-off, ~ε)."""
+    if _checks.is_traced(u):
+        return
+    d, _ = grid.symbols()
+    uh = np.fft.rfftn(np.asarray(u, np.float64), axes=(1, 2, 3))
+    div_hat = 1j * sum(np.asarray(d[j], np.float64) * uh[j] for j in range(3))  # ∇_h·u ↔ i d·û
+    dmax = max(float(np.max(np.abs(np.asarray(dj, np.float64)))) for dj in d)
+    scale = dmax * float(np.max(np.abs(uh)))
+    if scale > 0 and float(np.abs(div_hat).max()) > np.sqrt(float(np.finfo(u.dtype).eps)) * scale:
+        div = float(np.max(np.abs(np.fft.irfftn(div_hat, s=u.shape[1:], axes=(0, 1, 2)))))
+        raise ValueError(
+            "Scene: u must be discretely divergence-free (∇_h·u = 0, e.g. the output of "
+            f"jaxrod.stokes_solve); got max |∇_h·u| = {div:.3g} against max |u|/h = "
+            f"{float(np.max(np.abs(u))) / grid.h:.3g}."
+        )
 
 
 def centered(rod: Rod, length: float) -> Rod:
