@@ -99,7 +99,10 @@ _NAMES = dict(
     rod_loads=".loads.loads",
     AbstractTerm=".loads.terms",
     BodyForce=".loads.terms",
+    Clamp=".loads.terms",
     Motor=".loads.terms",
+    PointCouple=".loads.point",
+    PointForce=".loads.point",
     Tether=".loads.terms",
     # Output: trajectories and files.
     FileFormatError=".output.io",
@@ -221,8 +224,11 @@ if TYPE_CHECKING:  # the same names for type checkers, editors and the API refer
     from .loads.loads import internal_loads as internal_loads
     from .loads.loads import link_frames as link_frames
     from .loads.loads import rod_loads as rod_loads
+    from .loads.point import PointCouple as PointCouple
+    from .loads.point import PointForce as PointForce
     from .loads.terms import AbstractTerm as AbstractTerm
     from .loads.terms import BodyForce as BodyForce
+    from .loads.terms import Clamp as Clamp
     from .loads.terms import Motor as Motor
     from .loads.terms import Tether as Tether
     from .output import io as io

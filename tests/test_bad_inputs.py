@@ -325,8 +325,8 @@ API_CONSTRUCTORS = [
     ("Grid length inf", lambda: jaxrod.Grid(8, inf), ValueError, "length", r"Grid: length must be positive and finite; got inf"),
     ("Delta width vector", lambda: jaxrod.Delta([0.5, 0.5]), TypeError, "width", r"Delta: width must be a real number; got list \[0\.5, 0\.5\]"),
     # a delta wider than the periodic box wraps onto itself
-    ("Stokes delta wider than box", lambda: jaxrod.Stokes(GRID, 1.0, jaxrod.Delta(2 * GRID.h)), ValueError, "delta", r"Stokes: delta's support \(4c = 4, 8 cells of h = 0\.5\) must be narrower than the box \(length 4, n = 8 cells\).*; got delta width c = 1\."),
-    ("NS default delta on n = 4", lambda: jaxrod.NavierStokes(jaxrod.Grid(4, 4.0), 1.0, 1.0), ValueError, "delta", r"NavierStokes: delta's support \(4c = 4, 4 cells of h = 1\) must be narrower than the box .*; got delta width c = 1\."),
+    ("Stokes delta wider than box", lambda: jaxrod.Stokes(GRID, 1.0, jaxrod.Delta(3 * GRID.h)), ValueError, "delta", r"Stokes: delta's support \(4c = 6, 12 cells of h = 0\.5\) must fit in the box \(length 4, n = 8 cells\).*; got delta width c = 1\.5\."),
+    ("NS delta 2h on n = 4", lambda: jaxrod.NavierStokes(jaxrod.Grid(4, 4.0), 1.0, 1.0, jaxrod.Delta(2.0)), ValueError, "delta", r"NavierStokes: delta's support \(4c = 8, 8 cells of h = 1\) must fit in the box .*; got delta width c = 2\."),
     # memory, before allocating
     ("Stokes n 4096", lambda: jaxrod.Stokes(jaxrod.Grid(4096, 1.0), 1.0), ValueError, "n", r"Stokes: the fluid on the grid n = 4096 \(2 velocity-sized fields \(3, n, n, n\) and one transform, float64\) would need 4\.95 TB, more than "),
     ("NS n 4096", lambda: jaxrod.NavierStokes(jaxrod.Grid(4096, 1.0), 1.0, 1.0), ValueError, "n", r"NavierStokes: the fluid on the grid n = 4096 \(3 velocity-sized fields .*\) would need 6\.6 TB, more than "),

@@ -227,16 +227,16 @@ def _grid_fluid_init(self, where, grid, mu, delta):
 
 def _check_grid_fluid(fluid, where: str, held: int):
     """The grid model's construction checks: c/h a positive integer (`Delta.cells`), a support of the
-    delta (4c/h points per direction) narrower than the box, and the fields it holds (`held` velocity-sized
+    delta (4c/h points per direction) no wider than the box, and the fields it holds (`held` velocity-sized
     real fields `(3, n, n, n)` besides the transform of one) within the memory (`jaxrod._memory`)."""
     grid, delta = fluid.grid, fluid.delta
     cells = delta.cells(grid)  # ValueError unless c/h is a positive integer
-    if 4 * cells >= grid.n:
+    if 4 * cells > grid.n:  # 4c/h distinct nodes per direction while 4c/h ≤ n; beyond, they repeat
         raise ValueError(
             f"{where}: delta's support (4c = {4 * delta.width:g}, {4 * cells} cells of h = {grid.h:g}) must "
-            f"be narrower than the box (length {grid.length:g}, n = {grid.n} cells), else it wraps around "
+            f"fit in the box (length {grid.length:g}, n = {grid.n} cells), else it wraps around "
             f"the periodic box onto itself; got delta width c = {delta.width:g}. Use a narrower delta or a "
-            f"finer grid (n > {4 * cells})."
+            f"finer grid (n ≥ {4 * cells})."
         )
     n, item = grid.n, jnp.dtype(grid.dtype).itemsize
     field = 3 * n**3 * item
