@@ -312,7 +312,46 @@ API_FILES = [
 
 
 # fit, observations, parameters, ensemble
+OBS_DT = 0.01  # the step of OBS's times
 API_FITS = [
+    ("fit params None", lambda: jaxrod.fit(DRY, OBS, None, dt=OBS_DT), TypeError, "params", r"fit: params must be a parameter name or a tuple of names \(e\.g\. \('a12', 'a3', 'b'\)\); got NoneType None"),
+    ("fit params set", lambda: jaxrod.fit(DRY, OBS, {"a3"}, dt=OBS_DT), TypeError, "params", r"fit: params must be a parameter name or a tuple of names .*; got set \{'a3'\}"),
+    ("fit params empty", lambda: jaxrod.fit(DRY, OBS, (), dt=OBS_DT), ValueError, "params", r"fit: params must name at least one parameter; got \(\)"),
+    ("fit params twice", lambda: jaxrod.fit(DRY, OBS, ("a12", "a12"), dt=OBS_DT), ValueError, "params", r"fit: params names 'a12' twice; each parameter is fitted once; got params = \('a12', 'a12'\)"),
+    ("fit params a and a1", lambda: jaxrod.fit(DRY, OBS, ("a", "a1"), dt=OBS_DT), ValueError, "params", r"fit: params 'a' and 'a1' overlap: both set a1; fit each value through one name; got params = \('a', 'a1'\)"),
+    ("fit params a12 and a2", lambda: jaxrod.fit(DRY, OBS, ("a2", "b", "a12"), dt=OBS_DT), ValueError, "params", r"fit: params 'a2' and 'a12' overlap: both set a2;"),
+    ("fit params moduli[0] alias", lambda: jaxrod.fit(DRY, OBS, ("moduli[0].a3", "a3"), dt=OBS_DT), ValueError, "params", r"fit: params 'moduli\[0\]\.a3' and 'a3' overlap: both set a3;"),
+    ("fit params bare and indexed", lambda: jaxrod.fit(TWO, {"t": [0.0, 0.01], "X": (np.zeros((2, 8, 3)), np.zeros((2, 8, 3)))}, ("kappa", "moduli[1].kappa3"), dt=OBS_DT), ValueError, "params", r"fit: params 'kappa' and 'moduli\[1\]\.kappa3' overlap: both set rod 1's kappa3;"),
+    ("fit params terms twice", lambda: jaxrod.fit(TWO, {"t": [0.0, 0.01], "X": (np.zeros((2, 8, 3)), np.zeros((2, 8, 3)))}, ("terms[1].stiffness", "terms[1].stiffness"), dt=OBS_DT), ValueError, "params", r"fit: params names 'terms\[1\]\.stiffness' twice"),
+    ("fit params rod", lambda: jaxrod.fit(DRY, OBS, ("a3", "rod"), dt=OBS_DT), ValueError, "params", r"fit: params must not hold 'rod': the initial rod is not a fitted parameter .*; got params = \('a3', 'rod'\)"),
+    ("fit params unknown", lambda: jaxrod.fit(DRY, OBS, ("a3", "kapa3"), dt=OBS_DT), ValueError, "params", r"fit: unknown parameter 'kapa3'; accepted names: a, b, .*; params = \('a3', 'kapa3'\): did you mean 'kappa3'"),
+    ("fit params not a string", lambda: jaxrod.fit(DRY, OBS, ("a3", 3), dt=OBS_DT), TypeError, "params", r"fit: a parameter name must be a string; got 3 \(in params = \('a3', 3\)\)"),
+    ("fit steps float", lambda: jaxrod.fit(DRY, OBS, "a3", dt=OBS_DT, steps=2.5), ValueError, "steps", r"fit: steps must be an integer ≥ 0; got 2\.5"),
+    ("fit steps str", lambda: jaxrod.fit(DRY, OBS, "a3", dt=OBS_DT, steps="30"), TypeError, "steps", r"fit: steps must be an integer ≥ 0; got '30'"),
+    ("fit noise nan", lambda: jaxrod.fit(DRY, OBS, "a3", dt=OBS_DT, noise=nan), ValueError, "noise", r"fit: noise must be positive and finite; got nan"),
+    ("fit noise triads", lambda: jaxrod.fit(DRY, {**OBS, "D": np.tile(np.eye(3), (2, 16, 1, 1))}, "a3", dt=OBS_DT, triads=True, noise=(0.1, -1.0)), ValueError, "noise[1]", r"fit: noise\[1\] must be positive and finite; got -1\.0"),
+    ("fit dt", lambda: jaxrod.fit(DRY, OBS, "a3", dt=-0.01), ValueError, "dt", r"fit: dt must be positive and finite; got -0\.01"),
+    ("fit checkpoint_every", lambda: jaxrod.fit(DRY, OBS, "a3", dt=OBS_DT, checkpoint_every=0), ValueError, "checkpoint_every", r"fit: checkpoint_every must be an integer ≥ 1; got 0"),
+    ("fit optimizer class", lambda: jaxrod.fit(DRY, OBS, "a3", dt=OBS_DT, optimizer=__import__("optax").adam), TypeError, "optimizer", r"fit: optimizer must be an optax\.GradientTransformation .*; got function"),
+    ("fit observed X nan", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.where(np.arange(16)[:, None] == 3, nan, np.ones((2, 16, 3)))}, "a3", dt=OBS_DT), ValueError, "X", r"fit: observed 'X' must be finite; frame 0 holds NaN or Inf: nan at index \(0, 3, 0\)"),
+    ("fit observed X shape", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.zeros((2, 16, 2))}, "a3", dt=OBS_DT), ValueError, "X", r"fit: observed needs T ≥ 1 times t \(T,\) and centerline points X of shape \(T, Mo, 3\); got t \(2,\), X \(2, 16, 2\)"),
+    # observed times in another unit than the scene's: a billion steps, refused before allocating
+    ("fit times in ms, frames", lambda: jaxrod.fit(DRY, {"t": [0.0, 1e-3, 1e6], "X": np.ones((3, 16, 3))}, "a3", dt=1e-3), ValueError, "t", r"fit: the run to the last observed time t = 1e\+06 \(1e\+09 steps of dt = 0\.001, 1e\+09 frames; .*\) would need [\d.]+ TB, more than .* memory .*observed 't'"),
+    ("fit times in ms, steps", lambda: jaxrod.fit(DRY, {"t": [0.0, 1e6], "X": np.ones((2, 16, 3))}, "a3", dt=1e-3), ValueError, "t", r"fit: the last observed time t = 1e\+06 is 1e\+09 steps of dt = 0\.001: every iteration would run them .*observed 't'"),
+    ("fit times in ms, reverse mode", lambda: jaxrod.fit(DRY, {"t": [0.0, 1e6], "X": np.ones((2, 16, 3))}, ("a", "b", "kappa"), dt=1e-3), ValueError, "t", r"fit: the run to the last observed time t = 1e\+06 \(1e\+09 steps of dt = 0\.001, 2 frames; reverse mode, 2\.5e\+08 checkpoints\) would need [\d.]+ GB"),
+    # the names of parameters
+    ("get_parameter unknown", lambda: jaxrod.get_parameter(DRY, "kapa3"), ValueError, "name", r"get_parameter: unknown parameter 'kapa3'; accepted names: .*; name = 'kapa3': did you mean 'kappa3'"),
+    ("set_parameter unknown", lambda: jaxrod.set_parameter(DRY, "drags", 1.0), ValueError, "name", r"set_parameter: unknown parameter 'drags'; accepted names: .*; name = 'drags': did you mean 'drag'"),
+    ("set_parameter shape", lambda: jaxrod.set_parameter(DRY, "a3", [1.0, 2.0]), ValueError, "value", r"set_parameter: parameter 'a3' takes a positive, finite scalar; the value has shape \(2,\) \(got \[1\.0, 2\.0\]\)"),
+    ("get_parameter name type", lambda: jaxrod.get_parameter(DRY, 3), TypeError, "name", r"get_parameter: a parameter name must be a string; got 3 \(in name = 3\)"),
+    # ensemble
+    ("ensemble devices str", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices="tpu"), ValueError, "devices", r"ensemble: devices 'tpu' names no platform of this machine \('cpu'.*\); devices must be a non-empty list of jax devices \(or a platform name: 'cpu'.*; or one jax\.Device\)"),
+    ("ensemble devices list of str", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices=["cpu"]), TypeError, "devices", r"ensemble: devices must be .*; got \['cpu'\], which holds str 'cpu'"),
+    ("ensemble devices int", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices=0), TypeError, "devices", r"ensemble: devices must be .*; got int 0"),
+    ("ensemble batch empty", lambda: jaxrod.ensemble(DRY, {}, 0.01, 0.01), ValueError, "batch", r"ensemble: batch is empty \(\{\}\); give a mapping"),
+    ("ensemble batch unknown", lambda: jaxrod.ensemble(DRY, {"kapa3": [0.1]}, 0.01, 0.01), ValueError, "batch", r"ensemble: unknown parameter 'kapa3'; accepted names: .*; batch keys \('kapa3',\): did you mean 'kappa3'"),
+    ("ensemble batch type", lambda: jaxrod.ensemble(DRY, [1.0, 2.0], 0.01, 0.01), TypeError, "batch", r"ensemble: batch must be a mapping of parameter name -> values .*; got list \[1\.0, 2\.0\]"),
+    ("ensemble memory", lambda: jaxrod.ensemble(DRY, {"a3": [0.8, 0.9]}, 1e6, 1e-3), ValueError, "t1", r"ensemble: the frames of 2 members \(1e\+09 each: t1/dt = 1e\+09 steps, save_every = 1\) would need [\d.]+ TB, .*Are t1 and dt in the scene's time units"),
 ]  # fmt: skip
 
 

@@ -43,7 +43,7 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .. import _checks
+from .. import _checks, _memory
 from ..integrate import engine
 from ..integrate.engine import NonFiniteError, nonfinite_report, stepper_for
 from ..integrate.steppers import AbstractStepper
@@ -62,7 +62,10 @@ def _batch_size(batch: Mapping) -> int:
         for leaf in leaves:
             shape = np.shape(leaf)
             if not shape:
-                raise ValueError(f"ensemble: batch[{name!r}] needs a leading batch axis; got a scalar.")
+                raise ValueError(
+                    f"ensemble: batch[{name!r}] needs a leading batch axis; got a scalar, "
+                    f"{_checks.show(leaf)} (give one value per member)."
+                )
             sizes[name] = shape[0]
     if len(set(sizes.values())) != 1:
         raise ValueError(f"ensemble: every batch entry needs the same leading size; got {sizes}.")
@@ -127,9 +130,12 @@ def _members(scene: Scene, batch):
     with their leading batch axis."""
     if isinstance(batch, Mapping):
         if not batch:
-            raise ValueError("ensemble: the batch is empty.")
+            raise ValueError(
+                "ensemble: batch is empty ({}); give a mapping of parameter name -> values with a leading "
+                "batch axis, or a non-empty list of Scenes."
+            )
         for name in batch:
-            check_name(scene, name, where="ensemble")
+            check_name(scene, name, where="ensemble", what=f"batch keys {tuple(batch)!r}")
         _batch_size(batch)
         names = tuple(batch)
         values = tuple(
@@ -206,15 +212,11 @@ def ensemble(
     stepper = stepper.check(first, float(dt), "ensemble")
     K = engine.default_checkpoint(first, checkpoint_every, "ensemble", stepper)
     B = int(jax.tree.leaves(values)[0].shape[0])
-    devices = list(jax.devices() if devices is None else devices)
-    if not devices or not all(isinstance(d, jax.Device) for d in devices):
-        raise ValueError(
-            f"ensemble: devices must be a non-empty list of jax devices; got {_checks.show(devices)}."
-        )
+    devices = _devices(devices)
     if batch_size is None:
         batch_size = 1 if devices[0].platform == "cpu" else B
-    if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
-        raise ValueError(f"ensemble: batch_size must be a positive integer; got {batch_size!r}.")
+    batch_size = _batch_size_of(batch_size)
+    _check_memory(first, B, steps, int(save_every))
     given = values  # the members as passed (for the error message), before padding and sharding
     pad = (-B) % len(devices)
     if pad:
@@ -261,6 +263,70 @@ def ensemble(
     if throw and frames is not None:
         _raise_nonfinite_member(frames, names, given, B)
     return out
+
+
+def _devices(devices) -> list:
+    """The devices of `ensemble(devices=...)`: `None` (all of `jax.devices()`), a platform name such as
+    `"cpu"` (`jax.devices(name)`), one `jax.Device`, or a non-empty list or tuple of distinct devices;
+    `TypeError`/`ValueError` naming `devices` and the value given."""
+    if devices is None:
+        return list(jax.devices())
+    platforms = ", ".join(map(repr, sorted({"cpu"} | {d.platform for d in jax.devices()})))
+    also = f"(or a platform name: {platforms}; or one jax.Device)"
+    if isinstance(devices, str):
+        try:
+            return list(jax.devices(devices))
+        except RuntimeError:
+            raise ValueError(
+                f"ensemble: devices {devices!r} names no platform of this machine ({platforms}); devices "
+                f"must be a non-empty list of jax devices {also}."
+            ) from None
+    if isinstance(devices, jax.Device):
+        return [devices]
+    if not isinstance(devices, (list, tuple)):
+        raise TypeError(
+            f"ensemble: devices must be a non-empty list of jax devices {also}; got "
+            f"{type(devices).__name__} {_checks.show(devices)}."
+        )
+    if not devices:
+        raise ValueError(
+            f"ensemble: devices must be a non-empty list of jax devices; got {_checks.show(devices)} {also}."
+        )
+    bad = next((d for d in devices if not isinstance(d, jax.Device)), None)
+    if bad is not None:
+        raise TypeError(
+            f"ensemble: devices must be a non-empty list of jax devices {also}; got "
+            f"{_checks.show(list(devices))}, which holds {type(bad).__name__} {_checks.show(bad)}."
+        )
+    if len(set(devices)) != len(devices):
+        raise ValueError(f"ensemble: devices lists a device twice; got {_checks.show(list(devices))}.")
+    return list(devices)
+
+
+def _batch_size_of(batch_size) -> int:
+    """`batch_size` as a positive int (`TypeError` for a non-number, `ValueError` for a number that is
+    not a positive integer)."""
+    msg = f"ensemble: batch_size must be a positive integer; got {_checks.show(batch_size)}."
+    if isinstance(batch_size, (bool, np.bool_)) or not isinstance(batch_size, (int, float, np.number)):
+        raise TypeError(msg)
+    if not (np.isfinite(batch_size) and batch_size >= 1 and int(batch_size) == batch_size):
+        raise ValueError(msg)
+    return int(batch_size)
+
+
+def _check_memory(first: Scene, B: int, steps: int, save_every: int) -> None:
+    """`ValueError` (`jaxrod._memory.require`) when the B members' saved frames cannot fit in memory: a
+    lower bound, (B · frames) × (the rods' X and D and four scalars)."""
+    F = -(-steps // save_every) + 1
+    item = np.dtype(first.rods[0].X.dtype).itemsize
+    frame = item * (sum(r.X.size + r.D.size for r in first.rods) + 4)
+    _memory.require(
+        "ensemble",
+        f"the frames of {B} members ({F:.3g} each: t1/dt = {steps:.3g} steps, save_every = {save_every})",
+        B * F * frame,
+        "Are t1 and dt in the scene's time units? Save fewer frames (a larger save_every) or run fewer "
+        "members at a time.",
+    )
 
 
 def _host(tree):

@@ -235,8 +235,9 @@ def fit(
     )
     obs = _observations.observations(scene, observed, dt, s.match, s.triads)
     stepper = _problem.check_stepper(scene, s.stepper, obs.dt)
+    least_squares = _optimize.is_least_squares(optimizer)
     problem, theta0, data = _problem.set_up(
-        scene, s.params, obs, stepper, checkpoint_every, s.triads, s.triad_weight
+        scene, s.params, obs, stepper, checkpoint_every, s.triads, s.triad_weight, least_squares
     )
     path = _optimize.minimize(problem, scene, theta0, data, optimizer, s.steps, s.progress)
     return _result(problem, scene, data, path, s.uncertainty, s.noise)
@@ -290,7 +291,10 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     and the run) or, without uncertainties, the loss and the run alone; an optax loop's lists get their
     last entries here."""
     theta, losses, hist, state = path.theta, path.loss, path.history, path.state
-    if uncertainty:
+    fitted = fitted_scene = None
+    if path.last is not None:  # evaluated by the loop's own program
+        final, fitted, r, jac, trajectory, fitted_scene = path.last
+    elif uncertainty:
         jac, (r, final, trajectory) = _problem.jacobian(problem, scene, theta, data)
     else:
         final = losses[-1] if path.least_squares else _problem.loss_at(problem, scene, theta, data)
@@ -298,7 +302,7 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
         trajectory = getattr(state, "aux", None) if path.least_squares else None
         if not isinstance(trajectory, Trajectory):
             trajectory = _problem.run_at(problem, scene, theta)
-    fitted = problem.values(scene, theta)
+    fitted = problem.values(scene, theta) if fitted is None else fitted
     if not path.least_squares:
         if not np.isfinite(float(final)):
             raise FloatingPointError(
@@ -311,11 +315,13 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     stderr = covariance = noise_used = None
     if uncertainty:
         stderr, covariance, noise_used = _problem.covariance(problem, scene, theta, r, jac, data, noise)
+    # The lists stacked on the host (each jnp.stack of a new length would compile a program).
+    stack = lambda xs: _problem.to_device(np.stack([np.asarray(x) for x in xs]))
     return FitResult(
         params=fitted,
-        scene=problem.scene(scene, theta),
-        loss=jnp.stack(losses),
-        history={k: jnp.stack(v) for k, v in hist.items()},
+        scene=problem.scene(scene, theta) if fitted_scene is None else fitted_scene,
+        loss=stack(losses),
+        history={k: stack(v) for k, v in hist.items()},
         trajectory=trajectory,
         stderr=stderr,
         covariance=covariance,

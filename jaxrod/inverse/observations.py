@@ -165,8 +165,11 @@ def _observed(observed, dt, where="fit", n_rods=None):
     for name, v in checked:
         v = np.asarray(v, np.float64)
         if not np.all(np.isfinite(v)):
-            frame = int(np.flatnonzero(~np.isfinite(v.reshape(len(v), -1)).all(1))[0])
-            raise ValueError(f"{where}: observed {name!r} must be finite; frame {frame} holds NaN or Inf.")
+            index = tuple(int(k) for k in np.argwhere(~np.isfinite(v))[0])
+            raise ValueError(
+                f"{where}: observed {name!r} must be finite; frame {index[0]} holds NaN or Inf: {v[index]} "
+                f"at index {index}."
+            )
     if t[0] < 0:
         raise ValueError(
             f"{where}: the observed times must be ≥ 0 (t = 0 is the scene's initial rod); got t[0] = {t[0]}."

@@ -14,7 +14,7 @@ import numpy as np
 import optax
 
 from .. import _checks
-from .problem import _Problem, loss_at
+from .problem import _Problem, evaluate, loss_at, loss_gradient
 
 _DEFAULT_OPTIMIZER = optax.adam(0.05)
 
@@ -47,6 +47,9 @@ class Iterates(eqx.Module):
     history: dict
     state: object
     least_squares: bool
+    # At the last θ, where the loop evaluated it (the forward-mode optax loop): (J, r, ∂r/∂θ, the run
+    # at the observed frames), from the program of the iterations (`_forward_update`).
+    last: tuple | None = None
 
 
 def minimize(problem: _Problem, scene, theta0, data, optimizer, steps: int, progress: bool) -> Iterates:
@@ -91,17 +94,23 @@ def _gradient_steps(problem: _Problem, scene, theta0, data, optimizer, steps: in
     opt = _DEFAULT_OPTIMIZER if optimizer is None else optimizer
     theta, state = theta0, opt.init(theta0)
     losses, hist = [], {k: [] for k in problem.params}
+    update = _forward_update if problem.forward else _update
     for _ in range(int(steps)):
-        current = problem.values(scene, theta)
+        new, state, value, current, _ = update(problem, opt, scene, theta, state, data)
         for k in problem.params:
             hist[k].append(current[k])
-        theta, state, value = _update(problem, opt, scene, theta, state, data)
         if not np.isfinite(float(value)):
             raise _nonfinite(problem, len(losses), current)
+        theta = new
         losses.append(value)
         if tick is not None:
             tick(value)
-    return Iterates(theta, losses, hist, state, False)
+    last = None
+    if problem.forward:
+        # The values at the last θ from the same compiled program (its update is not taken).
+        value, current, evaluated = _forward_update(problem, opt, scene, theta, state, data)[2:]
+        last = (value, current, *evaluated)
+    return Iterates(theta, losses, hist, state, False, last)
 
 
 def _least_squares(problem: _Problem, scene, theta0, data, solver, steps: int, tick) -> Iterates:
@@ -140,10 +149,25 @@ def _least_squares(problem: _Problem, scene, theta0, data, solver, steps: int, t
 
 @eqx.filter_jit
 def _update(problem: _Problem, opt, scene, theta, state, data):
+    """One optax step on the gradient by reverse mode: (θ, state, J and the parameter values at the θ
+    given, None)."""
     loss = lambda th: problem.loss(scene, th, data)
     value, grad = jax.value_and_grad(loss)(theta)
-    upd, state = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
-    return optax.apply_updates(theta, upd), state, value
+    upd, new = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
+    return optax.apply_updates(theta, upd), new, value, problem.values(scene, theta), None
+
+
+@eqx.filter_jit
+def _forward_update(problem: _Problem, opt, scene, theta, state, data):
+    """One optax step on the gradient 2JᵣᵀWr by forward mode (`jaxrod.inverse.problem.forward_mode`):
+    (θ, state, J and the parameter values at the θ given, (r, ∂r/∂θ, the run at the observed frames,
+    the scene) there)."""
+    jac, (r, value, tr) = evaluate(problem, scene, theta, data)
+    grad = loss_gradient(problem, jac, r, data)
+    loss = lambda th: problem.loss(scene, th, data)
+    upd, new = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
+    at = (r, jac, tr, problem.scene(scene, theta))
+    return optax.apply_updates(theta, upd), new, value, problem.values(scene, theta), at
 
 
 class _Residual(eqx.Module):

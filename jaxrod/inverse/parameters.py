@@ -192,10 +192,21 @@ def _accepted_names(scene) -> str:
     return text
 
 
-def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
-    """`ValueError` unless `name` names a parameter of this scene (`TypeError` unless it is a string)."""
+def _did_you_mean(scene, name: str) -> str:
+    """`", did you mean 'a3'?"`: the accepted names closest to `name` (difflib), or `""`."""
+    import difflib
+
+    pool = names(scene) if isinstance(scene, Scene) else NAMES
+    close = difflib.get_close_matches(name, pool, n=3, cutoff=0.5)
+    return f": did you mean {' or '.join(repr(c) for c in close)}?" if close else "."
+
+
+def check_name(scene: Scene, name: str, *, where: str = "parameter", what: str | None = None) -> None:
+    """`ValueError` unless `name` names a parameter of this scene (`TypeError` unless it is a string);
+    `what` says where the name was given (`"params = ('a4',)"`; default `"name = 'a4'"`)."""
+    what = f"name = {name!r}" if what is None else what
     if not isinstance(name, str):
-        raise TypeError(f"{where}: a parameter name must be a string; got {_checks.show(name)}.")
+        raise TypeError(f"{where}: a parameter name must be a string; got {_checks.show(name)} (in {what}).")
     p = _parse(name)
     if p is not None and p.kind == "fluid":
         _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
@@ -212,7 +223,10 @@ def check_name(scene: Scene, name: str, *, where: str = "parameter") -> None:
             )
         p = None  # a name no fluid model declares
     if p is None:
-        raise ValueError(f"{where}: unknown parameter {name!r}; accepted names: {_accepted_names(scene)}.")
+        raise ValueError(
+            f"{where}: unknown parameter {name!r}; accepted names: {_accepted_names(scene)}; "
+            f"{what}{_did_you_mean(scene, name)}"
+        )
     if p.index is not None and p.kind in ("moduli", "rod"):
         _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
         n = len(scene.rods)
@@ -354,7 +368,8 @@ def get_parameter(scene: Scene, name: str):
         return _value(scene, p)
     mods = scene.moduli_list if p.index is None else (scene.moduli_list[p.index],)
     values = [_read(m, p.key) for m in mods]
-    return values[0] if len(values) == 1 else jnp.mean(jnp.stack(values), axis=0)
+    xp = np if all(isinstance(v, np.ndarray) for v in values) else jnp  # a host scene: on the host
+    return values[0] if len(values) == 1 else xp.mean(xp.stack(values), axis=0)
 
 
 def _read(moduli, key: str):

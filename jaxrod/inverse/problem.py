@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _checks
+from .. import _checks, _memory
 from ..integrate.drivers import _default_checkpoint, _solve_run
 from ..integrate.steppers import UNSTABLE, AbstractStepper
 from ..output.trajectory import Trajectory
@@ -29,25 +29,78 @@ from .parameters import _component, _fit_log, _parse, _set, check_name, get_para
 def check_params(scene, params, where="fit") -> tuple[str, ...]:
     """`params` as a tuple of names: each a parameter of `scene` (not the initial rod), and together
     identifiable (`_check_identifiable`); `TypeError` for a `scene` that is not a `jaxrod.Scene`."""
+    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    if not isinstance(params, (str, tuple, list)):
+        raise TypeError(
+            f"{where}: params must be a parameter name or a tuple of names (e.g. ('a12', 'a3', 'b')); got "
+            f"{type(params).__name__} {_checks.show(params)}."
+        )
     params = (params,) if isinstance(params, str) else tuple(params)
     if not params:
-        raise ValueError(f"{where}: params must name at least one parameter.")
+        raise ValueError(f"{where}: params must name at least one parameter; got {params!r}.")
     for name in params:
-        check_name(scene, name, where=where)
-        if name == "rod":
+        check_name(scene, name, where=where, what=f"params = {params!r}")
+        if _parse(name).kind == "rod":
             raise ValueError(
-                f"{where}: params must not hold 'rod': the initial rod is not a fitted parameter (the "
-                "observed frame 0 is it)."
+                f"{where}: params must not hold {name!r}: the initial rod is not a fitted parameter (the "
+                f"observed frame 0 is it); got params = {params!r}."
             )
-    _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
+    _check_distinct(scene, params, where)
     _check_identifiable(scene, params, where)
     return params
+
+
+def _cells(scene, name) -> set:
+    """The values parameter `name` sets: `("moduli", rod, vector, component)` for the moduli (a bare
+    name: every rod's), `("fluid", field)`, `("term", k, field)`."""
+    p = _parse(name)
+    if p.kind == "fluid":
+        return {("fluid", p.key)}
+    if p.kind == "term":
+        return {("term", p.index, p.key)}
+    vec, idx = _component(name)
+    idx = (0, 1, 2) if idx is None else idx if isinstance(idx, tuple) else (idx,)
+    rods = range(len(scene.rods)) if p.index is None else (p.index,)
+    return {("moduli", r, vec, i) for r in rods for i in idx}
+
+
+def _check_distinct(scene, params, where="fit") -> None:
+    """`ValueError` when two names of `params` set the same value: the same name twice, or names that
+    overlap (`'a'` holds `'a1'`; `'a12'` holds `'a1'` and `'a2'`; a bare moduli name holds every rod's
+    `'moduli[i].…'`; in a one-rod scene `'moduli[0].a3'` is `'a3'`): each value has one entry in θ."""
+    cells = [_cells(scene, n) for n in params]
+    for j in range(len(params)):
+        for i in range(j):
+            common = cells[i] & cells[j]
+            if not common:
+                continue
+            if params[i] == params[j]:
+                raise ValueError(
+                    f"{where}: params names {params[i]!r} twice; each parameter is fitted once; got params = "
+                    f"{params!r}."
+                )
+            several = len(scene.rods) > 1
+            shared = sorted(
+                (f"rod {c[1]}'s " if several else "") + f"{c[2]}{c[3] + 1}" if c[0] == "moduli" else c[-1]
+                for c in common
+            )
+            raise ValueError(
+                f"{where}: params {params[i]!r} and {params[j]!r} overlap: both set {', '.join(shared)}; fit "
+                f"each value through one name; got params = {params!r}."
+            )
+
+
+def to_device(x, dtype=None):
+    """A host value as a JAX array (of `dtype`): `jax.device_put`, which compiles nothing, where
+    `jnp.asarray` of a NumPy array compiles a small program for each new shape."""
+    return jax.device_put(np.asarray(x, dtype))
 
 
 def _to_theta(scene, name, v):
     """θ of parameter `name`: its logarithm where the declaration says so (`jaxrod.Parameter.fit_log`,
     the positive moduli a, b), the value itself otherwise."""
-    return jnp.log(v) if _fit_log(scene, name) else v
+    log = np.log if isinstance(v, np.ndarray) else jnp.log
+    return log(v) if _fit_log(scene, name) else v
 
 
 def _from_theta(scene, name, v):
@@ -134,6 +187,9 @@ class _Problem(eqx.Module):
     arclength: tuple = eqx.field(static=True)
     closed: tuple = eqx.field(static=True)
     triad_rods: tuple = eqx.field(static=True)
+    # Whether the fit differentiates the run in forward mode only (`forward_mode`): then the run needs
+    # no checkpoints, and takes the frame's steps as one segment (one copy of the step in the program).
+    forward: bool = eqx.field(static=True, default=False)
 
     def values(self, scene, theta) -> dict:
         """The parameters' values at θ, a dict name → array."""
@@ -150,7 +206,10 @@ class _Problem(eqx.Module):
         explicit step: line searches shorten the step, and `fit` says so if an iterate lands there."""
         sc = self.scene(scene, theta)
         dt = jnp.asarray(self.dt, sc.rods[0].X.dtype)
-        K = _default_checkpoint(sc, self.checkpoint_every, "fit", self.stepper)
+        if self.forward and self.checkpoint_every is None:
+            K = self.save_every
+        else:
+            K = _default_checkpoint(sc, self.checkpoint_every, "fit", self.stepper)
         tr, _, code = _solve_run(sc, dt, round(self.t1 / self.dt), self.save_every, K, self.stepper)
         bad = code >= UNSTABLE
         return eqx.tree_at(lambda t: t.X, tr, jax.tree.map(lambda x: jnp.where(bad, jnp.nan, x), tr.X))
@@ -217,26 +276,93 @@ def _select(tr: Trajectory, frames) -> Trajectory:
     )
 
 
+# At most this many fitted numbers P, an optax fit takes its gradient in forward mode (`forward_mode`).
+FORWARD_MAX = 8
+
+
+def forward_mode(P: int, least_squares: bool) -> bool:
+    """Whether a fit of P numbers differentiates its run in forward mode only: always for a
+    least-squares solver (its Jacobian is forward mode); for an optax optimizer when P ≤ `FORWARD_MAX`.
+    Then one compiled program, the residuals and their Jacobian (`evaluate`), gives each iteration's
+    loss and gradient (∂J/∂θ = 2JᵣᵀWr, `loss_gradient`) and the uncertainties at the end: it compiles
+    in a fraction of the time of reverse mode through the checkpointed run (which the uncertainties
+    would need besides), and costs per iteration about (1 + P) runs against reverse mode's ~4
+    (`scripts/bench/bench_fit_first.py`). Beyond `FORWARD_MAX` reverse mode's cost, independent of P,
+    wins."""
+    return least_squares or P <= FORWARD_MAX
+
+
+# A fit runs its simulation once per iteration: beyond this many steps per run (1e8 steps of a
+# 16-node ring take minutes; a fit takes hundreds of runs) the observed times are taken to be in
+# another unit than the scene's, and refused.
+MAX_STEPS = 10**8
+
+
+def check_size(problem: _Problem, scene, P: int, where: str = "fit") -> None:
+    """`ValueError` when the fit's run cannot be held in memory (`jaxrod._memory.require`, before any
+    allocation), or takes more than `MAX_STEPS` steps per iteration: observed times in another unit than
+    the scene's (ms for s) ask for 1e9 steps. The estimate is a lower bound: the saved frames (the rods'
+    X and D and four scalars each), times 1 + P in forward mode (their tangents), or 2 in reverse mode
+    plus the checkpointed states (one per `checkpoint_every` steps)."""
+    n = round(problem.t1 / problem.dt)
+    F = n // problem.save_every + 1
+    item = np.dtype(scene.rods[0].X.dtype).itemsize
+    frame = item * (sum(r.X.size + r.D.size for r in scene.rods) + 4)
+    state = item * (sum(r.X.size + r.D.size for r in scene.rods) + 1 + int(np.size(scene.u)))
+    if problem.forward:
+        need, how = (1 + P) * (F * frame + state), f"forward mode, {P} tangents"
+    else:
+        K = _default_checkpoint(scene, problem.checkpoint_every, where, problem.stepper)
+        need, how = 2 * F * frame + (n // K) * state, f"reverse mode, {n // K:.3g} checkpoints"
+    t = problem.t1
+    what = (
+        f"the run to the last observed time t = {t:.6g} ({n:.3g} steps of dt = {problem.dt:g}, "
+        f"{F:.3g} frames; {how})"
+    )
+    hint = (
+        "Are the observed times in the scene's time units (e.g. s, not ms)? Check observed 't' and dt, or "
+        "fit fewer frames."
+    )
+    _memory.require(where, what, need, hint)
+    if n > MAX_STEPS:
+        raise ValueError(
+            f"{where}: the last observed time t = {t:.6g} is {n:.3g} steps of dt = {problem.dt:g}: every "
+            f"iteration would run them (at most {MAX_STEPS:.0e} per run). {hint}"
+        )
+
+
 def set_up(
-    scene, params, obs: Observations, stepper, checkpoint_every, triads: bool, triad_weight: float
+    scene,
+    params,
+    obs: Observations,
+    stepper,
+    checkpoint_every,
+    triads: bool,
+    triad_weight: float,
+    least_squares: bool = False,
 ) -> tuple[_Problem, dict, tuple]:
     """(the problem, θ0 at the scene's values, the data `(X̂, D̂ or None, ℓ², σ)`) of fitting `params`
     of `scene` to `obs`. The observed rods are concatenated along the point axis, so the loss and its
     weights are those of one rod with ΣMo_j points (and ΣM_j triads of the rods whose triads are
     compared); ℓ² is the mean squared distance of the observed points from their own rod's centroid."""
+    # On the host in the scene's dtype (eager JAX operations would each compile a program).
     dtype = scene.rods[0].X.dtype
-    X = [jnp.asarray(x, dtype) for x in obs.X]
-    Xo = jnp.concatenate(X, axis=1)
-    Do = jnp.concatenate([jnp.asarray(obs.D[j], dtype) for j in obs.triad_rods], axis=1) if triads else None
-    dev = [x - jnp.mean(x, axis=1, keepdims=True) for x in X]
-    scale = jnp.mean(jnp.sum(jnp.concatenate(dev, axis=1) ** 2, -1))
-    sigma = tuple(None if s is None else jnp.asarray(s, dtype) for s in obs.sigma)
+    X = [np.asarray(x, dtype) for x in obs.X]
+    Xo = np.concatenate(X, axis=1)
+    Do = np.concatenate([np.asarray(obs.D[j], dtype) for j in obs.triad_rods], axis=1) if triads else None
+    dev = [x - np.mean(x, axis=1, keepdims=True) for x in X]
+    scale = np.mean(np.sum(np.concatenate(dev, axis=1) ** 2, -1))
+    sigma = tuple(None if s is None else to_device(s, dtype) for s in obs.sigma)
+    Xo, Do, scale = (None if v is None else to_device(v, dtype) for v in (Xo, Do, scale))
     # The run saves every g steps, g the greatest common divisor of the observed step numbers.
     n = obs.n
     g = int(np.gcd.reduce(n[n > 0]))
     frames = tuple(int(k) for k in n // g)
-    if frames == tuple(range(frames[-1] + 1)):
+    if frames[-1] + 1 == len(frames) and frames == tuple(range(len(frames))):
         frames = None  # evenly spaced from t = 0: every simulated frame, as it is
+    host = jax.tree.map(lambda x: np.asarray(x) if eqx.is_array(x) else x, scene)
+    theta0 = {p: to_device(_to_theta(scene, p, np.asarray(get_parameter(host, p), dtype))) for p in params}
+    P = sum(int(np.prod(np.shape(v))) for v in theta0.values())
     problem = _Problem(
         params,
         float(n[-1] * obs.dt),
@@ -250,8 +376,9 @@ def set_up(
         obs.arclength,
         obs.closed,
         obs.triad_rods,
+        forward_mode(P, least_squares),
     )
-    theta0 = {p: _to_theta(scene, p, jnp.asarray(get_parameter(scene, p), dtype)) for p in params}
+    check_size(problem, scene, P)
     return problem, theta0, (Xo, Do, scale, sigma)
 
 
@@ -260,10 +387,10 @@ loss_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene,
 run_at = eqx.filter_jit(lambda problem, scene, theta: problem.observed_run(scene, theta))
 
 
-@eqx.filter_jit
-def jacobian(problem: _Problem, scene, theta, data):
+def evaluate(problem: _Problem, scene, theta, data):
     """(∂r/∂θ, a dict name → `(N, *shape)`; (r `(N,)`, J, the run at the observed frames)): forward
-    mode, one tangent per fitted number; r is X̃ − X̂ flattened, then D − D̂ (with triads)."""
+    mode, one tangent per fitted number; r is X̃ − X̂ flattened, then D − D̂ (with triads). Traced:
+    the body of `jacobian` and of the forward-mode optimizer step (`jaxrod.inverse.optimize`)."""
 
     def f(th):
         tr, rX, rD = problem.residuals(scene, th, data)
@@ -271,6 +398,19 @@ def jacobian(problem: _Problem, scene, theta, data):
         return r, (r, problem.loss_of(rX, rD, data), tr)
 
     return jax.jacfwd(f, has_aux=True)(theta)
+
+
+jacobian = eqx.filter_jit(evaluate)
+
+
+def loss_gradient(problem: _Problem, jac, r, data) -> dict:
+    """∂J/∂θ = 2 Jᵣᵀ W r from the residuals `r` and their Jacobian `jac` (`evaluate`): the gradient of
+    the loss J = rᵀWr, a dict name → array of θ's shape."""
+    wX, wD = problem.weights(data)
+    NX = int(np.prod(data[0].shape))
+    w = jnp.concatenate([jnp.full(NX, wX, r.dtype), jnp.full(r.size - NX, wD, r.dtype)])
+    wr = 2 * w * r
+    return {n: jnp.tensordot(wr, jac[n], axes=1) for n in problem.params}
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -294,7 +434,7 @@ def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
     N = r.size
     J = np.concatenate([np.asarray(jac[n], np.float64).reshape(N, -1) for n in params], axis=1)
     P = J.shape[1]
-    wX, wD = (float(w) for w in problem.weights(data))
+    wX, wD = (float(w) for w in problem.weights((Xo, data[1], float(data[2]), data[3])))  # on the host
     w = np.full(N, wX)
     w[NX:] = wD
     if noise is None:
@@ -354,6 +494,6 @@ def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
     stderr, k = {}, 0
     for n in params:
         size = int(np.prod(np.shape(theta[n])))
-        stderr[n] = jnp.asarray(np.sqrt(np.maximum(var[k : k + size], 0.0)).reshape(np.shape(theta[n])))
+        stderr[n] = to_device(np.sqrt(np.maximum(var[k : k + size], 0.0)).reshape(np.shape(theta[n])))
         k += size
-    return stderr, jnp.asarray(cov), jnp.asarray(sig[0] if len(sig) == 1 else np.asarray(sig))
+    return stderr, to_device(cov), to_device(sig[0] if len(sig) == 1 else sig)
