@@ -121,7 +121,15 @@ class FitResult(eqx.Module):
       flattened), in natural units (not logarithms); `nan` rows and columns for undetermined values.
     - `noise`: the σ used for the covariance: `()` for the centerline, `(2,)` (σ_X, σ_D) with triads.
 
-    `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`.
+    `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
+    (`summary`) shows the estimates with their standard errors:
+
+        FitResult: 3 parameters, 30 iterations, loss 4.138e-03 -> 2.093e-05
+          a12 = 0.301634 ± 0.00019
+          a3 = 0.107512 ± 0.0014
+          b = (26.9884 ± 0.051, 27.2531 ± 0.053, 27.1101 ± 0.26)
+          noise σ = 1.3e-04
+          correlations |ρ| ≥ 0.9: a12 ~ b[0] +0.93
     """
 
     params: dict
@@ -140,6 +148,52 @@ class FitResult(eqx.Module):
             return None
         d = jnp.sqrt(jnp.diag(self.covariance))
         return self.covariance / (d[:, None] * d[None, :])
+
+    def summary(self, threshold: float = 0.9) -> str:
+        """The fit in words, one line each: the number of parameters and iterations and the loss from
+        the first iterate to the last; `name = value ± stderr` per parameter (`value ± stderr` per
+        component of a vector; `± inf` where the data do not determine it); the noise σ used; and the
+        pairs of fitted numbers whose correlation |ρ| is at least `threshold`. Values to 6 significant
+        digits, standard errors and correlations to 2."""
+        loss = np.asarray(self.loss)
+        names = list(self.params)
+        lines = [
+            f"FitResult: {len(names)} parameter{'s' if len(names) != 1 else ''}, {loss.size - 1} "
+            f"iteration{'s' if loss.size != 2 else ''}, loss {loss[0]:.3e} -> {loss[-1]:.3e}"
+        ]
+        labels = []  # the flattened entries, in covariance order
+        for n in names:
+            v = np.asarray(self.params[n], np.float64)
+            se = None if self.stderr is None else np.asarray(self.stderr[n], np.float64)
+            show = lambda i: f"{v.flat[i]:.6g}" + ("" if se is None else f" ± {se.flat[i]:.2g}")
+            text = show(0) if v.ndim == 0 else f"({', '.join(show(i) for i in range(v.size))})"
+            lines.append(f"  {n} = {text}")
+            labels += [n] if v.ndim == 0 else [f"{n}[{i}]" for i in range(v.size)]
+        if self.stderr is None:
+            lines.append("  (no standard errors: the fit ran with uncertainty=False)")
+        if self.noise is not None:
+            sig = np.atleast_1d(np.asarray(self.noise, np.float64))
+            lines.append(
+                f"  noise σ = {sig[0]:.2e}"
+                if sig.size == 1
+                else f"  noise σ_X = {sig[0]:.2e}, σ_D = {sig[1]:.2e}"
+            )
+        if self.covariance is not None and len(labels) > 1:
+            rho = np.asarray(self.correlation, np.float64)
+            pairs = [
+                f"{labels[i]} ~ {labels[j]} {rho[i, j]:+.2f}"
+                for i in range(len(labels))
+                for j in range(i + 1, len(labels))
+                if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= threshold
+            ]
+            lines.append(f"  correlations |ρ| ≥ {threshold:g}: {', '.join(pairs) if pairs else 'none'}")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_pretty_(self, p, cycle) -> None:  # IPython and notebooks show the summary
+        p.text(self.summary())
 
 
 def fit(

@@ -1,5 +1,7 @@
 """`jaxrod.fit`: recovering ex4's moduli from synthetic data (issue 5, §2)."""
 
+import re
+
 import jax.numpy as jnp
 import numpy as np
 import optax
@@ -91,3 +93,75 @@ def test_fit_bad_input(observed):
         jaxrod.fit(scene(A, A3, 5000 * B), observed, "a3", steps=2)
     with pytest.raises(ValueError, match="strictly increasing"):
         jaxrod.fit(sc, {"t": jnp.asarray([0.0, 0.03, 0.01]), "X": observed.X[:3]}, "a", dt=DT)
+
+
+def _compiled(fn):
+    """(fn(), the names of the XLA programs compiled while it ran)."""
+    from jax import monitoring
+
+    names = []
+
+    def listen(event, seconds, **kw):
+        if event == "/jax/core/compile/backend_compile_duration":
+            names.append(kw.get("fun_name"))
+
+    monitoring.register_event_duration_secs_listener(listen)
+    try:
+        return fn(), names
+    finally:
+        monitoring.unregister_event_duration_listener(listen)
+
+
+@pytest.fixture(scope="module")
+def short_fit(observed):
+    """A 3-step fit from 50% off to the first 26 frames (t ≤ 0.25: a program no other test compiles, so
+    its compilations are counted) and the same fit again, without uncertainties."""
+    start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
+    data = {"t": observed.t[:26], "X": observed.X[:26], "step": observed.step[:26]}
+    first = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3))
+    again = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3, uncertainty=False))
+    return first, again
+
+
+def test_a_fit_compiles_one_program_and_a_second_fit_none(short_fit):
+    # The iterations (forward-mode Jacobian of the residuals: gradient and, at the end, uncertainties)
+    # are one compiled program; no eager operation compiles its own; the same fit again (here without
+    # uncertainties, which the same program serves) compiles nothing.
+    (_, first), (_, again) = short_fit
+    assert first == ["jit(_forward_update)"], first
+    assert again == [], again
+
+
+def test_fit_result_prints_its_estimates_with_standard_errors(short_fit):
+    (res, _), (plain, _) = short_fit
+    lines = str(res).splitlines()
+    loss = np.asarray(res.loss)
+    assert lines[0] == f"FitResult: 3 parameters, 3 iterations, loss {loss[0]:.3e} -> {loss[-1]:.3e}"
+    number = r"([-+0-9.e]+|inf)"
+    for name, line in zip(("a12", "a3", "b"), lines[1:4]):
+        assert line.startswith(f"  {name} = "), line
+        pairs = re.findall(rf"{number} ± {number}", line)
+        value = np.atleast_1d(np.asarray(res.params[name]))
+        se = np.atleast_1d(np.asarray(res.stderr[name]))
+        assert len(pairs) == value.size, line
+        # 6 significant digits for a value: within half a unit of the 6th digit (5e-6 relative); 2 for a
+        # standard error (5e-2 relative).
+        np.testing.assert_allclose([float(v) for v, _ in pairs], value, rtol=5e-6)
+        np.testing.assert_allclose([float(s) for _, s in pairs], se, rtol=5e-2)
+    assert lines[4] == f"  noise σ = {float(res.noise):.2e}"
+    # The correlations listed are exactly the pairs of flattened entries with |ρ| ≥ the threshold.
+    labels = ["a12", "a3", "b[0]", "b[1]", "b[2]"]
+    rho = np.asarray(res.correlation)
+    for threshold in (0.0, 0.5, 0.9):
+        text = res.summary(threshold).splitlines()[-1]
+        assert text.startswith(f"  correlations |ρ| ≥ {threshold:g}: "), text
+        shown = re.findall(r"(\S+) ~ (\S+) ([-+][0-9.]+)", text)
+        want = [
+            (labels[i], labels[j]) for i in range(5) for j in range(i + 1, 5) if abs(rho[i, j]) >= threshold
+        ]
+        assert [(a, b) for a, b, _ in shown] == want, text
+        for a, b, r in shown:
+            assert abs(float(r) - rho[labels.index(a), labels.index(b)]) <= 0.005, text  # 2 decimals
+    # Without uncertainties: the values alone, and a line that says why.
+    text = str(plain)
+    assert "±" not in text and "(no standard errors: the fit ran with uncertainty=False)" in text

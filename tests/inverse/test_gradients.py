@@ -6,6 +6,7 @@ couples by AD of the energy, spreading, the fluid solve and the interpolation ba
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import pytest
 
@@ -69,3 +70,32 @@ def test_gradient_matches_finite_differences(model):
     fd = (float(f_loss(shift(eps))) - float(f_loss(shift(-eps)))) / (2 * eps)
     print(f"{model} d/dX[3,2]: AD {float(gX[3, 2]):.10e}  FD {fd:.10e}")
     assert abs(float(gX[3, 2]) - fd) <= 1e-6 * abs(fd)
+
+
+def test_fit_forward_mode_gradient_equals_reverse_mode():
+    """The gradient of `fit`'s loss by forward mode, 2JᵣᵀWr from the residuals' Jacobian (what an optax
+    fit of few parameters steps on, `jaxrod.inverse.problem.forward_mode`), against reverse mode through
+    the checkpointed run (what it used before, and still does for many parameters)."""
+    import dataclasses
+
+    from jaxrod.inverse import observations, problem
+
+    ring = jaxrod.ring(12, 1.0, 2, perturbation=(2, 0.1))
+    true = jaxrod.Scene(ring, jaxrod.Moduli([0.3, 0.3, 0.2], 54.0), jaxrod.Dry(1.0, 1.0))
+    start = jaxrod.Scene(ring, jaxrod.Moduli([0.4, 0.4, 0.15], 40.0, [0.0, 0.0, 0.3]), jaxrod.Dry(1.0, 1.0))
+    obs = observations.observations(start, jaxrod.solve(true, 0.02, 1e-3, save_every=5), None, None, False)
+    stepper = problem.check_stepper(start, jaxrod.Midpoint(), obs.dt)
+    params = ("a12", "a3", "b", "kappa3")  # P = 6 numbers: forward mode
+    fwd, theta, data = problem.set_up(start, params, obs, stepper, None, False, 1.0)
+    assert fwd.forward
+    rev = dataclasses.replace(fwd, forward=False, checkpoint_every=5)  # reverse mode, a segment per frame
+    jac, (r, _, _) = eqx.filter_jit(problem.evaluate)(fwd, start, theta, data)
+    g_fwd = problem.loss_gradient(fwd, jac, r, data)
+    g_rev = eqx.filter_jit(jax.grad(lambda th: rev.loss(start, th, data)))(theta)
+    # Both are the exact derivative, summed in different orders over 20 steps: they agree to round-off
+    # (~1e-14 relative seen); 1e-10 leaves room for the accumulation and fails for any missing term.
+    for n in params:
+        scale = float(jnp.max(jnp.abs(g_rev[n])))
+        err = float(jnp.max(jnp.abs(g_fwd[n] - g_rev[n])))
+        print(f"d/d{n}: forward {g_fwd[n]}, reverse {g_rev[n]}, relative difference {err / scale:.1e}")
+        assert err <= 1e-10 * scale, (n, g_fwd[n], g_rev[n])
