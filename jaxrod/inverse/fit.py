@@ -39,8 +39,11 @@ declaration says so, `jaxrod.Parameter.fit_log`: by default the positive ones, s
 coefficients and the stiffnesses) are optimized as their logarithms, which keeps them positive and
 makes the step sizes relative; κ, rates, forces and targets are optimized as they are. Two kinds of optimizer:
 
-- an optax optimizer (default `optax.adam(0.05)`): the gradient is exact (reverse mode through the
-  whole run, memory-bounded by `solve`'s checkpointing);
+- an optax optimizer (default `optax.adam(0.05)`): the gradient is exact. For up to
+  `jaxrod.inverse.problem.FORWARD_MAX` (8) fitted numbers it is ∂J/∂θ = 2JᵣᵀWr from the residuals'
+  Jacobian by forward mode (P tangents), the same Jacobian that gives the uncertainties, so that the
+  whole fit is one compiled program (`jaxrod.inverse.problem.forward_mode`); for more, reverse mode
+  through the whole run, memory-bounded by `solve`'s checkpointing;
 - an optimistix least-squares solver (`optimistix.LevenbergMarquardt`, `optimistix.GaussNewton`, …):
   J = Σ ρ² over the weighted residual vector ρ(θ) (the centerline residuals over √(T·Mo·ℓ²), the
   triad residuals times √(w_D/(T·M))), one solver step per iteration (its Jacobian by forward mode).
@@ -122,14 +125,16 @@ class FitResult(eqx.Module):
     - `noise`: the σ used for the covariance: `()` for the centerline, `(2,)` (σ_X, σ_D) with triads.
 
     `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
-    (`summary`) shows the estimates with their standard errors:
+    (`summary`) shows the estimates with their standard errors, e.g. after 30 Adam steps of the
+    16-node Dry ring from 50% off (`scripts/bench/bench_fit_first.py`; not converged, so σ is the
+    misfit's):
 
-        FitResult: 3 parameters, 30 iterations, loss 4.138e-03 -> 2.093e-05
-          a12 = 0.301634 ± 0.00019
-          a3 = 0.107512 ± 0.0014
-          b = (26.9884 ± 0.051, 27.2531 ± 0.053, 27.1101 ± 0.26)
-          noise σ = 1.3e-04
-          correlations |ρ| ≥ 0.9: a12 ~ b[0] +0.93
+        FitResult: 3 parameters, 30 iterations, loss 1.295e-04 -> 1.976e-06
+          a12 = 0.283428 ± 0.00092
+          a3 = 0.172459 ± 0.0012
+          b = (37.4184 ± 1.4, 37.5142 ± 1.5, 62.5747 ± 0.36)
+          noise σ = 8.02e-04
+          correlations |ρ| ≥ 0.9: none
     """
 
     params: dict
@@ -270,6 +275,10 @@ def fit(
     inconsistent with t, NaN/Inf, coincident consecutive points for `"arclength"`, `"points"` with
     Mo ≠ Mx, triads without pointwise data, a number of observed rods other than the scene's);
     `TypeError` for an optimizer of neither kind;
+    `ValueError` also, before anything is allocated, for a run that cannot fit in memory or takes more
+    than `jaxrod.inverse.problem.MAX_STEPS` steps per iteration (observed times in another unit than the
+    scene's), and for params that name one value twice (`('a12', 'a12')`, or overlapping names such as
+    `('a', 'a1')`); `TypeError` for params that are not a name or a tuple of names;
     `FloatingPointError` if an iterate makes the simulation non-finite (a line search's trial points
     may: they count as J = +inf and the search shortens the step; a trust region rejects them).
     """

@@ -284,11 +284,12 @@ def forward_mode(P: int, least_squares: bool) -> bool:
     """Whether a fit of P numbers differentiates its run in forward mode only: always for a
     least-squares solver (its Jacobian is forward mode); for an optax optimizer when P ≤ `FORWARD_MAX`.
     Then one compiled program, the residuals and their Jacobian (`evaluate`), gives each iteration's
-    loss and gradient (∂J/∂θ = 2JᵣᵀWr, `loss_gradient`) and the uncertainties at the end: it compiles
-    in a fraction of the time of reverse mode through the checkpointed run (which the uncertainties
-    would need besides), and costs per iteration about (1 + P) runs against reverse mode's ~4
-    (`scripts/bench/bench_fit_first.py`). Beyond `FORWARD_MAX` reverse mode's cost, independent of P,
-    wins."""
+    loss and gradient (∂J/∂θ = 2JᵣᵀWr, `loss_gradient`) and the uncertainties at the end, where reverse
+    mode compiles a second, larger program besides the Jacobian's. Forward mode's cost per iteration
+    grows with P (one primal run and P tangents), reverse mode's does not (the run, its recomputation
+    by checkpoints and the backward pass): on the 16-node Dry ring with P = 5 an iteration took 9 ms,
+    4.5× less than the reverse-mode iteration before (`scripts/bench/bench_fit_first.py`); beyond
+    `FORWARD_MAX` reverse mode is taken."""
     return least_squares or P <= FORWARD_MAX
 
 
