@@ -20,6 +20,7 @@ import io
 import re
 
 import h5py
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -347,6 +348,7 @@ API_FITS = [
     # ensemble
     ("ensemble devices str", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices="tpu"), ValueError, "devices", r"ensemble: devices 'tpu' names no platform of this machine \('cpu'.*\); devices must be a non-empty list of jax devices \(or a platform name: 'cpu'.*; or one jax\.Device\)"),
     ("ensemble devices list of str", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices=["cpu"]), TypeError, "devices", r"ensemble: devices must be .*; got \['cpu'\], which holds str 'cpu'"),
+    ("ensemble devices twice", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices=jax.devices()[:1] * 2), ValueError, "devices", r"ensemble: devices lists a device twice; got \[.*\]"),
     ("ensemble devices int", lambda: jaxrod.ensemble(DRY, {"a3": [0.8]}, 0.01, 0.01, devices=0), TypeError, "devices", r"ensemble: devices must be .*; got int 0"),
     ("ensemble batch empty", lambda: jaxrod.ensemble(DRY, {}, 0.01, 0.01), ValueError, "batch", r"ensemble: batch is empty \(\{\}\); give a mapping"),
     ("ensemble batch unknown", lambda: jaxrod.ensemble(DRY, {"kapa3": [0.1]}, 0.01, 0.01), ValueError, "batch", r"ensemble: unknown parameter 'kapa3'; accepted names: .*; batch keys \('kapa3',\): did you mean 'kappa3'"),

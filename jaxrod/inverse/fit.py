@@ -68,7 +68,7 @@ every component of a and b is fitted (through any of `a`, `a1`, …, `a12`, `b`,
 fitted but 0, and every mobility parameter is fitted. The mobility parameters are those the fluid
 model declares with `scaling=True` (`AbstractFluid.mobility_scales`: `mu`; or both `drag` and
 `rotational_drag`; or those of a model of your own). Fix one of them (e.g. μ at its known value);
-fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
+fitting e.g. (`a12`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
 rod's (a bare name covers all rods, `moduli[i].…` rod i); with energy terms their energy scales scale
 too, so the set is degenerate only if it also fits every term's (`AbstractTerm.energy_scales`, the
 parameters the term declares with `scaling=True`: `terms[k].stiffness` of a `Contact`, `Motor` or

@@ -77,6 +77,9 @@ def test_ensemble_of_scene_list_hdf5_and_bad_input(tmp_path):
     ens = jaxrod.ensemble(sc, [sc, other], T1, DT, save_every=10)
     single = jaxrod.solve(other, T1, DT, save_every=10)
     np.testing.assert_allclose(ens.X[1], single.X, rtol=0, atol=1e-12 * R)
+    # devices as a platform name: that platform's devices (the same run, to the bit).
+    on_cpu = jaxrod.ensemble(sc, [sc, other], T1, DT, save_every=10, devices="cpu")
+    np.testing.assert_array_equal(on_cpu.X, ens.X)
     np.testing.assert_array_equal(ens.member(1).X, ens.X[1])
     # HDF5 round trip of an ensemble with per-member values (exact: float64 stored as float64).
     path = jaxrod.io.save_ensemble(tmp_path / "ens.h5", ens, {"a3": [0.2, 0.3]}, {"note": "test"})

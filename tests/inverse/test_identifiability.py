@@ -124,7 +124,7 @@ DEGENERATE = [
 FINE = [
     (DRY, ("a", "b", "drag")),  # ζ_r fixed
     (DRY, ("a12", "b", "drag", "rotational_drag")),  # a3 fixed
-    (STOKES, ("a", "a3", "mu")),  # b fixed: the brief's example
+    (STOKES, ("a12", "a3", "mu")),  # b fixed: the brief's example (a and a3 together overlap, refused)
     (STOKES, ("a", "b")),  # μ fixed
     (STOKES, ("a12", "a3", "b12", "mu")),  # b3 fixed
     (NS, ("a", "b", "mu")),  # ρ fixed: NS is not degenerate then (above)

@@ -86,12 +86,23 @@ def test_triad_covariance_is_the_sandwich_of_the_loss_weights(observed):
 
 
 def test_undetermined_parameter_gives_inf_stderr_and_a_warning(observed):
-    # "a" after "a1" overwrites a1: the loss does not depend on a1 at all (a zero Jacobian column).
-    with pytest.warns(RuntimeWarning, match="do not determine a1"):
-        res = jaxrod.fit(_scene(P0), observed, ("a1", "a"), steps=0)
-    assert np.isinf(res.stderr["a1"])
-    assert np.all(np.isfinite(res.stderr["a"])) and np.all(res.stderr["a"] > 0)
-    assert np.all(np.isnan(np.asarray(res.covariance)[0, 1:]))
+    # A parameter the loss does not depend on (a zero Jacobian column), through fit's covariance at the
+    # fit's own residuals and Jacobian. (fit itself refuses the overlapping names, ("a1", "a"), that
+    # once made one: a after a1 overwrote it.)
+    from jaxrod.inverse import observations, problem
+
+    sc = _scene(P0)
+    obs = observations.observations(sc, observed, None, None, False)
+    stepper = problem.check_stepper(sc, jaxrod.Midpoint(), obs.dt)
+    prob, theta, data = problem.set_up(sc, ("a12", "a3"), obs, stepper, None, False, 1.0)
+    jac, (r, _, _) = problem.jacobian(prob, sc, theta, data)
+    jac = {**jac, "a12": 0 * jac["a12"]}
+    with pytest.warns(RuntimeWarning, match="do not determine a12"):
+        stderr, cov, _ = problem.covariance(prob, sc, theta, r, jac, data, None)
+    assert np.isinf(stderr["a12"])
+    assert np.isfinite(stderr["a3"]) and stderr["a3"] > 0
+    assert np.all(np.isnan(np.asarray(cov)[0, :])) and np.all(np.isnan(np.asarray(cov)[:, 0]))
+    assert np.isfinite(np.asarray(cov)[1, 1])
 
 
 # ------------------------------------------------------------------------------------------------------
