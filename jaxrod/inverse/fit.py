@@ -244,7 +244,9 @@ def fit(
     - `dt`: time step of the simulation (default: t / step from the observed step numbers, which must
       then satisfy t = step·dt).
     - `triads`: also fit the observed triads, with weight `triad_weight` (pointwise only: needs Mo = Mx).
-    - `checkpoint_every`: passed to `jaxrod.solve`.
+    - `checkpoint_every`: the checkpoint segments of the run, as in `jaxrod.solve`: what bounds
+      reverse mode's memory. Forward mode (a least-squares solver, or at most `FORWARD_MAX` fitted
+      numbers) keeps no checkpoints: by default its run takes each saved frame's steps as one segment.
     - `progress`: tqdm progress bar.
     - `stepper`: the simulation's time stepper (default `jaxrod.Midpoint()`); it must be reverse-mode
       differentiable: `jaxrod.Midpoint()`, `jaxrod.Adaptive(...)` or `jaxrod.RKC()` for stiff
