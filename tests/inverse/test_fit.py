@@ -37,7 +37,7 @@ def observed():
 
 
 # The quick run's fit that converges: tests/test_readme_claims.py::test_fit_converges_to_the_true_moduli.
-@pytest.mark.slow  # about 30 s with its compilation
+# (About 5 s with its compilation, one program: in the default set.)
 def test_fit_recovers_ex4_moduli_from_50_percent_off(observed):
     start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
     res = jaxrod.fit(start, observed, ("a12", "a3", "b"), steps=300)
@@ -56,7 +56,7 @@ def test_fit_recovers_ex4_moduli_from_50_percent_off(observed):
     assert res.trajectory.X.shape == observed.X.shape
 
 
-@pytest.mark.slow  # L-BFGS and line-search fits (~1–1.5 min on 2 cores)
+@pytest.mark.slow  # L-BFGS and line-search fits (~20 s on 2 cores)
 def test_fit_accepts_a_mapping_and_line_search_optimizers(observed):
     """L-BFGS (optax.lbfgs, which needs the loss itself for its line search) on (t, X, D) data with dt."""
     # The first 11 frames (t ≤ 0.1), to keep the quick suite quick.
