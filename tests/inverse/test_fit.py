@@ -37,7 +37,7 @@ def observed():
 
 
 # The quick run's fit that converges: tests/test_readme_claims.py::test_fit_converges_to_the_true_moduli.
-# (About 5 s with its compilation, one program: in the default set.)
+# (5–15 s on the shared 2-CPU VM with its compilation, one program: in the default set.)
 def test_fit_recovers_ex4_moduli_from_50_percent_off(observed):
     start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
     res = jaxrod.fit(start, observed, ("a12", "a3", "b"), steps=300)
