@@ -39,8 +39,11 @@ declaration says so, `jaxrod.Parameter.fit_log`: by default the positive ones, s
 coefficients and the stiffnesses) are optimized as their logarithms, which keeps them positive and
 makes the step sizes relative; κ, rates, forces and targets are optimized as they are. Two kinds of optimizer:
 
-- an optax optimizer (default `optax.adam(0.05)`): the gradient is exact (reverse mode through the
-  whole run, memory-bounded by `solve`'s checkpointing);
+- an optax optimizer (default `optax.adam(0.05)`): the gradient is exact. For up to
+  `jaxrod.inverse.problem.FORWARD_MAX` (8) fitted numbers it is ∂J/∂θ = 2JᵣᵀWr from the residuals'
+  Jacobian by forward mode (P tangents), the same Jacobian that gives the uncertainties, so that the
+  whole fit is one compiled program (`jaxrod.inverse.problem.forward_mode`); for more, reverse mode
+  through the whole run, memory-bounded by `solve`'s checkpointing;
 - an optimistix least-squares solver (`optimistix.LevenbergMarquardt`, `optimistix.GaussNewton`, …):
   J = Σ ρ² over the weighted residual vector ρ(θ) (the centerline residuals over √(T·Mo·ℓ²), the
   triad residuals times √(w_D/(T·M))), one solver step per iteration (its Jacobian by forward mode).
@@ -65,7 +68,7 @@ every component of a and b is fitted (through any of `a`, `a1`, …, `a12`, `b`,
 fitted but 0, and every mobility parameter is fitted. The mobility parameters are those the fluid
 model declares with `scaling=True` (`AbstractFluid.mobility_scales`: `mu`; or both `drag` and
 `rotational_drag`; or those of a model of your own). Fix one of them (e.g. μ at its known value);
-fitting e.g. (`a`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
+fitting e.g. (`a12`, `a3`, `mu`) with b fixed is fine. With several rods "every component" means every
 rod's (a bare name covers all rods, `moduli[i].…` rod i); with energy terms their energy scales scale
 too, so the set is degenerate only if it also fits every term's (`AbstractTerm.energy_scales`, the
 parameters the term declares with `scaling=True`: `terms[k].stiffness` of a `Contact`, `Motor` or
@@ -121,7 +124,17 @@ class FitResult(eqx.Module):
       flattened), in natural units (not logarithms); `nan` rows and columns for undetermined values.
     - `noise`: the σ used for the covariance: `()` for the centerline, `(2,)` (σ_X, σ_D) with triads.
 
-    `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`.
+    `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
+    (`summary`) shows the estimates with their standard errors, e.g. after 30 Adam steps of the
+    16-node Dry ring from 50% off (`scripts/bench/bench_fit_first.py`; not converged, so σ is the
+    misfit's):
+
+        FitResult: 3 parameters, 30 iterations, loss 1.295e-04 -> 1.976e-06
+          a12 = 0.283428 ± 0.00092
+          a3 = 0.172459 ± 0.0012
+          b = (37.4184 ± 1.4, 37.5142 ± 1.5, 62.5747 ± 0.36)
+          noise σ = 8.02e-04
+          correlations |ρ| ≥ 0.9: none
     """
 
     params: dict
@@ -140,6 +153,52 @@ class FitResult(eqx.Module):
             return None
         d = jnp.sqrt(jnp.diag(self.covariance))
         return self.covariance / (d[:, None] * d[None, :])
+
+    def summary(self, threshold: float = 0.9) -> str:
+        """The fit in words, one line each: the number of parameters and iterations and the loss from
+        the first iterate to the last; `name = value ± stderr` per parameter (`value ± stderr` per
+        component of a vector; `± inf` where the data do not determine it); the noise σ used; and the
+        pairs of fitted numbers whose correlation |ρ| is at least `threshold`. Values to 6 significant
+        digits, standard errors and correlations to 2."""
+        loss = np.asarray(self.loss)
+        names = list(self.params)
+        lines = [
+            f"FitResult: {len(names)} parameter{'s' if len(names) != 1 else ''}, {loss.size - 1} "
+            f"iteration{'s' if loss.size != 2 else ''}, loss {loss[0]:.3e} -> {loss[-1]:.3e}"
+        ]
+        labels = []  # the flattened entries, in covariance order
+        for n in names:
+            v = np.asarray(self.params[n], np.float64)
+            se = None if self.stderr is None else np.asarray(self.stderr[n], np.float64)
+            show = lambda i: f"{v.flat[i]:.6g}" + ("" if se is None else f" ± {se.flat[i]:.2g}")
+            text = show(0) if v.ndim == 0 else f"({', '.join(show(i) for i in range(v.size))})"
+            lines.append(f"  {n} = {text}")
+            labels += [n] if v.ndim == 0 else [f"{n}[{i}]" for i in range(v.size)]
+        if self.stderr is None:
+            lines.append("  (no standard errors: the fit ran with uncertainty=False)")
+        if self.noise is not None:
+            sig = np.atleast_1d(np.asarray(self.noise, np.float64))
+            lines.append(
+                f"  noise σ = {sig[0]:.2e}"
+                if sig.size == 1
+                else f"  noise σ_X = {sig[0]:.2e}, σ_D = {sig[1]:.2e}"
+            )
+        if self.covariance is not None and len(labels) > 1:
+            rho = np.asarray(self.correlation, np.float64)
+            pairs = [
+                f"{labels[i]} ~ {labels[j]} {rho[i, j]:+.2f}"
+                for i in range(len(labels))
+                for j in range(i + 1, len(labels))
+                if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= threshold
+            ]
+            lines.append(f"  correlations |ρ| ≥ {threshold:g}: {', '.join(pairs) if pairs else 'none'}")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def _repr_pretty_(self, p, cycle) -> None:  # IPython and notebooks show the summary
+        p.text(self.summary())
 
 
 def fit(
@@ -185,7 +244,9 @@ def fit(
     - `dt`: time step of the simulation (default: t / step from the observed step numbers, which must
       then satisfy t = step·dt).
     - `triads`: also fit the observed triads, with weight `triad_weight` (pointwise only: needs Mo = Mx).
-    - `checkpoint_every`: passed to `jaxrod.solve`.
+    - `checkpoint_every`: the checkpoint segments of the run, as in `jaxrod.solve`: what bounds
+      reverse mode's memory. Forward mode (a least-squares solver, or at most `FORWARD_MAX` fitted
+      numbers) keeps no checkpoints: by default its run takes each saved frame's steps as one segment.
     - `progress`: tqdm progress bar.
     - `stepper`: the simulation's time stepper (default `jaxrod.Midpoint()`); it must be reverse-mode
       differentiable: `jaxrod.Midpoint()`, `jaxrod.Adaptive(...)` or `jaxrod.RKC()` for stiff
@@ -216,6 +277,10 @@ def fit(
     inconsistent with t, NaN/Inf, coincident consecutive points for `"arclength"`, `"points"` with
     Mo ≠ Mx, triads without pointwise data, a number of observed rods other than the scene's);
     `TypeError` for an optimizer of neither kind;
+    `ValueError` also, before anything is allocated, for a run that cannot fit in memory or takes more
+    than `jaxrod.inverse.problem.MAX_STEPS` steps per iteration (observed times in another unit than the
+    scene's), and for params that name one value twice (`('a12', 'a12')`, or overlapping names such as
+    `('a', 'a1')`); `TypeError` for params that are not a name or a tuple of names;
     `FloatingPointError` if an iterate makes the simulation non-finite (a line search's trial points
     may: they count as J = +inf and the search shortens the step; a trust region rejects them).
     """
@@ -235,8 +300,9 @@ def fit(
     )
     obs = _observations.observations(scene, observed, dt, s.match, s.triads)
     stepper = _problem.check_stepper(scene, s.stepper, obs.dt)
+    least_squares = _optimize.is_least_squares(optimizer)
     problem, theta0, data = _problem.set_up(
-        scene, s.params, obs, stepper, checkpoint_every, s.triads, s.triad_weight
+        scene, s.params, obs, stepper, checkpoint_every, s.triads, s.triad_weight, least_squares
     )
     path = _optimize.minimize(problem, scene, theta0, data, optimizer, s.steps, s.progress)
     return _result(problem, scene, data, path, s.uncertainty, s.noise)
@@ -290,7 +356,10 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     and the run) or, without uncertainties, the loss and the run alone; an optax loop's lists get their
     last entries here."""
     theta, losses, hist, state = path.theta, path.loss, path.history, path.state
-    if uncertainty:
+    fitted = fitted_scene = None
+    if path.last is not None:  # evaluated by the loop's own program
+        final, fitted, r, jac, trajectory, fitted_scene = path.last
+    elif uncertainty:
         jac, (r, final, trajectory) = _problem.jacobian(problem, scene, theta, data)
     else:
         final = losses[-1] if path.least_squares else _problem.loss_at(problem, scene, theta, data)
@@ -298,7 +367,7 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
         trajectory = getattr(state, "aux", None) if path.least_squares else None
         if not isinstance(trajectory, Trajectory):
             trajectory = _problem.run_at(problem, scene, theta)
-    fitted = problem.values(scene, theta)
+    fitted = problem.values(scene, theta) if fitted is None else fitted
     if not path.least_squares:
         if not np.isfinite(float(final)):
             raise FloatingPointError(
@@ -311,11 +380,13 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     stderr = covariance = noise_used = None
     if uncertainty:
         stderr, covariance, noise_used = _problem.covariance(problem, scene, theta, r, jac, data, noise)
+    # The lists stacked on the host (each jnp.stack of a new length would compile a program).
+    stack = lambda xs: _problem.to_device(np.stack([np.asarray(x) for x in xs]))
     return FitResult(
         params=fitted,
-        scene=problem.scene(scene, theta),
-        loss=jnp.stack(losses),
-        history={k: jnp.stack(v) for k, v in hist.items()},
+        scene=problem.scene(scene, theta) if fitted_scene is None else fitted_scene,
+        loss=stack(losses),
+        history={k: stack(v) for k, v in hist.items()},
         trajectory=trajectory,
         stderr=stderr,
         covariance=covariance,
