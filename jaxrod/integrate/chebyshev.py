@@ -164,20 +164,102 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
     return out[1], out[5]
 
 
+def _estimated_step(F, y0, h, v, safety, damping, max_stages):
+    """One RKC step of y′ = F(y) with the stage count from a refined spectral-radius estimate, as one
+    loop whose body evaluates F once: iteration 0 F(Y₀), iteration 1 the power iteration from `v` (no
+    derivative) and the stage count s from it, iterations 2 … s the stages Y₂ … Y_s (Y₁ from F(Y₀)). The
+    program then holds a single instance of the rates instead of three (issue 28: compile time).
+
+    **Returns:** `(y, v, rho, need)`: Y_s, the new power vector, its estimate ρ and the stage count
+    asked for (s = min(need, max_stages))."""
+    dtype = jax.tree.leaves(y0)[0].dtype
+    one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
+    sg = jax.lax.stop_gradient
+    yn = sg(y0)
+    eps = _eps(yn)
+    n = _norm(v)
+    b2 = lambda w0: 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
+
+    def cheb(w0):
+        def rec(j, c):  # (T_{j−1}, T_{j−2}, T′_{j−1}, T′_{j−2}, T″_{j−1}, T″_{j−2}) → index j
+            T1, T0, d1, d0, dd1, dd0 = c
+            return 2 * w0 * T1 - T0, T1, 2 * T1 + 2 * w0 * d1 - d0, d1, 4 * d1 + 2 * w0 * dd1 - dd0, dd1
+
+        return rec
+
+    start = lambda w0: (w0, one, one, zero, zero, zero)  # T₁, T₀, T₁′, T₀′, T₁″, T₀″
+    probe = jax.tree.map(lambda a, b: a + (eps / n) * b, yn, v)
+
+    def evaluated(c, Fj):  # iteration 0: F(Y₀)
+        return {**c, "j": c["j"] + 1, "f0": Fj}
+
+    def estimated(c, Fj):  # iteration 1: the power iteration, the stage count, the coefficients, Y₁
+        v = sg(jax.tree.map(lambda a, b: (a - b) / eps, Fj, sg(c["f0"])))
+        rho = _norm(v)
+        need = stages_for(rho * h, safety, damping)
+        s = jnp.minimum(need, max_stages)
+        w0 = 1 + damping / jnp.asarray(s, dtype) ** 2
+        Ts = jax.lax.fori_loop(2, s + 1, cheb(w0), start(w0))
+        w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
+        y1 = jax.tree.map(lambda y, f: y + b2(w0) * w1 * h * f, y0, c["f0"])
+        return {
+            **c, "j": c["j"] + 1, "s": s, "need": need, "v": v, "rho": rho, "w0": w0, "w1": w1,
+            "ym2": y0, "ym1": y1, "cs": start(w0), "b1": b2(w0), "b0": b2(w0),
+        }  # fmt: skip
+
+    def staged(c, Fj):  # iterations j = 2 … s: Y_j from Y_{j−1}, Y_{j−2}
+        j, w0, w1, cs, b1, b0 = c["j"], c["w0"], c["w1"], c["cs"], c["b1"], c["b0"]
+        a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
+        cs_j = cheb(w0)(j, cs)
+        bj = cs_j[4] / cs_j[2] ** 2
+        mu, nu, mut = 2 * bj * w0 / b1, -bj / b0, 2 * bj * w1 / b1
+        gam = -a1 * mut
+        yj = jax.tree.map(
+            lambda a0, a, b, f, g: (1 - mu - nu) * a0 + mu * a + nu * b + mut * h * f + gam * h * g,
+            y0, c["ym1"], c["ym2"], Fj, c["f0"],
+        )  # fmt: skip
+        return {**c, "j": j + 1, "ym2": c["ym1"], "ym1": yj, "cs": cs_j, "b1": bj, "b0": b1}
+
+    def body(c):
+        j = c["j"]
+        x = _select(j == 0, y0, _select(j == 1, probe, c["ym1"]))
+        return jax.lax.switch(jnp.minimum(j, 2), (evaluated, estimated, staged), c, F(x))
+
+    i32 = jnp.int32
+    w = jnp.ones((), dtype)
+    c0 = {
+        "j": jnp.zeros((), i32), "s": jnp.full((), 2, i32), "need": jnp.full((), 2, i32), "v": v,
+        "rho": jnp.zeros((), dtype), "w0": w, "w1": w, "ym2": y0, "ym1": y0, "cs": start(w),
+        "b1": w, "b0": w, "f0": jax.tree.map(jnp.zeros_like, y0),
+    }  # fmt: skip
+    out = jax.lax.while_loop(lambda c: (c["j"] < 2) | (c["j"] <= c["s"]), body, c0)
+    return out["ym1"], out["v"], out["rho"], out["need"]
+
+
 def _norm(v):
     return jnp.sqrt(sum(jnp.sum(x * x) for x in jax.tree.leaves(v)))
 
 
-def _power(F, y0, F0, v):
-    """One finite-difference power iteration: (F(y₀ + ε v̂) − F(y₀))/ε, v̂ = v/|v|."""
+def _eps(y0):
+    """The finite-difference step of the power iteration, √ε_mach (1 + rms X)."""
     X = jax.tree.leaves(y0[0])
     dtype = X[0].dtype
-    eps = jnp.sqrt(jnp.finfo(dtype).eps) * (
+    return jnp.sqrt(jnp.finfo(dtype).eps) * (
         1 + jnp.sqrt(sum(jnp.sum(x**2) for x in X) / sum(x.size for x in X))
     )
+
+
+def _power(F, y0, F0, v):
+    """One finite-difference power iteration: (F(y₀ + ε v̂) − F(y₀))/ε, v̂ = v/|v|."""
+    eps = _eps(y0)
     n = _norm(v)
     Fv = F(jax.tree.map(lambda a, b: a + (eps / n) * b, y0, v))
     return jax.tree.map(lambda a, b: (a - b) / eps, Fv, F0)
+
+
+def _select(first, a, b):
+    """The pytree `a` where `first`, else `b` (leaf by leaf)."""
+    return jax.tree.map(lambda x, y: jnp.where(first, x, y), a, b)
 
 
 def initial_vector(state: State):
@@ -208,9 +290,18 @@ def spectral_radius(scene, state: State, iters: int = 30, v=None):
 def _spectral_radius(scene, state: State, iters: int, v=None):
     """`spectral_radius` without the checks (the state of a run, in any form)."""
     F, _, y0 = rotation_rates(scene, state.rods, state.t)
-    F0 = F(y0)
     v = initial_vector(state) if v is None else v
-    v = jax.lax.fori_loop(0, iters, lambda i, v: _power(F, y0, F0, v), v)
+    eps = _eps(y0)
+
+    def it(i, c):  # one evaluation of F per iteration: F(y₀) first (i = 0), then the power iterations
+        v, F0 = c
+        first = i == 0
+        Fx = F(_select(first, y0, jax.tree.map(lambda a, b: a + (eps / _norm(v)) * b, y0, v)))
+        F0 = _select(first, Fx, F0)
+        return _select(first, v, jax.tree.map(lambda a, b: (a - b) / eps, Fx, F0)), F0
+
+    # A single instance of the rates in the program (one compiled copy instead of two: issue 28).
+    v = jax.lax.fori_loop(0, iters + 1, it, (v, jax.tree.map(jnp.zeros_like, y0)))[0]
     return _norm(v), v  # v = J v̂ for the previous unit iterate v̂, so |v| is the estimate
 
 
@@ -413,23 +504,19 @@ class RKC(AbstractQuasiStaticStepper):
         """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
         the static `bound`) and one power iteration: `(state, carry, info, stages needed)`."""
         F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
-        frozen = _frozen(state)
-        Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
-        if s is None:  # the estimate first: it sets the stage count
-            F0 = F(y0)
-            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
-            rho = _norm(v)
-            need = stages_for(rho * h, self.safety, self.damping)
+        if s is None:  # the estimate first: it sets the stage count (one loop, one instance of F)
+            y, v, rho, need = _estimated_step(F, y0, h, carry.v, self.safety, self.damping, self.max_stages)
             # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so
             # the run stops there and `failure` names the cause from `need` (no host callback in the
             # compiled step, which would keep it out of JAX's persistent compilation cache).
             s = jnp.minimum(need, self.max_stages)
-            y, _ = _chebyshev(F, y0, h, s, self.damping, F0)
             y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
             info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
             step_need = need.astype(jnp.int32)
             need = jnp.maximum(carry.need, step_need)
         else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
+            frozen = _frozen(state)
+            Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
             need = carry.need
             y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
             v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
@@ -450,8 +537,10 @@ class RKC(AbstractQuasiStaticStepper):
 
     def step(self, scene, state: State, dt, carry: _Carry):
         """One step Δt; the start-up substeps instead when the carry says it is a run's first."""
+        if self.stages is None:  # one loop of substeps: a regular step is the loop's single substep
+            return self._start(scene, state, dt, carry)
         regular = lambda st, c: self._advance(scene, st, dt, self.stages, c)[:3]
-        if self.stages is not None and self._halvings_fixed() == 0:
+        if self._halvings_fixed() == 0:
             return regular(state, carry)
         return jax.lax.cond(carry.fresh, lambda st, c: self._start(scene, st, dt, c), regular, state, carry)
 
@@ -474,12 +563,15 @@ class RKC(AbstractQuasiStaticStepper):
                 return (new, v, jnp.maximum(c[2], info)), None
 
             return jax.lax.scan(sub, (state, carry, jnp.zeros((), jnp.int32)), xs)[0]
-        # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length.
+        # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length;
+        # k = 0 (one substep of Δt) for every step but a run's first, so that the start-up and the
+        # regular step are one compiled body (issue 28: compile time).
         if self.startup is not None:
             k = jnp.asarray(self.startup, jnp.int32)
         else:
             x = jnp.maximum(carry.rho * dt, 1.0)
             k = jnp.ceil(jnp.log2(x) - 1e-9).astype(jnp.int32)
+        k = jnp.where(carry.fresh, k, 0)
         dtype = state.t.dtype
         h0 = dt * jnp.exp2(-k.astype(dtype))
 
