@@ -164,20 +164,22 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
     return out[1], out[5]
 
 
-def _estimated_step(F, y0, h, v, safety, damping, max_stages):
+def _estimated_step(F, y0, h_of, v, rho, warm, safety, damping, max_stages):
     """One RKC step of y′ = F(y) with the stage count from a refined spectral-radius estimate, as one
-    loop whose body evaluates F once: iteration 0 F(Y₀), iteration 1 the power iteration from `v` (no
-    derivative) and the stage count s from it, iterations 2 … s the stages Y₂ … Y_s (Y₁ from F(Y₀)). The
-    program then holds a single instance of the rates instead of three (issue 28: compile time).
+    loop whose body evaluates F once: iteration 0 F(Y₀); iterations 1 … `warm` power iterations that
+    warm the vector `v` up (a run's first step: `RKC.init` leaves them to it); iteration `warm` + 1 the
+    power iteration of the step, the step h = `h_of(ρ_w)` (ρ_w the estimate before it: |v| after a
+    warm-up, else `rho`, the previous step's), the stage count s and Y₁; then the stages Y₂ … Y_s. The
+    power iterations carry no derivative. A compiled step then holds a single instance of the rates
+    instead of three, and `init` none (issue 28: compile time).
 
-    **Returns:** `(y, v, rho, need)`: Y_s, the new power vector, its estimate ρ and the stage count
-    asked for (s = min(need, max_stages))."""
+    **Returns:** `(y, v, rho, need, rho_w, h)`: Y_s, the new power vector, its estimate ρ, the stage
+    count asked for (s = min(need, max_stages)), ρ_w and h."""
     dtype = jax.tree.leaves(y0)[0].dtype
     one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
     sg = jax.lax.stop_gradient
     yn = sg(y0)
     eps = _eps(yn)
-    n = _norm(v)
     b2 = lambda w0: 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
 
     def cheb(w0):
@@ -188,27 +190,32 @@ def _estimated_step(F, y0, h, v, safety, damping, max_stages):
         return rec
 
     start = lambda w0: (w0, one, one, zero, zero, zero)  # T₁, T₀, T₁′, T₀′, T₁″, T₀″
-    probe = jax.tree.map(lambda a, b: a + (eps / n) * b, yn, v)
+    power = lambda c, Fj: sg(jax.tree.map(lambda a, b: (a - b) / eps, Fj, sg(c["f0"])))
 
     def evaluated(c, Fj):  # iteration 0: F(Y₀)
         return {**c, "j": c["j"] + 1, "f0": Fj}
 
-    def estimated(c, Fj):  # iteration 1: the power iteration, the stage count, the coefficients, Y₁
-        v = sg(jax.tree.map(lambda a, b: (a - b) / eps, Fj, sg(c["f0"])))
-        rho = _norm(v)
-        need = stages_for(rho * h, safety, damping)
+    def warmed(c, Fj):  # iterations 1 … warm: the warm-up
+        return {**c, "j": c["j"] + 1, "v": power(c, Fj)}
+
+    def estimated(c, Fj):  # iteration warm + 1: the power iteration, h, the stage count, Y₁
+        rho_w = jnp.where(warm > 0, _norm(c["v"]), rho)
+        h = h_of(rho_w)
+        v = power(c, Fj)
+        rho_new = _norm(v)
+        need = stages_for(rho_new * h, safety, damping)
         s = jnp.minimum(need, max_stages)
         w0 = 1 + damping / jnp.asarray(s, dtype) ** 2
         Ts = jax.lax.fori_loop(2, s + 1, cheb(w0), start(w0))
         w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
         y1 = jax.tree.map(lambda y, f: y + b2(w0) * w1 * h * f, y0, c["f0"])
         return {
-            **c, "j": c["j"] + 1, "s": s, "need": need, "v": v, "rho": rho, "w0": w0, "w1": w1,
-            "ym2": y0, "ym1": y1, "cs": start(w0), "b1": b2(w0), "b0": b2(w0),
+            **c, "j": c["j"] + 1, "s": s, "need": need, "v": v, "rho": rho_new, "rho_w": rho_w, "h": h,
+            "w0": w0, "w1": w1, "ym2": y0, "ym1": y1, "cs": start(w0), "b1": b2(w0), "b0": b2(w0),
         }  # fmt: skip
 
-    def staged(c, Fj):  # iterations j = 2 … s: Y_j from Y_{j−1}, Y_{j−2}
-        j, w0, w1, cs, b1, b0 = c["j"], c["w0"], c["w1"], c["cs"], c["b1"], c["b0"]
+    def staged(c, Fj):  # iterations warm + j, j = 2 … s: Y_j from Y_{j−1}, Y_{j−2}
+        j, h, w0, w1, cs, b1, b0 = c["j"] - warm, c["h"], c["w0"], c["w1"], c["cs"], c["b1"], c["b0"]
         a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
         cs_j = cheb(w0)(j, cs)
         bj = cs_j[4] / cs_j[2] ** 2
@@ -218,22 +225,25 @@ def _estimated_step(F, y0, h, v, safety, damping, max_stages):
             lambda a0, a, b, f, g: (1 - mu - nu) * a0 + mu * a + nu * b + mut * h * f + gam * h * g,
             y0, c["ym1"], c["ym2"], Fj, c["f0"],
         )  # fmt: skip
-        return {**c, "j": j + 1, "ym2": c["ym1"], "ym1": yj, "cs": cs_j, "b1": bj, "b0": b1}
+        return {**c, "j": c["j"] + 1, "ym2": c["ym1"], "ym1": yj, "cs": cs_j, "b1": bj, "b0": b1}
 
     def body(c):
         j = c["j"]
-        x = _select(j == 0, y0, _select(j == 1, probe, c["ym1"]))
-        return jax.lax.switch(jnp.minimum(j, 2), (evaluated, estimated, staged), c, F(x))
+        probe = jax.tree.map(lambda a, b: a + (eps / _norm(c["v"])) * b, yn, c["v"])
+        x = _select(j == 0, y0, _select(j <= warm + 1, probe, c["ym1"]))
+        phase = jnp.where(j == 0, 0, jnp.where(j <= warm, 1, jnp.where(j == warm + 1, 2, 3)))
+        return jax.lax.switch(phase, (evaluated, warmed, estimated, staged), c, F(x))
 
     i32 = jnp.int32
     w = jnp.ones((), dtype)
     c0 = {
         "j": jnp.zeros((), i32), "s": jnp.full((), 2, i32), "need": jnp.full((), 2, i32), "v": v,
-        "rho": jnp.zeros((), dtype), "w0": w, "w1": w, "ym2": y0, "ym1": y0, "cs": start(w),
-        "b1": w, "b0": w, "f0": jax.tree.map(jnp.zeros_like, y0),
+        "rho": jnp.zeros((), dtype), "rho_w": jnp.zeros((), dtype), "h": jnp.zeros((), dtype), "w0": w,
+        "w1": w, "ym2": y0, "ym1": y0, "cs": start(w), "b1": w, "b0": w,
+        "f0": jax.tree.map(jnp.zeros_like, y0),
     }  # fmt: skip
-    out = jax.lax.while_loop(lambda c: (c["j"] < 2) | (c["j"] <= c["s"]), body, c0)
-    return out["ym1"], out["v"], out["rho"], out["need"]
+    out = jax.lax.while_loop(lambda c: (c["j"] < warm + 2) | (c["j"] - warm <= c["s"]), body, c0)
+    return out["ym1"], out["v"], out["rho"], out["need"], out["rho_w"], out["h"]
 
 
 def _norm(v):
@@ -330,7 +340,7 @@ def rkc_step(
     _require_quasi_static(scene, "rkc_step", state)
     stepper = RKC(safety, damping, max_stages)
     carry = stepper._carry(v, jnp.zeros((), state.t.dtype), fresh=False)
-    new, carry, _, need = stepper._advance(scene, state, dt, None, carry)
+    new, carry, _, need, _ = stepper._advance_estimated(scene, state, lambda rho_w: dt, carry)
     return new, carry.v, carry.rho, need
 
 
@@ -346,7 +356,8 @@ def _require_quasi_static(scene, where, state=None):
 class _Carry(eqx.Module):
     """What `RKC` carries from step to step: the power-iteration vector `v` (a pytree like the rates),
     the latest spectral-radius estimate `rho`, the largest one so far, `rho_max`, and `rho_onset`
-    (scalars), the largest stage count asked for, and whether the next step is a run's first."""
+    (scalars), the largest stage count asked for, whether the next step is a run's first, and how many
+    warm-up power iterations it takes first."""
 
     v: tuple
     rho: jax.Array
@@ -354,6 +365,7 @@ class _Carry(eqx.Module):
     rho_onset: jax.Array  # the estimate at the first step whose ρh exceeded β(s) (NaN: none did)
     need: jax.Array  # stages chosen per step: the largest count asked for (0 with fixed stages)
     fresh: jax.Array  # the next step is the first of a run from t = 0: the start-up substeps
+    warm: jax.Array  # power iterations still to warm `v` up, taken by the next step (stages chosen per step)
 
 
 def _frozen(tree):
@@ -489,50 +501,71 @@ class RKC(AbstractQuasiStaticStepper):
             k = _halvings(rho * float(dt))
         return RKC(self.safety, self.damping, self.max_stages, stages=s, startup=k)
 
-    def _carry(self, v, rho, *, fresh):
+    def _carry(self, v, rho, *, fresh, warm=0):
         nan = jnp.full((), jnp.nan, rho.dtype)
-        return _Carry(v, rho, rho, nan, jnp.zeros((), jnp.int32), jnp.asarray(fresh))
+        i32 = lambda x: jnp.asarray(x, jnp.int32)
+        return _Carry(v, rho, rho, nan, i32(0), jnp.asarray(fresh), i32(warm))
 
     def init(self, scene, state: State, dt):
         """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
         fixed stage count, where it only feeds the guard), its estimate, and the start-up flag: set
-        when the state is at t = 0 (a run from the start, not a resumed one)."""
-        rho, v = _spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
+        when the state is at t = 0 (a run from the start, not a resumed one). With stages chosen per
+        step the warm-up is left to the first step (`warm`), whose loop evaluates the rates anyway: the
+        compiled `init` then holds no rates (issue 28: compile time); its estimate is NaN until then."""
+        if self.stages is None:
+            v = initial_vector(state)
+            nan = jnp.full((), jnp.nan, state.t.dtype)
+            return self._carry(v, nan, fresh=state.t == 0, warm=20)
+        rho, v = _spectral_radius(_frozen(scene), _frozen(state), iters=10)
         return self._carry(v, rho, fresh=state.t == 0)
 
-    def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
-        """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
-        the static `bound`) and one power iteration: `(state, carry, info, stages needed)`."""
+    def _advance_estimated(self, scene, state: State, h_of, carry: _Carry):
+        """One RKC step with the stage count from the refined estimate (after the warm-up the carry asks
+        for), of length `h_of(ρ_w)` (`_estimated_step`): `(state, carry, info, stages needed, ρ_w, h)`."""
         F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
-        if s is None:  # the estimate first: it sets the stage count (one loop, one instance of F)
-            y, v, rho, need = _estimated_step(F, y0, h, carry.v, self.safety, self.damping, self.max_stages)
-            # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so
-            # the run stops there and `failure` names the cause from `need` (no host callback in the
-            # compiled step, which would keep it out of JAX's persistent compilation cache).
-            s = jnp.minimum(need, self.max_stages)
-            y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
-            info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
-            step_need = need.astype(jnp.int32)
-            need = jnp.maximum(carry.need, step_need)
-        else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
-            frozen = _frozen(state)
-            Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
-            need = carry.need
-            y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
-            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
-            rho = _norm(v)
-            step_need = jnp.asarray(s, jnp.int32)
+        y, v, rho, need, rho_w, h = _estimated_step(
+            F, y0, h_of, carry.v, carry.rho, carry.warm, self.safety, self.damping, self.max_stages
+        )
+        # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so the
+        # run stops there and `failure` names the cause from `need` (no host callback in the compiled
+        # step, which would keep it out of JAX's persistent compilation cache).
+        s = jnp.minimum(need, self.max_stages)
+        y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
+        info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
+        step_need = need.astype(jnp.int32)
+        # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
+        b = beta(jnp.asarray(s, rho.dtype), self.damping)
+        onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
+        rho_max = jnp.fmax(jnp.fmax(carry.rho_max, rho_w), rho)
+        new = _Carry(
+            v, rho, rho_max, onset, jnp.maximum(carry.need, step_need), jnp.zeros((), bool),
+            jnp.zeros((), jnp.int32),
+        )  # fmt: skip
+        return state.evolved(rods_at(y), None, state.t + h), new, info, step_need, (rho_w, h)
+
+    def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
+        """One RKC step of length `h` with a fixed count of `s` stages (traced: at most the static
+        `bound`) and one power iteration: `(state, carry, info, stages needed)`. F(Y₀) comes from the
+        stage loop, the estimate after it. (Stages chosen per step: `_advance_estimated`.)"""
+        F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
+        frozen = _frozen(state)
+        Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
+        need = carry.need
+        y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
+        v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
+        rho = _norm(v)
+        step_need = jnp.asarray(s, jnp.int32)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
         b = beta(jnp.asarray(s, rho.dtype), self.damping)
         onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
         rho_max = jnp.fmax(carry.rho_max, rho)
-        if self.stages is not None:  # the guard of a fixed stage count
-            x = rho_max * h
-            lagged = ~_all_finite(y) & (x > b / self.safety)  # blew up past the planned margin
-            info = jnp.where(
-                (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
-            ).astype(jnp.int32)
-        new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool))
+        # the guard of a fixed stage count
+        x = rho_max * h
+        lagged = ~_all_finite(y) & (x > b / self.safety)  # blew up past the planned margin
+        info = jnp.where(
+            (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
+        ).astype(jnp.int32)
+        new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool), carry.warm)
         return state.evolved(rods_at(y), None, state.t + h), new, info, step_need
 
     def step(self, scene, state: State, dt, carry: _Carry):
@@ -563,24 +596,32 @@ class RKC(AbstractQuasiStaticStepper):
                 return (new, v, jnp.maximum(c[2], info)), None
 
             return jax.lax.scan(sub, (state, carry, jnp.zeros((), jnp.int32)), xs)[0]
-        # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length;
-        # k = 0 (one substep of Δt) for every step but a run's first, so that the start-up and the
-        # regular step are one compiled body (issue 28: compile time).
-        if self.startup is not None:
-            k = jnp.asarray(self.startup, jnp.int32)
-        else:
-            x = jnp.maximum(carry.rho * dt, 1.0)
-            k = jnp.ceil(jnp.log2(x) - 1e-9).astype(jnp.int32)
-        k = jnp.where(carry.fresh, k, 0)
+        # A traced stage count: k from the warmed-up estimate ρ_w (known once the first substep has
+        # warmed the power vector up), the substeps in a loop of traced length; k = 0 (one substep of
+        # Δt) for every step but a run's first, so that the start-up and the regular step are one
+        # compiled body (issue 28: compile time).
         dtype = state.t.dtype
-        h0 = dt * jnp.exp2(-k.astype(dtype))
 
-        def sub(j, c):
-            h = h0 * jnp.exp2(jnp.maximum(j - 1, 0).astype(dtype))
-            new, v, info, _ = self._advance(scene, c[0], h, None, c[1])
-            return new, v, jnp.maximum(c[2], info)
+        def halvings(rho_w):
+            if self.startup is not None:
+                k = jnp.asarray(self.startup, jnp.int32)
+            else:
+                k = jnp.ceil(jnp.log2(jnp.maximum(rho_w * dt, 1.0)) - 1e-9).astype(jnp.int32)
+            return jnp.where(carry.fresh, k, 0)
 
-        return jax.lax.fori_loop(0, k + 1, sub, (state, carry, jnp.zeros((), jnp.int32)))
+        def sub(c):
+            st, cr, info, j, k, h0 = c
+            first = j == 0
+            h_of = lambda rho_w: jnp.where(
+                first, dt * jnp.exp2(-halvings(rho_w).astype(dtype)), h0 * jnp.exp2((j - 1).astype(dtype))
+            )
+            new, cr, inf, _, (rho_w, h) = self._advance_estimated(scene, st, h_of, cr)
+            k, h0 = jnp.where(first, halvings(rho_w), k), jnp.where(first, h, h0)
+            return new, cr, jnp.maximum(info, inf), j + 1, k, h0
+
+        i32 = lambda x: jnp.asarray(x, jnp.int32)
+        c0 = (state, carry, i32(0), i32(0), i32(0), jnp.zeros((), dtype))
+        return jax.lax.while_loop(lambda c: c[3] <= c[4], sub, c0)[:3]
 
     def failure(self, code: int, carry, dt: float, where: str) -> str:
         """The stiffness guard's message (class docstring), on the host, from the final `carry` of a run
