@@ -5,8 +5,10 @@ A triad is stored row-wise, `D[i] = Dⁱ⁺¹`, so rotating it by `R` is `D @ R.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _checks
@@ -31,7 +33,7 @@ _SERIES = 1e-2
 first omitted terms are t2⁵/11! < 3e-18 and t2⁵/12! < 3e-19 at t2 = 1e-2."""
 
 
-def _rodrigues_coefficients(t2):
+def _rodrigues_coefficients(t2, xp=jnp):
     """`(sin|θ|/|θ|, (1 − cos|θ|)/|θ|²)` from `t2 = |θ|²`, smooth to all orders at 0.
 
     When every |θ|² is below `_SERIES` (any stable step: the rotation of a triad per step is small) the
@@ -47,14 +49,16 @@ def _rodrigues_coefficients(t2):
 
     def closed(t2):
         small = t2 < 1e-8
-        t2s = jnp.where(small, 1.0, t2)
-        t = jnp.sqrt(t2s)
-        a = jnp.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, jnp.sin(t) / t)
+        t2s = xp.where(small, xp.ones((), t2.dtype), t2)
+        t = xp.sqrt(t2s)
+        a = xp.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, xp.sin(t) / t)
         # (1 − cos t)/t² = ½ (sin(t/2)/(t/2))², without the cancellation of 1 − cos t
-        h = jnp.sin(0.5 * t) / (0.5 * t)
-        b = jnp.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, 0.5 * h * h)
+        h = xp.sin(0.5 * t) / (0.5 * t)
+        b = xp.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, 0.5 * h * h)
         return a, b
 
+    if xp is np:  # concrete NumPy values (`rotate_triads` outside jit): the branch in Python
+        return series(t2) if t2.size == 0 or t2.max() < _SERIES else closed(t2)
     if jnp.size(t2) == 0:
         return series(t2)
     if not isinstance(t2, jax.core.Tracer):  # concrete (outside jit): the branch in Python
@@ -91,13 +95,20 @@ def rotate_triads(D: Float[Array, "M 3 3"], theta: Float[Array, "M 3"]) -> Float
     # rotation as `expmap(theta) @ D[k, i]` (to round-off), without forming the matrices. Most of the
     # time saved is the sine and cosine the series avoids (`_rodrigues_coefficients`: 129 → 25 µs for
     # 2 000 triads on the 2-CPU VM); this form alone saved about 10% of the einsum's time.
+    # Concrete arrays (outside jit: building a rod) are rotated in NumPy, in their dtype: the same
+    # arithmetic without the twenty small programs XLA would compile for it op by op (issue 28: compile
+    # time).
+    xp = jnp if _checks.is_traced(D, theta) or not (eqx.is_array(D) and eqx.is_array(theta)) else np
+    if xp is np:
+        dtype = jnp.result_type(D, theta)
+        D, theta = np.asarray(D, dtype), np.asarray(theta, dtype)
     th = [theta[:, c] for c in range(3)]
-    a, b = _rodrigues_coefficients(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    a, b = _rodrigues_coefficients(th[0] * th[0] + th[1] * th[1] + th[2] * th[2], xp)
     cross = lambda u, v: [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
     out = []
     for i in range(3):
         v = [D[:, i, c] for c in range(3)]
         w = cross(th, v)
         ww = cross(th, w)
-        out.append(jnp.stack([v[c] + a * w[c] + b * ww[c] for c in range(3)], -1))
-    return jnp.stack(out, -2)
+        out.append(xp.stack([v[c] + a * w[c] + b * ww[c] for c in range(3)], -1))
+    return jnp.asarray(np.stack(out, -2), dtype) if xp is np else jnp.stack(out, -2)
