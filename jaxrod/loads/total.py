@@ -25,6 +25,24 @@ def _time(rods, t):
     return jnp.zeros((), rods[0].X.dtype) if t is None else t
 
 
+def _alike(rods, moduli) -> bool:
+    """Whether there are several rods and all of them (and their moduli) have one structure, shapes and
+    dtypes, so that one vmapped instance of a per-rod function serves them all (`_per_rod`)."""
+    key = lambda t: (jax.tree.structure(t), tuple((x.shape, x.dtype) for x in jax.tree.leaves(t)))
+    return len(rods) > 1 and len({key(r) for r in rods}) == 1 and len({key(m) for m in moduli}) == 1
+
+
+def _per_rod(f, rods, moduli) -> list:
+    """`[f(rod, moduli) for each rod]`; for rods alike (`_alike`: the two rings of a Hopf link) one
+    `jax.vmap`ped instance of `f` on the stacked rods, so that a compiled step holds a single copy of the
+    elastic gradient whatever the number of rods (issue 28: compile time)."""
+    if not _alike(rods, moduli):
+        return [f(r, m) for r, m in zip(rods, moduli)]
+    stack = lambda ts: jax.tree.map(lambda *xs: jnp.stack(xs), *ts)
+    out = jax.vmap(f)(stack(rods), stack(moduli))
+    return [jax.tree.map(lambda x: x[i], out) for i in range(len(rods))]
+
+
 def terms_energy(rods: tuple[Rod, ...], terms, t=None) -> Float[Array, ""]:
     """Σ of the terms' energies at the rods and time t (0 without terms)."""
     t = _time(rods, t)
@@ -36,16 +54,17 @@ def terms_energy(rods: tuple[Rod, ...], terms, t=None) -> Float[Array, ""]:
 
 def total_energy(rods: tuple[Rod, ...], moduli, terms=(), t=None) -> Float[Array, ""]:
     """E_total of the module docstring: `rods` and `moduli` tuples aligned, `terms` a tuple of terms."""
-    E = energy(rods[0], moduli[0])  # one rod without terms: exactly `jaxrod.energy`
-    for r, m in zip(rods[1:], moduli[1:]):
-        E = E + energy(r, m)
+    Es = _per_rod(energy, rods, moduli)
+    E = Es[0]  # one rod without terms: exactly `jaxrod.energy`
+    for e in Es[1:]:
+        E = E + e
     return E + terms_energy(rods, terms, t) if terms else E
 
 
 def total_gradient(rods: tuple[Rod, ...], moduli, terms=(), t=None):
     """`(gX, tau)`: lists, one entry per rod, of ∂E_total/∂X (shaped like the rod's X) and
     Σᵢ Dⁱ × ∂E_total/∂Dⁱ `(M, 3)` (module docstring)."""
-    grads = [energy_gradient(r, m) for r, m in zip(rods, moduli)]
+    grads = _per_rod(energy_gradient, rods, moduli)
     if not terms:
         return [g[0] for g in grads], [g[1] for g in grads]
 
