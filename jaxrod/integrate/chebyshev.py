@@ -53,6 +53,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.flatten_util import ravel_pytree
 
 from .. import _checks
 from ..scene.state import State
@@ -174,12 +175,19 @@ def _estimated_step(F, y0, h_of, v, rho, warm, safety, damping, max_stages):
     instead of three, and `init` none (issue 28: compile time).
 
     **Returns:** `(y, v, rho, need, rho_w, h)`: Y_s, the new power vector, its estimate ρ, the stage
-    count asked for (s = min(need, max_stages)), ρ_w and h."""
-    dtype = jax.tree.leaves(y0)[0].dtype
+    count asked for (s = min(need, max_stages)), ρ_w and h.
+
+    The loop works on y flattened into one vector (every rod's X and θ, and τ): one array per stage
+    combination instead of one per leaf."""
+    eps = _eps(jax.lax.stop_gradient(y0))
+    y0, unravel = ravel_pytree(y0)  # v, F(y) and y have one structure
+    v = ravel_pytree(v)[0]
+    F_tree = F
+    F = lambda y: ravel_pytree(F_tree(unravel(y)))[0]
+    dtype = y0.dtype
     one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
     sg = jax.lax.stop_gradient
     yn = sg(y0)
-    eps = _eps(yn)
     b2 = lambda w0: 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
 
     def cheb(w0):
@@ -243,7 +251,7 @@ def _estimated_step(F, y0, h_of, v, rho, warm, safety, damping, max_stages):
         "f0": jax.tree.map(jnp.zeros_like, y0),
     }  # fmt: skip
     out = jax.lax.while_loop(lambda c: (c["j"] < warm + 2) | (c["j"] - warm <= c["s"]), body, c0)
-    return out["ym1"], out["v"], out["rho"], out["need"], out["rho_w"], out["h"]
+    return unravel(out["ym1"]), unravel(out["v"]), out["rho"], out["need"], out["rho_w"], out["h"]
 
 
 def _norm(v):
