@@ -1,4 +1,4 @@
-"""Compile time of every preset (issue 19): what the first `jaxrod run PRESET` of a process spends
+"""Compile time of every preset (issues 19 and 28): what the first `jaxrod run PRESET` of a process spends
 compiling, and what a second process spends with the persistent compilation cache.
 
 **Protocol.** For each preset of `jaxrod.presets.PRESETS`, three fresh processes, one after the other,
@@ -6,8 +6,8 @@ each running the command line in-process (`jaxrod.frontends.cli.main`) twice:
 `jaxrod run PRESET --set t1=T --out FILE.h5 --no-progress`, with T = `--frames` (default 2) frames of
 the preset (T = frames × save_every × dt; the preset's own n, nodes, dt, method, float64):
 
-1. `no_cache`: with `--no-cache`, the compile time of a fresh process (the figure of the issue's target,
-   ≤ 20 s per preset);
+1. `no_cache`: with `--no-cache`, the compile time of a fresh process (the figure of the targets:
+   ≤ 20 s per preset in issue 19, ≤ 8 s in issue 28);
 2. `cache_cold`: with `--cache-dir` in a new temporary folder: the same, plus the writing of the cache;
 3. `cache_warm`: with the same `--cache-dir`: a second process that loads its programs from the cache
    (target ≤ 1 s compiling).
@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[2]
 COMPILE = "/jax/core/compile/backend_compile_duration"
 TRACE = "/jax/core/compile/jaxpr_trace_duration"
 LOWER = "/jax/core/compile/jaxpr_to_mlir_module_duration"
-TARGET_COMPILE_S, TARGET_WARM_S = 20.0, 1.0
+TARGET_COMPILE_S, TARGET_WARM_S = 8.0, 1.0  # issue 28; issue 19's was 20 s
 
 
 def worker(preset: str, frames: int, cache: str | None) -> dict:
