@@ -53,6 +53,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.flatten_util import ravel_pytree
 
 from .. import _checks
 from ..scene.state import State
@@ -164,20 +165,119 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
     return out[1], out[5]
 
 
+def _estimated_step(F, y0, h_of, v, rho, warm, safety, damping, max_stages):
+    """One RKC step of y′ = F(y) with the stage count from a refined spectral-radius estimate, as one
+    loop whose body evaluates F once: iteration 0 F(Y₀); iterations 1 … `warm` power iterations that
+    warm the vector `v` up (a run's first step: `RKC.init` leaves them to it); iteration `warm` + 1 the
+    power iteration of the step, the step h = `h_of(ρ_w)` (ρ_w the estimate before it: |v| after a
+    warm-up, else `rho`, the previous step's), the stage count s and Y₁; then the stages Y₂ … Y_s. The
+    power iterations carry no derivative. A compiled step then holds a single instance of the rates
+    instead of three, and `init` none (issue 28: compile time).
+
+    **Returns:** `(y, v, rho, need, rho_w, h)`: Y_s, the new power vector, its estimate ρ, the stage
+    count asked for (s = min(need, max_stages)), ρ_w and h.
+
+    The loop works on y flattened into one vector (every rod's X and θ, and τ): one array per stage
+    combination instead of one per leaf."""
+    eps = _eps(jax.lax.stop_gradient(y0))
+    y0, unravel = ravel_pytree(y0)  # v, F(y) and y have one structure
+    v = ravel_pytree(v)[0]
+    F_tree = F
+    F = lambda y: ravel_pytree(F_tree(unravel(y)))[0]
+    dtype = y0.dtype
+    one, zero = jnp.ones((), dtype), jnp.zeros((), dtype)
+    sg = jax.lax.stop_gradient
+    yn = sg(y0)
+    b2 = lambda w0: 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
+
+    def cheb(w0):
+        def rec(j, c):  # (T_{j−1}, T_{j−2}, T′_{j−1}, T′_{j−2}, T″_{j−1}, T″_{j−2}) → index j
+            T1, T0, d1, d0, dd1, dd0 = c
+            return 2 * w0 * T1 - T0, T1, 2 * T1 + 2 * w0 * d1 - d0, d1, 4 * d1 + 2 * w0 * dd1 - dd0, dd1
+
+        return rec
+
+    start = lambda w0: (w0, one, one, zero, zero, zero)  # T₁, T₀, T₁′, T₀′, T₁″, T₀″
+    power = lambda c, Fj: sg(jax.tree.map(lambda a, b: (a - b) / eps, Fj, sg(c["f0"])))
+
+    def evaluated(c, Fj):  # iteration 0: F(Y₀)
+        return {**c, "j": c["j"] + 1, "f0": Fj}
+
+    def warmed(c, Fj):  # iterations 1 … warm: the warm-up
+        return {**c, "j": c["j"] + 1, "v": power(c, Fj)}
+
+    def estimated(c, Fj):  # iteration warm + 1: the power iteration, h, the stage count, Y₁
+        rho_w = jnp.where(warm > 0, _norm(c["v"]), rho)
+        h = h_of(rho_w)
+        v = power(c, Fj)
+        rho_new = _norm(v)
+        need = stages_for(rho_new * h, safety, damping)
+        s = jnp.minimum(need, max_stages)
+        w0 = 1 + damping / jnp.asarray(s, dtype) ** 2
+        Ts = jax.lax.fori_loop(2, s + 1, cheb(w0), start(w0))
+        w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
+        y1 = jax.tree.map(lambda y, f: y + b2(w0) * w1 * h * f, y0, c["f0"])
+        return {
+            **c, "j": c["j"] + 1, "s": s, "need": need, "v": v, "rho": rho_new, "rho_w": rho_w, "h": h,
+            "w0": w0, "w1": w1, "ym2": y0, "ym1": y1, "cs": start(w0), "b1": b2(w0), "b0": b2(w0),
+        }  # fmt: skip
+
+    def staged(c, Fj):  # iterations warm + j, j = 2 … s: Y_j from Y_{j−1}, Y_{j−2}
+        j, h, w0, w1, cs, b1, b0 = c["j"] - warm, c["h"], c["w0"], c["w1"], c["cs"], c["b1"], c["b0"]
+        a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
+        cs_j = cheb(w0)(j, cs)
+        bj = cs_j[4] / cs_j[2] ** 2
+        mu, nu, mut = 2 * bj * w0 / b1, -bj / b0, 2 * bj * w1 / b1
+        gam = -a1 * mut
+        yj = jax.tree.map(
+            lambda a0, a, b, f, g: (1 - mu - nu) * a0 + mu * a + nu * b + mut * h * f + gam * h * g,
+            y0, c["ym1"], c["ym2"], Fj, c["f0"],
+        )  # fmt: skip
+        return {**c, "j": c["j"] + 1, "ym2": c["ym1"], "ym1": yj, "cs": cs_j, "b1": bj, "b0": b1}
+
+    def body(c):
+        j = c["j"]
+        probe = jax.tree.map(lambda a, b: a + (eps / _norm(c["v"])) * b, yn, c["v"])
+        x = _select(j == 0, y0, _select(j <= warm + 1, probe, c["ym1"]))
+        phase = jnp.where(j == 0, 0, jnp.where(j <= warm, 1, jnp.where(j == warm + 1, 2, 3)))
+        return jax.lax.switch(phase, (evaluated, warmed, estimated, staged), c, F(x))
+
+    i32 = jnp.int32
+    w = jnp.ones((), dtype)
+    c0 = {
+        "j": jnp.zeros((), i32), "s": jnp.full((), 2, i32), "need": jnp.full((), 2, i32), "v": v,
+        "rho": jnp.zeros((), dtype), "rho_w": jnp.zeros((), dtype), "h": jnp.zeros((), dtype), "w0": w,
+        "w1": w, "ym2": y0, "ym1": y0, "cs": start(w), "b1": w, "b0": w,
+        "f0": jax.tree.map(jnp.zeros_like, y0),
+    }  # fmt: skip
+    out = jax.lax.while_loop(lambda c: (c["j"] < warm + 2) | (c["j"] - warm <= c["s"]), body, c0)
+    return unravel(out["ym1"]), unravel(out["v"]), out["rho"], out["need"], out["rho_w"], out["h"]
+
+
 def _norm(v):
     return jnp.sqrt(sum(jnp.sum(x * x) for x in jax.tree.leaves(v)))
 
 
-def _power(F, y0, F0, v):
-    """One finite-difference power iteration: (F(y₀ + ε v̂) − F(y₀))/ε, v̂ = v/|v|."""
+def _eps(y0):
+    """The finite-difference step of the power iteration, √ε_mach (1 + rms X)."""
     X = jax.tree.leaves(y0[0])
     dtype = X[0].dtype
-    eps = jnp.sqrt(jnp.finfo(dtype).eps) * (
+    return jnp.sqrt(jnp.finfo(dtype).eps) * (
         1 + jnp.sqrt(sum(jnp.sum(x**2) for x in X) / sum(x.size for x in X))
     )
+
+
+def _power(F, y0, F0, v):
+    """One finite-difference power iteration: (F(y₀ + ε v̂) − F(y₀))/ε, v̂ = v/|v|."""
+    eps = _eps(y0)
     n = _norm(v)
     Fv = F(jax.tree.map(lambda a, b: a + (eps / n) * b, y0, v))
     return jax.tree.map(lambda a, b: (a - b) / eps, Fv, F0)
+
+
+def _select(first, a, b):
+    """The pytree `a` where `first`, else `b` (leaf by leaf)."""
+    return jax.tree.map(lambda x, y: jnp.where(first, x, y), a, b)
 
 
 def initial_vector(state: State):
@@ -208,9 +308,18 @@ def spectral_radius(scene, state: State, iters: int = 30, v=None):
 def _spectral_radius(scene, state: State, iters: int, v=None):
     """`spectral_radius` without the checks (the state of a run, in any form)."""
     F, _, y0 = rotation_rates(scene, state.rods, state.t)
-    F0 = F(y0)
     v = initial_vector(state) if v is None else v
-    v = jax.lax.fori_loop(0, iters, lambda i, v: _power(F, y0, F0, v), v)
+    eps = _eps(y0)
+
+    def it(i, c):  # one evaluation of F per iteration: F(y₀) first (i = 0), then the power iterations
+        v, F0 = c
+        first = i == 0
+        Fx = F(_select(first, y0, jax.tree.map(lambda a, b: a + (eps / _norm(v)) * b, y0, v)))
+        F0 = _select(first, Fx, F0)
+        return _select(first, v, jax.tree.map(lambda a, b: (a - b) / eps, Fx, F0)), F0
+
+    # A single instance of the rates in the program (one compiled copy instead of two: issue 28).
+    v = jax.lax.fori_loop(0, iters + 1, it, (v, jax.tree.map(jnp.zeros_like, y0)))[0]
     return _norm(v), v  # v = J v̂ for the previous unit iterate v̂, so |v| is the estimate
 
 
@@ -239,7 +348,7 @@ def rkc_step(
     _require_quasi_static(scene, "rkc_step", state)
     stepper = RKC(safety, damping, max_stages)
     carry = stepper._carry(v, jnp.zeros((), state.t.dtype), fresh=False)
-    new, carry, _, need = stepper._advance(scene, state, dt, None, carry)
+    new, carry, _, need, _ = stepper._advance_estimated(scene, state, lambda rho_w: dt, carry)
     return new, carry.v, carry.rho, need
 
 
@@ -255,7 +364,8 @@ def _require_quasi_static(scene, where, state=None):
 class _Carry(eqx.Module):
     """What `RKC` carries from step to step: the power-iteration vector `v` (a pytree like the rates),
     the latest spectral-radius estimate `rho`, the largest one so far, `rho_max`, and `rho_onset`
-    (scalars), the largest stage count asked for, and whether the next step is a run's first."""
+    (scalars), the largest stage count asked for, whether the next step is a run's first, and how many
+    warm-up power iterations it takes first."""
 
     v: tuple
     rho: jax.Array
@@ -263,6 +373,7 @@ class _Carry(eqx.Module):
     rho_onset: jax.Array  # the estimate at the first step whose ρh exceeded β(s) (NaN: none did)
     need: jax.Array  # stages chosen per step: the largest count asked for (0 with fixed stages)
     fresh: jax.Array  # the next step is the first of a run from t = 0: the start-up substeps
+    warm: jax.Array  # power iterations still to warm `v` up, taken by the next step (stages chosen per step)
 
 
 def _frozen(tree):
@@ -398,60 +509,79 @@ class RKC(AbstractQuasiStaticStepper):
             k = _halvings(rho * float(dt))
         return RKC(self.safety, self.damping, self.max_stages, stages=s, startup=k)
 
-    def _carry(self, v, rho, *, fresh):
+    def _carry(self, v, rho, *, fresh, warm=0):
         nan = jnp.full((), jnp.nan, rho.dtype)
-        return _Carry(v, rho, rho, nan, jnp.zeros((), jnp.int32), jnp.asarray(fresh))
+        i32 = lambda x: jnp.asarray(x, jnp.int32)
+        return _Carry(v, rho, rho, nan, i32(0), jnp.asarray(fresh), i32(warm))
 
     def init(self, scene, state: State, dt):
         """The power-iteration vector, warmed up on the initial state (20 rate evaluations; 10 with a
         fixed stage count, where it only feeds the guard), its estimate, and the start-up flag: set
-        when the state is at t = 0 (a run from the start, not a resumed one)."""
-        rho, v = _spectral_radius(_frozen(scene), _frozen(state), iters=20 if self.stages is None else 10)
+        when the state is at t = 0 (a run from the start, not a resumed one). With stages chosen per
+        step the warm-up is left to the first step (`warm`), whose loop evaluates the rates anyway: the
+        compiled `init` then holds no rates (issue 28: compile time); its estimate is NaN until then."""
+        if self.stages is None:
+            v = initial_vector(state)
+            nan = jnp.full((), jnp.nan, state.t.dtype)
+            return self._carry(v, nan, fresh=state.t == 0, warm=20)
+        rho, v = _spectral_radius(_frozen(scene), _frozen(state), iters=10)
         return self._carry(v, rho, fresh=state.t == 0)
 
+    def _advance_estimated(self, scene, state: State, h_of, carry: _Carry):
+        """One RKC step with the stage count from the refined estimate (after the warm-up the carry asks
+        for), of length `h_of(ρ_w)` (`_estimated_step`): `(state, carry, info, stages needed, ρ_w, h)`."""
+        F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
+        y, v, rho, need, rho_w, h = _estimated_step(
+            F, y0, h_of, carry.v, carry.rho, carry.warm, self.safety, self.damping, self.max_stages
+        )
+        # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so the
+        # run stops there and `failure` names the cause from `need` (no host callback in the compiled
+        # step, which would keep it out of JAX's persistent compilation cache).
+        s = jnp.minimum(need, self.max_stages)
+        y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
+        info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
+        step_need = need.astype(jnp.int32)
+        # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
+        b = beta(jnp.asarray(s, rho.dtype), self.damping)
+        onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
+        rho_max = jnp.fmax(jnp.fmax(carry.rho_max, rho_w), rho)
+        new = _Carry(
+            v, rho, rho_max, onset, jnp.maximum(carry.need, step_need), jnp.zeros((), bool),
+            jnp.zeros((), jnp.int32),
+        )  # fmt: skip
+        return state.evolved(rods_at(y), None, state.t + h), new, info, step_need, (rho_w, h)
+
     def _advance(self, scene, state: State, h, s, carry: _Carry, bound=None):
-        """One RKC step of length `h` with `s` stages (None: from the refined estimate; traced: at most
-        the static `bound`) and one power iteration: `(state, carry, info, stages needed)`."""
+        """One RKC step of length `h` with a fixed count of `s` stages (traced: at most the static
+        `bound`) and one power iteration: `(state, carry, info, stages needed)`. F(Y₀) comes from the
+        stage loop, the estimate after it. (Stages chosen per step: `_advance_estimated`.)"""
         F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
         frozen = _frozen(state)
         Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
-        if s is None:  # the estimate first: it sets the stage count
-            F0 = F(y0)
-            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
-            rho = _norm(v)
-            need = stages_for(rho * h, self.safety, self.damping)
-            # More than max_stages: the step is taken with max_stages and its state poisoned (NaN), so
-            # the run stops there and `failure` names the cause from `need` (no host callback in the
-            # compiled step, which would keep it out of JAX's persistent compilation cache).
-            s = jnp.minimum(need, self.max_stages)
-            y, _ = _chebyshev(F, y0, h, s, self.damping, F0)
-            y = jax.tree.map(lambda x: jnp.where(need > self.max_stages, jnp.nan, x), y)
-            info = jnp.where(need > self.max_stages, UNSTABLE, FINE).astype(jnp.int32)
-            step_need = need.astype(jnp.int32)
-            need = jnp.maximum(carry.need, step_need)
-        else:  # a fixed count: F(Y₀) comes from the stage loop, the estimate after it
-            need = carry.need
-            y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
-            v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
-            rho = _norm(v)
-            step_need = jnp.asarray(s, jnp.int32)
+        need = carry.need
+        y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
+        v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
+        rho = _norm(v)
+        step_need = jnp.asarray(s, jnp.int32)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
         b = beta(jnp.asarray(s, rho.dtype), self.damping)
         onset = jnp.where(jnp.isnan(carry.rho_onset) & (rho * h > b), rho, carry.rho_onset)
         rho_max = jnp.fmax(carry.rho_max, rho)
-        if self.stages is not None:  # the guard of a fixed stage count
-            x = rho_max * h
-            lagged = ~_all_finite(y) & (x > b / self.safety)  # blew up past the planned margin
-            info = jnp.where(
-                (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
-            ).astype(jnp.int32)
-        new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool))
+        # the guard of a fixed stage count
+        x = rho_max * h
+        lagged = ~_all_finite(y) & (x > b / self.safety)  # blew up past the planned margin
+        info = jnp.where(
+            (rho * h > b) | lagged, UNSTABLE, jnp.where(x > b / math.sqrt(self.safety), MARGIN, FINE)
+        ).astype(jnp.int32)
+        new = _Carry(v, rho, rho_max, onset, need, jnp.zeros((), bool), carry.warm)
         return state.evolved(rods_at(y), None, state.t + h), new, info, step_need
 
     def step(self, scene, state: State, dt, carry: _Carry):
         """One step Δt; the start-up substeps instead when the carry says it is a run's first."""
+        if self.stages is None:  # one loop of substeps: a regular step is the loop's single substep
+            return self._start(scene, state, dt, carry)
         regular = lambda st, c: self._advance(scene, st, dt, self.stages, c)[:3]
-        if self.stages is not None and self._halvings_fixed() == 0:
+        if self._halvings_fixed() == 0:
             return regular(state, carry)
         return jax.lax.cond(carry.fresh, lambda st, c: self._start(scene, st, dt, c), regular, state, carry)
 
@@ -474,21 +604,32 @@ class RKC(AbstractQuasiStaticStepper):
                 return (new, v, jnp.maximum(c[2], info)), None
 
             return jax.lax.scan(sub, (state, carry, jnp.zeros((), jnp.int32)), xs)[0]
-        # A traced stage count: k from the warmed-up estimate, the substeps in a loop of traced length.
-        if self.startup is not None:
-            k = jnp.asarray(self.startup, jnp.int32)
-        else:
-            x = jnp.maximum(carry.rho * dt, 1.0)
-            k = jnp.ceil(jnp.log2(x) - 1e-9).astype(jnp.int32)
+        # A traced stage count: k from the warmed-up estimate ρ_w (known once the first substep has
+        # warmed the power vector up), the substeps in a loop of traced length; k = 0 (one substep of
+        # Δt) for every step but a run's first, so that the start-up and the regular step are one
+        # compiled body (issue 28: compile time).
         dtype = state.t.dtype
-        h0 = dt * jnp.exp2(-k.astype(dtype))
 
-        def sub(j, c):
-            h = h0 * jnp.exp2(jnp.maximum(j - 1, 0).astype(dtype))
-            new, v, info, _ = self._advance(scene, c[0], h, None, c[1])
-            return new, v, jnp.maximum(c[2], info)
+        def halvings(rho_w):
+            if self.startup is not None:
+                k = jnp.asarray(self.startup, jnp.int32)
+            else:
+                k = jnp.ceil(jnp.log2(jnp.maximum(rho_w * dt, 1.0)) - 1e-9).astype(jnp.int32)
+            return jnp.where(carry.fresh, k, 0)
 
-        return jax.lax.fori_loop(0, k + 1, sub, (state, carry, jnp.zeros((), jnp.int32)))
+        def sub(c):
+            st, cr, info, j, k, h0 = c
+            first = j == 0
+            h_of = lambda rho_w: jnp.where(
+                first, dt * jnp.exp2(-halvings(rho_w).astype(dtype)), h0 * jnp.exp2((j - 1).astype(dtype))
+            )
+            new, cr, inf, _, (rho_w, h) = self._advance_estimated(scene, st, h_of, cr)
+            k, h0 = jnp.where(first, halvings(rho_w), k), jnp.where(first, h, h0)
+            return new, cr, jnp.maximum(info, inf), j + 1, k, h0
+
+        i32 = lambda x: jnp.asarray(x, jnp.int32)
+        c0 = (state, carry, i32(0), i32(0), i32(0), jnp.zeros((), dtype))
+        return jax.lax.while_loop(lambda c: c[3] <= c[4], sub, c0)[:3]
 
     def failure(self, code: int, carry, dt: float, where: str) -> str:
         """The stiffness guard's message (class docstring), on the host, from the final `carry` of a run
