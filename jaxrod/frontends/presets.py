@@ -218,13 +218,16 @@ def require_memory(cfg: dict, itemsize: int, where: str = "") -> None:
 
 
 def _rotate(rod: Rod, Q) -> Rod:
-    """The rod turned by the rotation matrix Q (points and the rows of every triad)."""
-    Q = jnp.asarray(Q, rod.X.dtype)
-    return Rod(rod.X @ Q.T, rod.D @ Q.T, rod.ds, closed=rod.closed)
+    """The rod turned by the rotation matrix Q (points and the rows of every triad), on the host (in JAX,
+    op by op, each product compiled a program of its own)."""
+    X, D = np.asarray(rod.X), np.asarray(rod.D)
+    Q = np.asarray(Q, X.dtype)
+    return Rod(jnp.asarray(X @ Q.T), jnp.asarray(D @ Q.T), rod.ds, closed=rod.closed)
 
 
 def _shifted(rod: Rod, shift) -> Rod:
-    return Rod(rod.X + jnp.asarray(shift, rod.X.dtype), rod.D, rod.ds, closed=rod.closed)
+    X = np.asarray(rod.X)
+    return Rod(jnp.asarray(X + np.asarray(shift, X.dtype)), rod.D, rod.ds, closed=rod.closed)
 
 
 def _rods(cfg: dict, dtype=None) -> list[Rod]:

@@ -256,24 +256,33 @@ class Moduli(eqx.Module):
 # --------------------------------------------------------------------------------------------------
 
 
+def _host(dtype):
+    """The NumPy dtype that `dtype` (or JAX's default float, when `None`) builds on: the rods of `ring`,
+    `straight` and `helix` are computed on the host in it (in JAX, op by op, each operation compiled a
+    small program: ~50 of them for a preset's rods, `scripts/bench/bench_compile.py`)."""
+    return np.dtype(jnp.result_type(float) if dtype is None else dtype)
+
+
 def _frame_about(t, u, angle):
-    """Right-handed triad with D³ = t and D¹ = cos(angle) u + sin(angle) (t × u); rows D¹, D², D³."""
-    v = jnp.cross(t, u)
-    d1 = jnp.cos(angle)[..., None] * u + jnp.sin(angle)[..., None] * v
-    d2 = jnp.cross(t, d1)
-    return jnp.stack([d1, d2, t], axis=-2)
+    """Right-handed triad with D³ = t and D¹ = cos(angle) u + sin(angle) (t × u); rows D¹, D², D³
+    (NumPy arrays)."""
+    v = np.cross(t, u)
+    d1 = np.cos(angle)[..., None] * u + np.sin(angle)[..., None] * v
+    d2 = np.cross(t, d1)
+    return np.stack([d1, d2, t], axis=-2)
 
 
 def _minimal_rotation(D, t_new):
-    """Rotate each triad by the smallest rotation taking its D³ onto the unit vector `t_new`."""
+    """Rotate each triad by the smallest rotation taking its D³ onto the unit vector `t_new` (NumPy
+    arrays; `rotate_triads` computes concrete arrays in NumPy)."""
     t_old = D[..., 2, :]
-    axis = jnp.cross(t_old, t_new)
-    s = jnp.linalg.norm(axis, axis=-1)
-    c = jnp.sum(t_old * t_new, axis=-1)
-    angle = jnp.arctan2(s, c)
-    safe = jnp.where(s > 0, s, 1.0)
-    theta = jnp.where((s > 0)[..., None], axis / safe[..., None] * angle[..., None], 0.0)
-    return rotate_triads(D, theta)
+    axis = np.cross(t_old, t_new)
+    s = np.linalg.norm(axis, axis=-1)
+    c = np.sum(t_old * t_new, axis=-1)
+    angle = np.arctan2(s, c)
+    safe = np.where(s > 0, s, 1.0)
+    theta = np.where((s > 0)[..., None], axis / safe[..., None] * angle[..., None], 0.0).astype(D.dtype)
+    return np.asarray(rotate_triads(D, theta))
 
 
 def _perturbation_pairs(perturbation):
@@ -342,8 +351,9 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
     X = np.stack([R * np.cos(th_x), R * np.sin(th_x), np.zeros(n)], -1)
     r = np.stack([np.cos(th_d), np.sin(th_d), np.zeros(n)], -1)
     t = np.stack([-np.sin(th_d), np.cos(th_d), np.zeros(n)], -1)
-    D = _frame_about(jnp.asarray(t, dtype), jnp.asarray(r, dtype), jnp.asarray(twist * th_d, dtype))
-    X = jnp.asarray(X, dtype)
+    h = _host(dtype)
+    D = _frame_about(t.astype(h), r.astype(h), (twist * th_d).astype(h))
+    X = X.astype(h)
     if perturbation is not None:
         pairs = _perturbation_pairs(perturbation)
         z = np.zeros(n)
@@ -358,11 +368,13 @@ def ring(n: int, radius: float, twist: int, *, perturbation=None, dtype=None) ->
             amp = _checks.real("ring", "perturbation amplitude", amp)
             z = z + amp * np.cos(mode * th_x)
             dz = dz - amp * mode * np.sin(mode * th_d)
-        X = X.at[:, 2].set(jnp.asarray(z, dtype))
+        X[:, 2] = z
         tan = R * t + np.array([0.0, 0.0, 1.0]) * dz[:, None]
         tan = tan / np.linalg.norm(tan, axis=-1, keepdims=True)
-        D = _minimal_rotation(D, jnp.asarray(tan, dtype))
-    return Rod(X, D, jnp.asarray(2 * np.pi * R / n, dtype), closed=True)
+        D = _minimal_rotation(D, tan.astype(h))
+    return Rod(
+        jnp.asarray(X, dtype), jnp.asarray(D, dtype), jnp.asarray(2 * np.pi * R / n, dtype), closed=True
+    )
 
 
 def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
@@ -383,8 +395,9 @@ def straight(n: int, length: float, *, twist: float = 0.0, dtype=None) -> Rod:
     psi = 2 * np.pi * float(twist) * (np.arange(n) + 0.5) / n
     t = np.tile([0.0, 0.0, 1.0], (n, 1))
     u = np.tile([1.0, 0.0, 0.0], (n, 1))
-    D = _frame_about(jnp.asarray(t, dtype), jnp.asarray(u, dtype), jnp.asarray(psi, dtype))
-    return Rod(jnp.asarray(X, dtype), D, jnp.asarray(ds, dtype), closed=False)
+    h = _host(dtype)
+    D = _frame_about(t.astype(h), u.astype(h), psi.astype(h))
+    return Rod(jnp.asarray(X, dtype), jnp.asarray(D, dtype), jnp.asarray(ds, dtype), closed=False)
 
 
 def helix(
