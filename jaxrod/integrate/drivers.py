@@ -13,6 +13,8 @@ step, the first step included, is the stepper's `step`, and they differ only in 
 
 from __future__ import annotations
 
+import warnings
+
 import equinox as eqx
 import jax.numpy as jnp
 
@@ -27,6 +29,7 @@ from .engine import stepper_for as stepper_for
 from .simulation import FLUSH_SECONDS as FLUSH_SECONDS
 from .simulation import simulate as simulate
 from .steppers import UNSTABLE, AbstractStepper
+from .timestep import StabilityError, StabilityWarning
 
 _default_checkpoint = engine.default_checkpoint
 _nonfinite = engine.nonfinite
@@ -106,15 +109,25 @@ def solve(
             f"solve: the steps of {stepper} were unstable (its diagnostic; e.g. RKC's stiffness outgrew "
             "its fixed stages): rerun outside jit to see why; raise stages or reduce dt."
         )
+        unstable = unstable.replace(
+            "were unstable (its diagnostic;",
+            "were unstable (its diagnostic, or the energy "
+            "of a passive scene rose, or a point moved farther than its Δs in a step;",
+        )
         X = eqx.error_if(tr.X, code >= UNSTABLE, unstable)
         return eqx.tree_at(lambda t: t.X, tr, eqx.error_if(X, _nonfinite(tr.X, tr.D), msg))
-    engine.diagnose(stepper, code, carry, float(dt), "solve", throw=throw, trajectory=tr)
-    if not throw:
-        return tr
-    if bool(_nonfinite(tr.X, tr.D)):
+    stepper_code = int(code) & 3  # the stepper's part (`engine.encode`); its account comes first
+    engine.diagnose(stepper, stepper_code, carry, float(dt), "solve", throw=throw, trajectory=tr)
+    checked = engine.check_report(int(code), tr, float(dt), "solve", scene, finite_only=False)
+    if throw and bool(_nonfinite(tr.X, tr.D)):
+        before = f" It was unstable before: {checked.removeprefix('solve: ')}" if checked else ""
         raise NonFiniteError(
             f"solve: the state turned non-finite: {nonfinite_report(tr)}. Reduce dt (jaxrod.stable_dt "
-            "estimates the explicit limit), or rerun with jaxrod.simulate to find the exact step.",
+            f"estimates the explicit limit), or rerun with jaxrod.simulate to find the exact step.{before}",
             tr,
         )
+    if checked is not None:  # a failed stability check of a finite run (`engine.frame_checks`)
+        if throw:
+            raise StabilityError(checked, tr)
+        warnings.warn(checked, StabilityWarning, stacklevel=2)
     return tr

@@ -19,6 +19,7 @@ for `UNSTABLE`, a warning for `MARGIN`.
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import equinox as eqx
@@ -27,14 +28,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _checks
+from .._memory import require
 from ..output.trajectory import Trajectory, of_rods
+from ..rod.rod import _is_concrete
 from ..scene import Scene
 from ..scene.state import State
 from .adaptive import Adaptive
 from .chebyshev import RKC
 from .step import all_finite, elastic_energy, fluid_energy, initial_state, nonfinite_code
 from .steppers import FINE, UNSTABLE, AbstractStepper, Midpoint
-from .timestep import StabilityError, StabilityWarning
+from .timestep import StabilityError, StabilityWarning, _leaves
 
 # The method strings of `simulate(method=...)` and the CLI's `method` key: each names the default
 # stepper of its class (`tol` is the adaptive tolerance).
@@ -77,7 +80,11 @@ class NonFiniteError(FloatingPointError):
 
 
 def check_run(scene, t1, dt, save_every, where="simulate") -> int:
-    """The checks of every driver's arguments; returns the number of steps t1/dt."""
+    """The checks of every driver's arguments; returns the number of steps t1/dt.
+
+    `save_every` may exceed the number of steps: the frames are then the initial state and the state
+    at t1 (the last frame is always at t1). The saved frames, which every driver ends up holding in
+    memory, must fit (`jaxrod._memory.require`)."""
     _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
     if _checks.is_traced(t1, dt):
         raise TypeError(
@@ -93,8 +100,22 @@ def check_run(scene, t1, dt, save_every, where="simulate") -> int:
             f"{where}: t1/dt must be an integer number of steps; got t1 = {t1!r}, dt = {dt!r}, "
             f"t1/dt = {steps!r}."
         )
-    _checks.integer(where, "save_every (steps between saved frames)", save_every, 1)
+    every = _checks.integer(where, "save_every (steps between saved frames)", save_every, 1)
+    frames = n // every + 1 + (1 if n % every else 0)
+    require(
+        where,
+        f"the saved frames (t1/dt = {n:.4g} steps, save_every = {every}: {frames:.4g} frames)",
+        frames * frame_bytes(scene),
+        "Raise save_every, or shorten t1.",
+    )
     return int(n)
+
+
+def frame_bytes(scene: Scene) -> int:
+    """The bytes of one saved frame (`frame_out`, with t and step): X and D of every rod, the energies."""
+    item = np.dtype(scene.rods[0].X.dtype).itemsize
+    values = sum(r.X.size + r.D.size for r in scene.rods) + 4
+    return int(values * item)
 
 
 def default_checkpoint(scene: Scene, K, where: str, stepper: AbstractStepper | None = None) -> int:
@@ -130,6 +151,80 @@ def start(stepper: AbstractStepper, scene: Scene, state: State, dt):
     return state, stepper.init(scene, state, dt), jnp.zeros((), jnp.int32)
 
 
+# ----------------------------------------------------------------------------------------------------
+# The stability checks, once per frame (docs/time-stepping.md).
+
+ROSE, MOVED = 1, 2
+"""The checks a frame can fail: the total energy of a passive scene rose beyond its tolerance
+(`energy_tolerance`); a point moved farther than its limit in the frame's last step (`step_limits`)."""
+
+CHECKED = {ROSE: "the total energy", MOVED: "the step of a point"}
+
+ROUNDOFF = 8.0
+"""C of `energy_tolerance`: float64 and float32 runs near the limit rose by at most 0.13 of C = 1
+(`scripts/bench/bench_stability.py`), so 8 leaves a margin of ~60."""
+
+
+def step_limits(scene: Scene) -> tuple:
+    """Per rod, the farthest a point may move in one step: its Δs, or the fluid's resolution (the grid
+    spacing h, `AbstractFluid.resolution`) where smaller."""
+    h = scene.fluid.resolution()
+    return tuple(jnp.minimum(r.ds, h) if np.isfinite(h) else r.ds for r in scene.rods)
+
+
+def moved(scene: Scene, before, after):
+    """The largest displacement of a point from `before` to `after` (tuples of X, one per rod) over its
+    limit (`step_limits`): above 1, the step moved a point too far. Scalars, or along a leading axis."""
+    ratios = [
+        jnp.max(jnp.sqrt(jnp.sum((b - a) ** 2, axis=-1)), axis=-1) / lim
+        for a, b, lim in zip(before, after, step_limits(scene))
+    ]
+    return jnp.stack(ratios).max(axis=0) if len(ratios) > 1 else ratios[0]
+
+
+def energy_tolerance(scene: Scene, X, e_before, e_after, k_before, k_after):
+    """How far the total energy E + K may rise from one frame to the next of a passive scene: round-off
+    of evaluating E, plus the fluid's slack (`AbstractFluid.energy_slack`, 0 for quasi-static models).
+
+    Round-off: the elastic terms are built from differences X_{i+1} − X_i ~ Δs of coordinates ~ |X|, so
+    each carries a relative error ~ ε|X|/Δs: the energy's is ε(|X|/Δs)|E| and, where E is near its
+    floor, the energy of a round-off displacement ε|X| at every node, ε² Σ M(b|X|² + a)/Δs (b, a the
+    largest moduli of each rod). The tolerance is `ROUNDOFF` times their sum, ε of the scene's dtype,
+    |X| the largest coordinate of the new frame (`X`, a tuple of arrays `(..., M, 3)`)."""
+    eps = jnp.finfo(scene.rods[0].X.dtype).eps
+    ds_min = functools.reduce(jnp.minimum, [r.ds for r in scene.rods])
+    xs = jnp.stack([jnp.max(jnp.abs(x), axis=(-2, -1)) for x in X]).max(axis=0) + ds_min
+    floor = sum(
+        x.shape[-2] * (jnp.max(m.b) * xs**2 + jnp.max(m.a)) / r.ds
+        for x, r, m in zip(X, scene.rods, scene.moduli_list)
+    )
+    roundoff = ROUNDOFF * eps * ((xs / ds_min) * (jnp.abs(e_before) + jnp.abs(e_after)) + eps * floor)
+    return roundoff + scene.fluid.energy_slack(k_before, k_after)
+
+
+def frame_checks(scene: Scene, e_before, k_before, X_last, out, ratio=None):
+    """`(check, rise, tolerance, moved)` of a frame `out` (`frame_out`) after the frame `(e_before,
+    k_before)` (its energies), `X_last` the centerline before the frame's last step: `check` 0, `ROSE`
+    or `MOVED` (the first that failed), the energy's rise and its tolerance (0 and inf in a scene that
+    is not passive: its terms may feed energy in) and the ratio of `moved` (or the given `ratio`).
+    Broadcasts over frames."""
+    ratio = moved(scene, X_last, out["X"]) if ratio is None else ratio
+    rise = out["energy"] + out["kinetic_energy"] - (e_before + k_before)
+    if scene.passive:
+        tol = energy_tolerance(
+            scene,
+            out["X"],
+            e_before + k_before,
+            out["energy"] + out["kinetic_energy"],
+            k_before,
+            out["kinetic_energy"],
+        )
+    else:
+        tol = jnp.full_like(rise, jnp.inf)
+    check = jnp.where(rise > tol, ROSE, jnp.where(ratio > 1, MOVED, 0)).astype(jnp.int32)
+    return check, rise, tol, ratio
+
+
 def frame_out(scene: Scene, state: State):
     """What a saved frame holds: the rods' X and D (tuples, one entry per rod), the elastic and the
     fluid energy."""
@@ -151,17 +246,72 @@ def trajectory(scene: Scene, frames: dict, u=None) -> Trajectory:
     return of_rods(frames, *layout(scene), scene.several, u)
 
 
-def diagnose(stepper: AbstractStepper, code, carry, dt, where: str, *, throw=True, trajectory=None) -> None:
+def diagnose(
+    stepper: AbstractStepper, code, carry, dt, where: str, *, throw=True, trajectory=None, scene=None
+) -> None:
     """On the host, after a run: the stepper's message for the run's largest `code` (over ensemble
     members too): `jaxrod.StabilityError` for `UNSTABLE` (with `throw=False` a warning), a
-    `jaxrod.StabilityWarning` for `MARGIN`, nothing for `FINE`."""
-    code = int(np.max(np.asarray(code)))
-    if code == FINE:
+    `jaxrod.StabilityWarning` for `MARGIN`, nothing for `FINE`; then the first failed stability check
+    (`encode`) of a run whose saved frames are finite (a non-finite run is the caller's
+    `NonFiniteError`), as a `StabilityError` naming the member (a batched `code`), the frame's step and
+    time, the quantity, and `dt` against `jaxrod.stable_dt(scene)` (with `scene`)."""
+    codes = np.asarray(code).ravel()
+    parts = [decode(c) for c in codes]
+    worst = max(p[0] for p in parts)
+    if worst != FINE:
+        msg = stepper.failure(worst, carry, float(dt), where)
+        if worst >= UNSTABLE and throw:
+            raise StabilityError(msg, trajectory)
+        warnings.warn(msg, StabilityWarning, stacklevel=3)
+    msg = check_report(code, trajectory, float(dt), where, scene)
+    if msg is None:
         return
-    msg = stepper.failure(code, carry, float(dt), where)
-    if code >= UNSTABLE and throw:
+    if throw:
         raise StabilityError(msg, trajectory)
     warnings.warn(msg, StabilityWarning, stacklevel=3)
+
+
+def check_report(code, trajectory, dt: float, where: str, scene=None, finite_only: bool = True):
+    """The message of the first failed stability check encoded in `code` (`encode`; batched over
+    ensemble members: the first member that failed), read with the saved frames of `trajectory`;
+    `None` when none failed (or, with `finite_only`, only in members whose frames turn non-finite)."""
+    codes = np.asarray(code).ravel()
+    batched = np.ndim(code) > 0
+    for i, c in enumerate(codes):
+        _, check, f = decode(c)
+        if not check or trajectory is None:
+            continue
+        tr = trajectory.member(i) if batched else trajectory
+        finite = all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves((tr.X, tr.D)))
+        if finite_only and not finite:
+            continue  # the caller's NonFiniteError names it
+        E = np.asarray(tr.energy, np.float64) + np.asarray(tr.kinetic_energy, np.float64)
+        steps_, ts = np.asarray(tr.step), np.asarray(tr.t)
+        detail = (
+            f"rose from {E[f - 1]:.6g} at step {int(steps_[f - 1])} to {E[f]:.6g} (a passive scene's may "
+            "only fall, to round-off)"
+            if check == ROSE
+            else "exceeded the point's limit, its rod's Δs or the grid spacing h, in the frame's last step"
+        )
+        member = f" in member {i} of {len(codes)}" if batched else ""
+        return check_message(where, check, int(steps_[f]), float(ts[f]), dt, scene, detail, member)
+    return None
+
+
+def check_message(
+    where, check, step, t, dt, scene, detail, member="", kept="the frames are in its trajectory"
+) -> str:
+    """The one-line message of a failed stability check (`frame_checks`)."""
+    est = ""
+    if scene is not None:
+        if _is_concrete(*_leaves(scene)):
+            limit = float(scene.fluid.stable_dt(scene))
+            est = f" against jaxrod.stable_dt = {limit:.3g}, the explicit step's estimated limit"
+    return (
+        f"{where}: the run turned unstable{member} at the frame ending at step {step} (t = {t:.6g}): "
+        f"{CHECKED[check]} {detail}; dt = {dt:g}{est}. Reduce dt (or raise the stepper's accuracy); "
+        f"{kept}."
+    )
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -211,16 +361,52 @@ def frames(step, out, sc, F: int, S: int, K: int):
     return sc, jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
 
 
-def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStepper):
+def with_last(step):
+    """`step` on the pair `(triple, X)`: X the centerline (a tuple, one per rod) before the step, so that a
+    frame's last step can be checked (`frame_checks`) without any check inside the loop."""
+    return lambda c: (step(c[0]), tuple(r.X for r in c[0][0].rods))
+
+
+def encode(code, check, frame):
+    """A run's code with its first failed check: `code` (the stepper's largest `info`, < 4) plus
+    4 × (2 × frame + check) when `check` (`ROSE` 1, `MOVED` 2) failed at saved frame `frame`: still
+    ≥ `UNSTABLE` for the callers that ask only that (`jaxrod.fit` counts such a run as J = +inf)."""
+    return code + jnp.where(check > 0, 4 * (2 * frame + check), 0).astype(jnp.int32)
+
+
+def decode(code: int) -> tuple[int, int, int]:
+    """`(stepper code, check, frame)` of a code from `encode` (check 0: none failed)."""
+    code = int(code)
+    c = code >> 2
+    if c == 0:
+        return code & 3, 0, -1
+    check = MOVED if c % 2 == 0 else ROSE
+    return code & 3, check, (c - check) // 2
+
+
+def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStepper, checks: bool = True):
     """`(Trajectory, carry, code)`: the frames of `n` steps from the scene's initial state saved every
-    `save_every` (and at the last step), the stepper's final carry and the run's largest `info`. The
-    trajectory has the form of `scene.rod`."""
+    `save_every` (and at the last step), the stepper's final carry and the run's largest `info`, with
+    the first saved frame that failed a stability check (`frame_checks`) encoded in it (`encode`;
+    `checks=False` leaves them out, for the benchmark). The trajectory has the form of `scene.rod`."""
     state = initial_state(scene)
     F, r = divmod(n, save_every)
     step = advance(stepper, scene, dt)
-    out = lambda sc: frame_out(scene, sc[0])
-    parts = [jax.tree.map(lambda x: x[None], frame_out(scene, state))]
-    sc, o = frames(step, out, start(stepper, scene, state, dt), F, save_every, K)
+    X0 = tuple(rd.X for rd in state.rods)
+    if checks:
+        step = with_last(step)
+        out = lambda sc: {
+            **frame_out(scene, sc[0][0]),
+            "moved": moved(scene, sc[1], tuple(rd.X for rd in sc[0][0].rods)),
+        }
+        sc0 = (start(stepper, scene, state, dt), X0)
+        first = {**frame_out(scene, state), "moved": jnp.zeros((), state.t.dtype)}
+    else:
+        out = lambda sc: frame_out(scene, sc[0])
+        sc0 = start(stepper, scene, state, dt)
+        first = frame_out(scene, state)
+    parts = [jax.tree.map(lambda x: x[None], first)]
+    sc, o = frames(step, out, sc0, F, save_every, K)
     if o is not None:
         parts.append(o)
     k = [jnp.zeros(1, jnp.int32), save_every * jnp.arange(1, F + 1, dtype=jnp.int32)]
@@ -228,11 +414,20 @@ def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStep
         sc = steps(step, sc, r, K)
         parts.append(jax.tree.map(lambda x: x[None], out(sc)))
         k.append(jnp.asarray([n], jnp.int32))
-    state = sc[0]
+    triple = sc[0] if checks else sc
     fr = jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
+    code = triple[2]
+    if checks:
+        ratio = fr.pop("moved")
+        e, kin = fr["energy"], fr["kinetic_energy"]
+        after = {"X": tuple(x[1:] for x in fr["X"]), "energy": e[1:], "kinetic_energy": kin[1:]}
+        check = frame_checks(scene, e[:-1], kin[:-1], None, after, ratio=ratio[1:])[0]
+        bad = check > 0
+        i = jnp.argmax(bad)
+        code = encode(code, jnp.where(jnp.any(bad), check[i], 0), i + 1)
     k = jnp.concatenate(k)
-    tr = trajectory(scene, {**fr, "t": k.astype(dt.dtype) * dt, "step": k}, state.u)
-    return tr, sc[1], sc[2]
+    tr = trajectory(scene, {**fr, "t": k.astype(dt.dtype) * dt, "step": k}, triple[0].u)
+    return tr, triple[1], code
 
 
 def nonfinite(X, D):
@@ -287,36 +482,69 @@ def init(stepper: AbstractStepper, scene: Scene, state: State, dt):
 
 
 @eqx.filter_jit
-def chunk(stepper: AbstractStepper, scene: Scene, sc, k0, k_stop, dt, t0, frames: int, save_every: int):
+def chunk(
+    stepper: AbstractStepper, scene: Scene, sc, k0, k_stop, dt, t0, frames: int, save_every: int,
+    checks: bool = True,
+):  # fmt: skip
     """Up to `frames` frames of `save_every` steps each from step `k0` (the last ending at `k_stop`, a
     traced bound: the host runs fewer frames per call without recompiling; frames past it take
     no steps). `sc` is the triple `(state, carry, code)` of `advance`, carried from call to call so
     that the result does not depend on where the calls split the run.
 
     The steps of a frame are one `lax.fori_loop` of `advance` with nothing else in its body: no branch
-    and no check per step (`scripts/bench/bench_driver.py`). The state is checked for non-finite values at the
-    end of each frame; a frame that ends non-finite is not kept: the chunk returns the triple at its
-    start, stops advancing, and the host re-runs that frame step by step (`locate`) to name the first
+    and no check per step (`scripts/bench/bench_driver.py`); it only hands on the centerline before each
+    step (`with_last`). At the end of each frame the state is checked: for non-finite values, for the
+    stepper's `UNSTABLE`, and (`checks`, the default; off only for `scripts/bench/bench_stability.py`)
+    by `frame_checks` against the frame before, the total energy of a passive scene and the frame's
+    last step. A frame that fails is not kept: the chunk returns the triple at its start and stops
+    advancing; for a non-finite frame the host re-runs it step by step (`locate`) to name the first
     bad step and quantity exactly.
 
-    Returns `(sc, k, ok, frames)`: the triple and step number after the last finite frame, whether every
-    frame was finite, and the frames (`"ok"` marks those that were; the others repeat the last finite
-    state)."""
+    Returns `(sc, k, status, frames, failed)`: the triple and step number after the last good frame,
+    the status of the first failed frame (0: none; `NONFINITE`, `STEPPER`, or `CHECK + check`), the
+    frames (`"ok"` marks those kept; `"rise"`, `"tolerance"`, `"moved"` the checks' values), and the
+    stepper's carry after the failed frame (for its message)."""
     idt = k0.dtype
     step = advance(stepper, scene, dt)
+    Xs = lambda st: tuple(r.X for r in st.rods)
 
     def frame(carry, i):
-        sc, k, ok = carry
+        sc, k, status, last, failed = carry
+        ok = status == 0
         target = jnp.minimum(k0 + (i + 1) * save_every, k_stop)
         n = jnp.where(ok, jnp.maximum(target - k, 0), 0)
-        new = jax.lax.fori_loop(jnp.zeros((), idt), n, lambda _, c: step(c), sc)
-        good = ok & (nonfinite_code(new[0]) == 0)
+        if checks:
+            new, X_last = jax.lax.fori_loop(
+                jnp.zeros((), idt), n, lambda _, c: with_last(step)(c), (sc, Xs(sc[0]))
+            )
+        else:
+            new = jax.lax.fori_loop(jnp.zeros((), idt), n, lambda _, c: step(c), sc)
+        fin = nonfinite_code(new[0]) == 0
+        out = _frame(scene, new[0], k + n, dt, t0)
+        now = jnp.where(fin, 0, NONFINITE)
+        values = {}
+        if checks:
+            now = jnp.where(now == 0, jnp.where(new[2] >= UNSTABLE, STEPPER, 0), now)
+            check, rise, tol, ratio = frame_checks(scene, last["energy"], last["kinetic_energy"], X_last, out)
+            now = jnp.where(now == 0, jnp.where(check > 0, CHECK + check, 0), now).astype(jnp.int32)
+            values = {"rise": rise, "tolerance": tol, "moved": ratio}
+        good = ok & (now == 0)
+        failed = _pick(ok & ~good, new[1], failed)
         sc, k = _pick(good, new, sc), jnp.where(good, k + n, k)
+        last = _pick(good, out, last)
+        status = jnp.where(ok, now, status)
         kept = good & (k0 + i * save_every < k_stop)
-        return (sc, k, good), {**_frame(scene, sc[0], k, dt, t0), "ok": kept}
+        return (sc, k, status, last, failed), {**last, "ok": kept, **values}
 
-    (sc, k, ok), out = jax.lax.scan(frame, (sc, k0, jnp.asarray(True)), jnp.arange(frames, dtype=idt))
-    return sc, k, ok, out
+    last = _frame(scene, sc[0], k0, dt, t0)
+    c0 = (sc, k0, jnp.zeros((), jnp.int32), last, sc[1])
+    (sc, k, status, _, failed), out = jax.lax.scan(frame, c0, jnp.arange(frames, dtype=idt))
+    return sc, k, status, out, failed
+
+
+NONFINITE, STEPPER, CHECK = 1, 2, 2
+"""The statuses of `chunk`'s first failed frame: non-finite, the stepper's `UNSTABLE`, and
+`CHECK + check` for a failed `frame_checks` (`ROSE`, `MOVED`)."""
 
 
 @eqx.filter_jit

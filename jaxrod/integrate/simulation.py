@@ -32,13 +32,15 @@ from ..scene.state import State, as_rods
 from . import engine, timestep
 from .engine import NonFiniteError
 from .step import QUANTITIES, initial_state
-from .steppers import AbstractStepper
+from .steppers import UNSTABLE, AbstractStepper
+from .timestep import StabilityError
 
 FLUSH_SECONDS = 10.0
 """Wall time between flushes of `simulate`'s frames to the file (and progress-bar updates), about."""
 
 _chunk = engine.chunk
 _locate = engine.locate
+_CHECKS = True  # the stability checks of every frame (`engine.chunk`); off only to measure their cost
 
 
 @dataclasses.dataclass
@@ -83,18 +85,22 @@ def simulate(
     **Arguments:**
 
     - `scene`: a `jaxrod.Scene`; `t1` ≥ 0 and `dt` > 0 with t1/dt an integer (the number of steps).
-    - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1).
+    - `save_every`: steps between saved frames (frame 0 is the initial state; the last frame is at t1,
+      so a `save_every` beyond the number of steps saves frames 0 and t1 only). The frames must fit in
+      memory (they end up there: `ValueError` with the figure otherwise).
     - `out`: HDF5 path; frames are appended and flushed as they come (`jaxrod.io`), with an XDMF
       sidecar at the end. Its folder must exist, and an existing file is an error unless `overwrite`.
     - `resume`: path of a file written by an earlier (possibly killed) run of the same scene and run
       settings: continue from its last complete frame, appending to it. `t1` is the final time of the
       whole run (it may be later than the earlier run's, to extend it). The file is checked first (see
       **Resume**).
-    - `progress`: tqdm progress bar (steps).
+    - `progress`: tqdm progress bar (steps). It reads "(compiling)" until the first chunk has run, and its
+      rate and ETA count from then on.
     - `frames_per_chunk`: frames per call of the jitted chunk. Default: as many as take about
       `FLUSH_SECONDS` (10 s) of wall time, measured as the run goes (at most about 2000 steps), so a
       killed run keeps its progress and the progress bar moves. The results do not depend on it.
-    - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`).
+    - `save_fluid`: for NS scenes, also save the velocity at the end of every chunk (`/fluid/u`); a
+      scene without a fluid state (Stokes, Dry) refuses it.
     - `method`, `tol`: the string aliases of the steppers: `"midpoint"` (`Midpoint()`), `"rkc"`
       (`RKC()`) or `"adaptive"` (`Adaptive(rtol=tol, atol=tol)`, `tol` > 0); superseded by `stepper`
       (a `method` other than the stepper's own is an error).
@@ -156,6 +162,11 @@ def _set_up(
     steps = engine.check_run(scene, t1, dt, save_every)
     progress = _checks.boolean(where, "progress", progress)
     save_fluid = _checks.boolean(where, "save_fluid", save_fluid)
+    if save_fluid and scene.u is None:
+        raise ValueError(
+            f"simulate: save_fluid=True saves the fluid velocity, but a {type(scene.fluid).__name__} scene "
+            "has none (only NavierStokes does); got save_fluid=True. Leave save_fluid=False."
+        )
     if frames_per_chunk is not None:
         frames_per_chunk = _checks.integer(where, "frames_per_chunk", frames_per_chunk, 1)
     attrs = io.check_attrs(attrs)
@@ -226,7 +237,7 @@ def _loop(r: _Run) -> Trajectory:
     if r.progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=steps, initial=r.k_done, unit="step", desc=f"jaxrod {scene.kind}")
+        bar = tqdm(total=steps, initial=r.k_done, unit="step", desc=f"jaxrod {scene.kind} (compiling)")
     k = jnp.asarray(r.k_done, idt)
     sc = engine.init(stepper, scene, r.state, dt_arr) if n_frames else (r.state, None, None)
     try:
@@ -235,19 +246,34 @@ def _loop(r: _Run) -> Trajectory:
             nf = min(count, n_frames - done)
             k_stop = jnp.asarray(min(steps, r.k_done + (done + nf) * save_every), idt)
             start = time.perf_counter()
-            sc, k, ok, frames = _chunk(stepper, scene, sc, k, k_stop, dt_arr, t0, capacity, save_every)
+            k_start = int(k)
+            sc, k, status, frames, failed = _chunk(
+                stepper, scene, sc, k, k_stop, dt_arr, t0, capacity, save_every, _CHECKS
+            )
             frames = jax.device_get(frames)
             good = np.asarray(frames.pop("ok"))[:nf]
+            values = {
+                key: np.asarray(frames.pop(key))[:nf]
+                for key in ("rise", "tolerance", "moved")
+                if key in frames
+            }
             frames = {
                 key: jax.tree.map(lambda a: np.asarray(a)[:nf][good], val) for key, val in frames.items()
             }
-            if not bool(ok):
+            status = int(status)
+            if status == engine.NONFINITE:
                 _failure(r, sc, k, k_stop, dt_arr, frames)
+            elif status:
+                i = int(good.sum())  # the first failed frame: the kept ones are a prefix
+                k_bad = min(k_start + (i + 1) * save_every, int(k_stop))
+                _unstable(r, sc, status, k_bad, {key: v[i] for key, v in values.items()}, failed, frames)
             _emit(r.writer, r.parts, frames)
             done += nf
             _checkpoint(r.writer, sc[0], float(frames["t"][-1]), r.save_fluid)
             if bar is not None:
                 bar.update(int(frames["step"][-1]) - bar.n)
+                if done == nf:  # the first chunk has run (and compiled): the estimate starts here
+                    _restart_rate(bar, f"jaxrod {scene.kind}")
             if not r.frames_per_chunk:  # about FLUSH_SECONDS per call, from the rate of this one
                 per_frame = (time.perf_counter() - start) / nf
                 count = max(1, min(capacity, int(FLUSH_SECONDS / max(per_frame, 1e-9))))
@@ -289,6 +315,54 @@ def _failure(r: _Run, sc, k, k_stop, dt_arr, frames):
         else f"between steps {int(k)} and {int(k_stop)}"
     )
     raise NonFiniteError(f"simulate: the state turned non-finite {where_bad}{kept}. Try a smaller dt.", tr)
+
+
+def _unstable(r: _Run, sc, status: int, k_bad: int, values: dict, failed, frames):
+    """A chunk's frame failed a stability check, or its stepper said `UNSTABLE`: write the frames before
+    it and raise `jaxrod.StabilityError` naming the frame's step, the quantity and dt against
+    `jaxrod.stable_dt` (the frames are in its `trajectory` and the file)."""
+    from ..output import io
+
+    _emit(r.writer, r.parts, frames)
+    if len(frames["step"]):  # the restart state of the last kept frame, for resume
+        _checkpoint(r.writer, sc[0], float(frames["t"][-1]), r.save_fluid)
+    if r.writer is not None:
+        r.writer.close()
+    tr = io.load(r.path) if r.path else concatenate(r.parts, *engine.layout(r.scene), r.scene.several)
+    kept = f" (in {r.path})" if r.path else ""
+    t_bad = k_bad * r.dt
+    if status == engine.STEPPER:
+        msg = r.stepper.failure(UNSTABLE, failed, r.dt, "simulate")
+        raise StabilityError(
+            f"{msg} simulate stopped at the frame ending at step {k_bad} (t = {t_bad:.6g}); the frames "
+            f"before it are kept{kept}.",
+            tr,
+        )
+    check = status - engine.CHECK
+    if check == engine.ROSE:
+        detail = (
+            f"rose by {values['rise']:.3g} over the frame, beyond its tolerance {values['tolerance']:.3g} "
+            "(a passive scene's may only fall, to round-off)"
+        )
+    else:
+        detail = (
+            f"in the frame's last step was {values['moved']:.3g} times the limit, its rod's Δs or the grid "
+            "spacing h"
+        )
+    msg = engine.check_message(
+        "simulate", check, k_bad, t_bad, r.dt, r.scene, detail, kept=f"the frames before it are kept{kept}"
+    )
+    raise StabilityError(msg, tr)
+
+
+def _restart_rate(bar, desc: str):
+    """After the first chunk: the bar's description without "(compiling)", and its rate and ETA measured
+    from now on (tqdm computes them from `start_t` and the steps since `initial`), so the compile time
+    does not enter the estimate."""
+    now = bar._time()
+    bar.start_t = bar.last_print_t = now
+    bar.initial = bar.last_print_n = bar.n
+    bar.set_description(desc, refresh=True)
 
 
 def _extended(file_attrs: dict, t1: float) -> dict:

@@ -61,8 +61,15 @@ def step(scene: Scene, state: State, dt) -> State:
     """One explicit second-order step Δt of the scene's fluid model (`scene.fluid.step`; the schemes
     are in `jaxrod.scene.fluids`): `State` → `State`, in the form of the given state (`state.rod` one
     `Rod` or a tuple). Pure and jittable; the scene supplies the parameters (its `rod` and `u` are not
-    used)."""
+    used). `dt` is a positive, finite real scalar: a concrete one is checked (**Raises:**
+    `TypeError`/`ValueError` naming it); a traced one must be a scalar.
+    """
     _check_scene_state("step", scene, state)
+    if _checks.is_traced(dt):
+        if jnp.ndim(dt) != 0:
+            raise TypeError(f"step: dt must be a scalar; got {_checks.show(dt)}.")
+    else:
+        dt = _checks.real("step", "dt", dt, positive=True)
     return scene.fluid.step(scene, state, dt)
 
 

@@ -168,6 +168,23 @@ class AbstractFluid(eqx.Module):
         """The fluid's kinetic energy in `state`: 0 without a fluid state."""
         return jnp.zeros((), state.rods[0].X.dtype)
 
+    def resolution(self) -> float:
+        """The smallest length the model resolves: the spacing h of its grid (a `grid` field holding a
+        `jaxrod.Grid`, as `Stokes` and `NavierStokes` have), `inf` without one. The runs' stability
+        check refuses a step in which a point moves farther than this or its rod's Δs
+        (`jaxrod.integrate.engine.frame_checks`)."""
+        grid = getattr(self, "grid", None)
+        return float(grid.h) if isinstance(grid, Grid) else math.inf
+
+    def energy_slack(self, kinetic_before, kinetic_after):
+        """How far the total energy of a passive run may rise between two frames beyond round-off, from
+        the fluid's kinetic energy at both (`kinetic_energy`): their sum. For the quasi-static models
+        that is 0 (their discrete energy falls, `docs/time-stepping.md`); the Lai–Peskin step of
+        `NavierStokes` exchanges energy between rod and fluid with an O(Δt³) error per step that the
+        viscous loss need not cover while the fluid starts from rest, measured below 0.1 of this sum in
+        stable runs and far above it once a run is unstable (`scripts/bench/bench_stability.py`)."""
+        return kinetic_before + kinetic_after
+
     def mobility_scales(self) -> tuple[str, ...]:
         """The fields of the declared parameters with `scaling=True`: the rod's velocities are unchanged
         when the energy and these are multiplied by the same factor (`jaxrod.fit`'s identifiability

@@ -9,6 +9,7 @@ from scipy.stats import linregress
 import jaxrod
 from jaxrod.coupling.exchange import forcing
 from jaxrod.fluid.grid import laplacian
+from jaxrod.integrate import simulation
 from jaxrod.integrate.step import State, rates, step
 from jaxrod.scene import centered
 
@@ -300,9 +301,12 @@ def test_bad_input_names_the_parameter():
         jaxrod.simulate(scene, 1.0, 0.3, progress=False)
 
 
-def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path):
+def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path, monkeypatch):
     """A Dry run with Δt far beyond its stability limit blows up: the error names the step, the time and
-    the first non-finite quantity, and the file holds every frame before it."""
+    the first non-finite quantity, and the file holds every frame before it. (The stability checks,
+    which stop this run at its first frame, are switched off: this is the path of a frame that turns
+    non-finite before they see it; `test_explosions.py` tests them.)"""
+    monkeypatch.setattr(simulation, "_CHECKS", False)
     scene = jaxrod.Scene(ring(), EX4, fluid("dry"))
     path = tmp_path / "blowup.h5"
     # the dt check warns first (0.05 is ~50x the Dry estimate), then the run blows up
@@ -316,11 +320,13 @@ def test_nonfinite_run_stops_and_keeps_good_frames(tmp_path):
 
 
 @pytest.mark.parametrize("save_every, per_chunk", [(7, None), (5, 3)])
-def test_nonfinite_step_is_exact_when_checked_per_frame(tmp_path, save_every, per_chunk):
+def test_nonfinite_step_is_exact_when_checked_per_frame(tmp_path, monkeypatch, save_every, per_chunk):
     """`simulate` checks the state once per saved frame, and re-runs the frame that went non-finite one
     step at a time: the step and quantity it names are those of an independent Python loop over
     `jaxrod.step` that checks every state, and the file holds exactly the frames before that frame
-    (frames of 7 steps in one chunk; frames of 5 steps, 3 per chunk)."""
+    (frames of 7 steps in one chunk; frames of 5 steps, 3 per chunk). The stability checks, which would
+    stop the run earlier, are off (as in the test above)."""
+    monkeypatch.setattr(simulation, "_CHECKS", False)
     scene = jaxrod.Scene(ring(), EX4, fluid("dry"))
     dt = 0.05  # ~50x the Dry limit: the run blows up within some tens of steps
     one = jax.jit(lambda s: step(scene, s, dt))
