@@ -317,7 +317,35 @@ API_FITS = [
 
 
 # simulate, solve, step, stable_dt: the run's arguments
+_STATE = jaxrod.State(ROD)
 API_RUNS = [
+    ("simulate save_fluid Dry", lambda: jaxrod.simulate(DRY, 0.01, 0.001, save_fluid=True, progress=False), ValueError, "save_fluid", r"simulate: save_fluid=True saves the fluid velocity, but a Dry scene has none \(only NavierStokes does\); got save_fluid=True"),
+    ("simulate save_fluid Stokes", lambda: jaxrod.simulate(STOKES, 0.01, 0.001, save_fluid=True, progress=False), ValueError, "save_fluid", r"simulate: save_fluid=True saves the fluid velocity, but a Stokes scene has none"),
+    ("step dt negative", lambda: jaxrod.step(DRY, _STATE, -0.1), ValueError, "dt", r"step: dt must be positive and finite; got -0\.1"),
+    ("step dt zero", lambda: jaxrod.step(DRY, _STATE, 0.0), ValueError, "dt", r"step: dt must be positive and finite; got 0\.0"),
+    ("step dt nan", lambda: jaxrod.step(DRY, _STATE, nan), ValueError, "dt", r"step: dt must be positive and finite; got nan"),
+    ("step dt inf", lambda: jaxrod.step(DRY, _STATE, inf), ValueError, "dt", r"step: dt must be positive and finite; got inf"),
+    ("step dt array", lambda: jaxrod.step(DRY, _STATE, np.array([0.1, 0.2])), TypeError, "dt", r"step: dt must be a real number; got ndarray \[0\.1, 0\.2\]"),
+    ("simulate dt array", lambda: jaxrod.simulate(DRY, 0.01, np.array([0.001, 0.002]), progress=False), TypeError, "dt", r"simulate: dt must be a real number; got ndarray \[0\.001, 0\.002\]"),
+    ("simulate t1 str", lambda: jaxrod.simulate(DRY, "1", 0.001, progress=False), TypeError, "t1", r"simulate: t1 must be a real number; got str '1'"),
+    ("simulate dt bool", lambda: jaxrod.simulate(DRY, 0.01, True, progress=False), TypeError, "dt", r"simulate: dt must be a real number; got bool True"),
+    ("simulate t1 nan", lambda: jaxrod.simulate(DRY, nan, 0.001, progress=False), ValueError, "t1", r"simulate: t1 must be non-negative and finite; got nan"),
+    ("solve t1 bool", lambda: jaxrod.solve(DRY, True, 0.1), TypeError, "t1", r"solve: t1 must be a real number; got bool True"),
+    ("solve t1 array", lambda: jaxrod.solve(DRY, jnp.array([1.0, 2.0]), 0.1), TypeError, "t1", r"solve: t1 must be a real number; got ArrayImpl \[1\.0, 2\.0\]"),
+    ("simulate frames_per_chunk str", lambda: jaxrod.simulate(DRY, 0.01, 0.001, frames_per_chunk="4", progress=False), TypeError, "frames_per_chunk", r"simulate: frames_per_chunk must be an integer ≥ 1; got '4'"),
+    ("simulate frames_per_chunk bool", lambda: jaxrod.simulate(DRY, 0.01, 0.001, frames_per_chunk=True, progress=False), TypeError, "frames_per_chunk", r"simulate: frames_per_chunk must be an integer ≥ 1; got True"),
+    ("simulate frames_per_chunk 2.5", lambda: jaxrod.simulate(DRY, 0.01, 0.001, frames_per_chunk=2.5, progress=False), ValueError, "frames_per_chunk", r"simulate: frames_per_chunk must be an integer ≥ 1; got 2\.5"),
+    ("simulate save_every bool", lambda: jaxrod.simulate(DRY, 0.01, 0.001, save_every=True, progress=False), TypeError, "save_every", r"simulate: save_every \(steps between saved frames\) must be an integer ≥ 1; got True"),
+    ("simulate check_dt bool", lambda: jaxrod.simulate(DRY, 0.01, 0.001, check_dt=True, progress=False), ValueError, "check_dt", r"simulate: check_dt must be one of 'warn', 'raise', 'off'; got True"),
+    ("simulate stepper int", lambda: jaxrod.simulate(DRY, 0.01, 0.001, stepper=3, progress=False), TypeError, "stepper", r"simulate: stepper must be a jaxrod\.AbstractStepper .*; got int 3"),
+    ("simulate stepper class", lambda: jaxrod.simulate(DRY, 0.01, 0.001, stepper=jaxrod.Midpoint, progress=False), TypeError, "stepper", r"simulate: stepper must be a jaxrod\.AbstractStepper .*, an instance; got the class Midpoint \(call it: jaxrod\.Midpoint\(\)\)"),
+    ("solve stepper scene", lambda: jaxrod.solve(DRY, 0.01, 0.001, stepper=DRY), TypeError, "stepper", r"solve: stepper must be a jaxrod\.AbstractStepper .*; got a Scene"),
+    ("simulate tol str", lambda: jaxrod.simulate(DRY, 0.01, 0.001, method="adaptive", tol="small", progress=False), TypeError, "tol", r"simulate: tol must be a real number; got str 'small'"),
+    ("simulate tol nan", lambda: jaxrod.simulate(DRY, 0.01, 0.001, method="adaptive", tol=nan, progress=False), ValueError, "tol", r"simulate: tol must be positive and finite; got nan"),
+    ("simulate overwrite str", lambda: jaxrod.simulate(DRY, 0.01, 0.001, overwrite="yes", progress=False), TypeError, "overwrite", r"simulate: overwrite must be True or False; got 'yes'"),
+    ("solve checkpoint_every bool", lambda: jaxrod.solve(DRY, 0.01, 0.001, checkpoint_every=True), TypeError, "checkpoint_every", r"solve: checkpoint_every must be a positive integer \(steps\); got True"),
+    ("solve frames memory", lambda: jaxrod.solve(DRY, 1e12, 0.001), ValueError, "save_every", r"solve: the saved frames \(t1/dt = 1e\+15 steps, save_every = 1: 1e\+15 frames\) would need 1\.57e\+03 PB, more than "),
+    ("simulate frames memory", lambda: jaxrod.simulate(DRY, 1e12, 0.001, progress=False), ValueError, "save_every", r"simulate: the saved frames \(t1/dt = 1e\+15 steps, save_every = 1: 1e\+15 frames\) would need .* PB"),
 ]  # fmt: skip
 
 API += API_CONSTRUCTORS + API_FILES + API_FITS + API_RUNS

@@ -60,6 +60,11 @@ def stepper_for(where: str, stepper=None, method: str | None = None, tol: float 
     if stepper is None:
         return ALIASES[method or Midpoint.name](tol)
     kinds = "jaxrod.AbstractStepper (jaxrod.Midpoint(), RKC(...), Adaptive(...))"
+    if isinstance(stepper, type) and issubclass(stepper, AbstractStepper):
+        raise TypeError(
+            f"{where}: stepper must be a {kinds}, an instance; got the class {stepper.__name__} (call it: "
+            f"jaxrod.{stepper.__name__}())."
+        )
     _checks.instance(where, "stepper", stepper, AbstractStepper, kinds)
     if method not in (None, Midpoint.name, stepper.name):
         raise ValueError(
@@ -129,8 +134,11 @@ def default_checkpoint(scene: Scene, K, where: str, stepper: AbstractStepper | N
     if K is None:
         per = 2.0 if stepper is None else float(stepper.evaluations_per_step)
         return max(1, round(int(scene.fluid.checkpoint_every) * 2.0 / per))
-    if isinstance(K, bool) or int(K) != K or K < 1:
-        raise ValueError(f"{where}: checkpoint_every must be a positive integer (steps); got {K!r}.")
+    msg = f"{where}: checkpoint_every must be a positive integer (steps); got {_checks.show(K)}."
+    if isinstance(K, (bool, np.bool_)) or not _checks._real_scalar(K):
+        raise TypeError(msg)
+    if not np.isfinite(float(K)) or int(K) != K or K < 1:
+        raise ValueError(msg)
     return int(K)
 
 
@@ -160,9 +168,12 @@ ROSE, MOVED = 1, 2
 
 CHECKED = {ROSE: "the total energy", MOVED: "the step of a point"}
 
-ROUNDOFF = 8.0
-"""C of `energy_tolerance`: float64 and float32 runs near the limit rose by at most 0.13 of C = 1
-(`scripts/bench/bench_stability.py`), so 8 leaves a margin of ~60."""
+ROUNDOFF = 64.0
+"""C of `energy_tolerance`. Stable runs near the limit, saved every step, rose by at most 0.015 (Dry,
+float32), 0.004 (Stokes, float32) and 1.9 (Stokes with RKC at Δt = 0.4, ~18 stages, float32: each
+stage adds its own rounding) of the tolerance with C = 8, and never in float64
+(`scripts/bench/bench_stability.py`); 64 leaves RKC in float32 a margin of 4 and is still round-off:
+~10⁻¹² of E in float64, ~5·10⁻⁴ in float32."""
 
 
 def step_limits(scene: Scene) -> tuple:

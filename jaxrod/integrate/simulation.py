@@ -162,6 +162,7 @@ def _set_up(
     steps = engine.check_run(scene, t1, dt, save_every)
     progress = _checks.boolean(where, "progress", progress)
     save_fluid = _checks.boolean(where, "save_fluid", save_fluid)
+    overwrite = _checks.boolean(where, "overwrite", overwrite)
     if save_fluid and scene.u is None:
         raise ValueError(
             f"simulate: save_fluid=True saves the fluid velocity, but a {type(scene.fluid).__name__} scene "
