@@ -193,43 +193,45 @@ def moved(scene: Scene, before, after):
     return jnp.stack(ratios).max(axis=0) if len(ratios) > 1 else ratios[0]
 
 
-def energy_tolerance(scene: Scene, X, e_before, e_after, k_before, k_after):
-    """How far the total energy E + K may rise from one frame to the next of a passive scene: round-off
-    of evaluating E, plus the fluid's slack (`AbstractFluid.energy_slack`, 0 for quasi-static models).
+def roundoff_scale(scene: Scene, X):
+    """`(A, B)` of the round-off part A·(|E_before| + |E_after|) + B of `energy_tolerance`, from the
+    centerlines `X` (a tuple, one `(M, 3)` array per rod) of the state a run or a chunk starts from.
 
-    Round-off: the elastic terms are built from differences X_{i+1} − X_i ~ Δs of coordinates ~ |X|, so
-    each carries a relative error ~ ε|X|/Δs: the energy's is ε(|X|/Δs)|E| and, where E is near its
-    floor, the energy of a round-off displacement ε|X| at every node, ε² Σ M(b|X|² + a)/Δs (b, a the
-    largest moduli of each rod). The tolerance is `ROUNDOFF` times their sum, ε of the scene's dtype,
-    |X| the largest coordinate of the new frame (`X`, a tuple of arrays `(..., M, 3)`)."""
+    The elastic terms are built from differences X_{i+1} − X_i ~ Δs of coordinates ~ |X|, so each
+    carries a relative error ~ ε|X|/Δs: the energy's is ε(|X|/Δs)|E| and, where E is near its floor,
+    the energy of a round-off displacement ε|X| at every node, ε² Σ M(b|X|² + a)/Δs (b, a the largest
+    moduli of each rod). A and B are `ROUNDOFF` times these, ε of the scene's dtype, |X| the largest
+    coordinate plus Δs."""
     eps = jnp.finfo(scene.rods[0].X.dtype).eps
     ds_min = functools.reduce(jnp.minimum, [r.ds for r in scene.rods])
-    xs = jnp.stack([jnp.max(jnp.abs(x), axis=(-2, -1)) for x in X]).max(axis=0) + ds_min
+    xs = functools.reduce(jnp.maximum, [jnp.max(jnp.abs(x)) for x in X]) + ds_min
     floor = sum(
         x.shape[-2] * (jnp.max(m.b) * xs**2 + jnp.max(m.a)) / r.ds
         for x, r, m in zip(X, scene.rods, scene.moduli_list)
     )
-    roundoff = ROUNDOFF * eps * ((xs / ds_min) * (jnp.abs(e_before) + jnp.abs(e_after)) + eps * floor)
-    return roundoff + scene.fluid.energy_slack(k_before, k_after)
+    return ROUNDOFF * eps * xs / ds_min, ROUNDOFF * eps * eps * floor
 
 
-def frame_checks(scene: Scene, e_before, k_before, X_last, out, ratio=None):
+def energy_tolerance(scene: Scene, scale, e_before, e_after, k_before, k_after):
+    """How far the total energy E + K of a passive scene may rise from one frame (`e_before` its total
+    energy, `k_before` the fluid's part) to the next: round-off of evaluating E (`scale`, from
+    `roundoff_scale`), plus the fluid's slack (`AbstractFluid.energy_slack`, 0 for quasi-static
+    models). Broadcasts over frames."""
+    A, B = scale
+    return A * (jnp.abs(e_before) + jnp.abs(e_after)) + B + scene.fluid.energy_slack(k_before, k_after)
+
+
+def frame_checks(scene: Scene, scale, e_before, k_before, X_last, out, ratio=None):
     """`(check, rise, tolerance, moved)` of a frame `out` (`frame_out`) after the frame `(e_before,
     k_before)` (its energies), `X_last` the centerline before the frame's last step: `check` 0, `ROSE`
-    or `MOVED` (the first that failed), the energy's rise and its tolerance (0 and inf in a scene that
-    is not passive: its terms may feed energy in) and the ratio of `moved` (or the given `ratio`).
-    Broadcasts over frames."""
+    or `MOVED` (the first that failed), the energy's rise and its tolerance (`energy_tolerance` with
+    `scale`; inf in a scene that is not passive: its terms may feed energy in) and the ratio of `moved`
+    (or the given `ratio`). Broadcasts over frames."""
     ratio = moved(scene, X_last, out["X"]) if ratio is None else ratio
-    rise = out["energy"] + out["kinetic_energy"] - (e_before + k_before)
+    e_after = out["energy"] + out["kinetic_energy"]
+    rise = e_after - (e_before + k_before)
     if scene.passive:
-        tol = energy_tolerance(
-            scene,
-            out["X"],
-            e_before + k_before,
-            out["energy"] + out["kinetic_energy"],
-            k_before,
-            out["kinetic_energy"],
-        )
+        tol = energy_tolerance(scene, scale, e_before + k_before, e_after, k_before, out["kinetic_energy"])
     else:
         tol = jnp.full_like(rise, jnp.inf)
     check = jnp.where(rise > tol, ROSE, jnp.where(ratio > 1, MOVED, 0)).astype(jnp.int32)
@@ -432,7 +434,8 @@ def run(scene: Scene, dt, n: int, save_every: int, K: int, stepper: AbstractStep
         ratio = fr.pop("moved")
         e, kin = fr["energy"], fr["kinetic_energy"]
         after = {"X": tuple(x[1:] for x in fr["X"]), "energy": e[1:], "kinetic_energy": kin[1:]}
-        check = frame_checks(scene, e[:-1], kin[:-1], None, after, ratio=ratio[1:])[0]
+        scale = roundoff_scale(scene, X0)
+        check = frame_checks(scene, scale, e[:-1], kin[:-1], None, after, ratio=ratio[1:])[0]
         bad = check > 0
         i = jnp.argmax(bad)
         code = encode(code, jnp.where(jnp.any(bad), check[i], 0), i + 1)
@@ -513,42 +516,43 @@ def chunk(
 
     Returns `(sc, k, status, frames, failed)`: the triple and step number after the last good frame,
     the status of the first failed frame (0: none; `NONFINITE`, `STEPPER`, or `CHECK + check`), the
-    frames (`"ok"` marks those kept; `"rise"`, `"tolerance"`, `"moved"` the checks' values), and the
+    frames (`"ok"` marks those kept, the others are not to be read; `"rise"`, `"tolerance"`, `"moved"`
+    the checks' values), and the
     stepper's carry after the failed frame (for its message)."""
     idt = k0.dtype
     step = advance(stepper, scene, dt)
     Xs = lambda st: tuple(r.X for r in st.rods)
+
+    scale = roundoff_scale(scene, Xs(sc[0]))  # once per chunk, from its first state
 
     def frame(carry, i):
         sc, k, status, last, failed = carry
         ok = status == 0
         target = jnp.minimum(k0 + (i + 1) * save_every, k_stop)
         n = jnp.where(ok, jnp.maximum(target - k, 0), 0)
+        zero = jnp.zeros((), idt)
         if checks:
-            new, X_last = jax.lax.fori_loop(
-                jnp.zeros((), idt), n, lambda _, c: with_last(step)(c), (sc, Xs(sc[0]))
-            )
+            new, X_last = jax.lax.fori_loop(zero, n, lambda _, c: with_last(step)(c), (sc, Xs(sc[0])))
         else:
-            new = jax.lax.fori_loop(jnp.zeros((), idt), n, lambda _, c: step(c), sc)
-        fin = nonfinite_code(new[0]) == 0
+            new = jax.lax.fori_loop(zero, n, lambda _, c: step(c), sc)
         out = _frame(scene, new[0], k + n, dt, t0)
-        now = jnp.where(fin, 0, NONFINITE)
+        now = jnp.where(nonfinite_code(new[0]) == 0, 0, NONFINITE)
         values = {}
         if checks:
             now = jnp.where(now == 0, jnp.where(new[2] >= UNSTABLE, STEPPER, 0), now)
-            check, rise, tol, ratio = frame_checks(scene, last["energy"], last["kinetic_energy"], X_last, out)
+            check, rise, tol, ratio = frame_checks(scene, scale, last[0], last[1], X_last, out)
             now = jnp.where(now == 0, jnp.where(check > 0, CHECK + check, 0), now).astype(jnp.int32)
             values = {"rise": rise, "tolerance": tol, "moved": ratio}
         good = ok & (now == 0)
         failed = _pick(ok & ~good, new[1], failed)
         sc, k = _pick(good, new, sc), jnp.where(good, k + n, k)
-        last = _pick(good, out, last)
+        last = _pick(good, (out["energy"], out["kinetic_energy"]), last)
         status = jnp.where(ok, now, status)
-        kept = good & (k0 + i * save_every < k_stop)
-        return (sc, k, status, last, failed), {**last, "ok": kept, **values}
+        kept = good & (k0 + i * save_every < k_stop)  # the host keeps these frames only
+        return (sc, k, status, last, failed), {**out, "ok": kept, **values}
 
-    last = _frame(scene, sc[0], k0, dt, t0)
-    c0 = (sc, k0, jnp.zeros((), jnp.int32), last, sc[1])
+    first = frame_out(scene, sc[0])
+    c0 = (sc, k0, jnp.zeros((), jnp.int32), (first["energy"], first["kinetic_energy"]), sc[1])
     (sc, k, status, _, failed), out = jax.lax.scan(frame, c0, jnp.arange(frames, dtype=idt))
     return sc, k, status, out, failed
 

@@ -6,11 +6,11 @@ frame's last step, for which the step loop hands on the centerline before each s
 chunk with `checks=False` (the private switch), on the same state, interleaved repeat by repeat
 (alternating order), `--repeats` times. Scenes: the stability-limit ring (radius 2.5, a = 0.3,
 a₃ = 0.2, b = 54) as `Dry` (64 nodes), `Stokes` and `NavierStokes` (n = 16, 48 nodes, μ = 0.01, ρ = 1),
-at 0.5 of `jaxrod.stable_dt`, one chunk of 64 frames, with a frame every step (`save_every = 1`: the
-checks once per step, their worst case) and every 10 steps. The overhead is the median over repeats of
-the paired ratio − 1, with the min–max stated. Target: ≤ 2% of a step at `save_every = 10`; at
-`save_every = 1` the per-frame work (which simulate had before, the frame's energies, plus the checks)
-is reported too.
+at 0.5 of `jaxrod.stable_dt`, one chunk of 4000 (Dry) or 200 steps per timed call, with a frame every
+step (`save_every = 1`: the checks once per step, their worst case) and every 10 steps. The overhead is
+the median over repeats of the paired ratio − 1, with the min–max stated, and the ratio of the fastest
+calls (less sensitive to a loaded machine); the load average is recorded. Target: ≤ 2% of a step at
+`save_every = 10`; at `save_every = 1` (the checks once per step) it is reported too.
 
 **Tolerance.** For stable runs near the limit (Midpoint at 0.9 of the measured limit, RKC, Adaptive;
 float64 and float32) the largest rise of the total energy between frames over its tolerance
@@ -24,6 +24,7 @@ Writes `scripts/results/bench_stability.json`. Usage: `python scripts/bench/benc
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 import warnings
@@ -45,6 +46,7 @@ from jaxrod.scene import centered  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN = eqx.filter_jit(engine.run)  # the run of solve, here without its checks (their margin is measured)
+CALL_STEPS = {"dry": 4000, "stokes": 200, "navier-stokes": 200}  # steps per timed call: ~0.1 s each
 LIMITS = {"dry": 5.5696e-4, "stokes": 7.9919e-3, "navier-stokes": 0.55661}  # stability_limits.json, b = 54
 
 
@@ -59,7 +61,8 @@ def scene_of(model, dtype=jnp.float64):
     return jaxrod.Scene(centered(rod, 10.0), mod, fluid)
 
 
-def cost(model, save_every, frames, repeats):
+def cost(model, save_every, repeats):
+    frames = max(1, CALL_STEPS[model] // save_every)
     scene = scene_of(model)
     stepper = jaxrod.Midpoint()
     dt = jnp.asarray(0.5 * jaxrod.stable_dt(scene))
@@ -92,6 +95,8 @@ def cost(model, save_every, frames, repeats):
         "overhead": statistics.median(ratios) - 1,
         "overhead_min": min(ratios) - 1,
         "overhead_max": max(ratios) - 1,
+        "overhead_of_fastest": min(times[True]) / min(times[False]) - 1,
+        "load_average": os.getloadavg()[0],
     }
 
 
@@ -103,8 +108,8 @@ def margin(model, stepper, dt, steps, dtype):
         st = engine.stepper_for("bench", stepper).check(scene, dt, "bench")
         tr, _, _ = RUN(scene, jnp.asarray(dt, dtype), steps, 1, 4, st, False)
     e, k = tr.energy, tr.kinetic_energy
-    X = tuple(x[1:] for x in jax.tree.leaves(tr.X))
-    tol = engine.energy_tolerance(scene, X, e[:-1] + k[:-1], e[1:] + k[1:], k[:-1], k[1:])
+    scale = engine.roundoff_scale(scene, tuple(r.X for r in scene.rods))
+    tol = engine.energy_tolerance(scene, scale, e[:-1] + k[:-1], e[1:] + k[1:], k[:-1], k[1:])
     rise = (e[1:] + k[1:]) - (e[:-1] + k[:-1])
     slack = scene.fluid.energy_slack(k[:-1], k[1:])
     return {
@@ -121,14 +126,13 @@ def margin(model, stepper, dt, steps, dtype):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=15)
-    p.add_argument("--frames", type=int, default=64)
+    p.add_argument("--repeats", type=int, default=31)
     p.add_argument("--out", default=ROOT / "scripts/results/bench_stability.json")
     args = p.parse_args()
     result = {"machine": machine_info(), "repeats": args.repeats, "target": 0.02, "cost": [], "margin": []}
     for model in ("dry", "stokes", "navier-stokes"):
         for every in (1, 10):
-            row = {"model": model, **cost(model, every, args.frames, args.repeats)}
+            row = {"model": model, **cost(model, every, args.repeats)}
             result["cost"].append(row)
             print(row, flush=True)
     cases = [

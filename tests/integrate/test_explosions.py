@@ -127,7 +127,7 @@ def test_dry_ring_thirteen_times_above_the_limit_raises():
 # (c) an unstable run of each fluid model and stepper is stopped at the first bad frame.
 @pytest.mark.parametrize(
     "model, n, nodes, factor, every, t_frames",
-    [("dry", 16, 64, 2.0, 10, 12), ("stokes", 16, 48, 2.0, 10, 12), ("navier-stokes", 16, 48, 2.0, 2, 12)],
+    [("dry", 16, 64, 2.0, 10, 12), ("stokes", 16, 24, 2.0, 10, 12), ("navier-stokes", 16, 48, 2.0, 2, 12)],
 )
 def test_unstable_midpoint_is_stopped_at_the_first_bad_frame(
     tmp_path, model, n, nodes, factor, every, t_frames
@@ -214,7 +214,12 @@ def test_stable_run_near_the_limit_is_not_stopped(model, n, nodes, steps, steppe
 
 
 @pytest.mark.parametrize(
-    "model, stepper, dt", [("stokes", "rkc", 0.4), ("dry", "rkc", 0.05), ("dry", "adaptive", 0.05)]
+    "model, stepper, dt",
+    [
+        pytest.param("stokes", "rkc", 0.4, marks=pytest.mark.slow),  # ~15 s on 2 cores
+        pytest.param("dry", "rkc", 0.05, marks=pytest.mark.slow),  # ~10 s
+        ("dry", "adaptive", 0.05),
+    ],
 )
 def test_stable_rkc_and_adaptive_runs_are_not_stopped(model, stepper, dt):
     """RKC at 50× (Stokes) and 90× (Dry) the explicit limit, and Adaptive at its default tolerances:
