@@ -506,13 +506,15 @@ def chunk(
     that the result does not depend on where the calls split the run.
 
     The steps of a frame are one `lax.fori_loop` of `advance` with nothing else in its body: no branch
-    and no check per step (`scripts/bench/bench_driver.py`); it only hands on the centerline before each
-    step (`with_last`). At the end of each frame the state is checked: for non-finite values, for the
-    stepper's `UNSTABLE`, and (`checks`, the default; off only for `scripts/bench/bench_stability.py`)
-    by `frame_checks` against the frame before, the total energy of a passive scene and the frame's
-    last step. A frame that fails is not kept: the chunk returns the triple at its start and stops
-    advancing; for a non-finite frame the host re-runs it step by step (`locate`) to name the first
-    bad step and quantity exactly.
+    and no check per step (`scripts/bench/bench_driver.py`). With the checks, a frame's steps are that
+    loop run twice by a `lax.scan` of two (n − 1 steps, then the last), which keeps the centerline
+    before the last step and compiles the step once (carrying the centerline through the loop instead
+    cost ~5 µs a step on the 64-node Dry ring). At the end of each frame the state is checked: for
+    non-finite values, for the stepper's `UNSTABLE`, and (`checks`, the default; off only for
+    `scripts/bench/bench_stability.py`) by `frame_checks` against the frame before: the total energy
+    of a passive scene and the frame's last step. A frame that fails is not kept: the chunk returns the
+    triple at its start and stops advancing; for a non-finite frame the host re-runs it step by step
+    (`locate`) to name the first bad step and quantity exactly.
 
     Returns `(sc, k, status, frames, failed)`: the triple and step number after the last good frame,
     the status of the first failed frame (0: none; `NONFINITE`, `STEPPER`, or `CHECK + check`), the
@@ -531,8 +533,15 @@ def chunk(
         target = jnp.minimum(k0 + (i + 1) * save_every, k_stop)
         n = jnp.where(ok, jnp.maximum(target - k, 0), 0)
         zero = jnp.zeros((), idt)
-        if checks:
-            new, X_last = jax.lax.fori_loop(zero, n, lambda _, c: with_last(step)(c), (sc, Xs(sc[0])))
+        if checks:  # n − 1 steps, then the last: one loop body, the centerline after each part kept
+            parts = jnp.stack([jnp.maximum(n - 1, 0), jnp.minimum(n, 1)])
+
+            def part(c, m):
+                c = jax.lax.fori_loop(zero, m, lambda _, c: step(c), c)
+                return c, Xs(c[0])
+
+            new, X_parts = jax.lax.scan(part, sc, parts)
+            X_last = tuple(x[0] for x in X_parts)  # after n − 1 steps
         else:
             new = jax.lax.fori_loop(zero, n, lambda _, c: step(c), sc)
         out = _frame(scene, new[0], k + n, dt, t0)
