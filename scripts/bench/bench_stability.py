@@ -114,6 +114,7 @@ def margin(model, stepper, dt, steps, dtype):
     slack = scene.fluid.energy_slack(k[:-1], k[1:])
     return {
         "model": model,
+        "method": st.name,
         "stepper": str(st),
         "dtype": jnp.dtype(dtype).name,
         "dt": float(dt),
