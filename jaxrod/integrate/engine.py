@@ -287,17 +287,21 @@ def diagnose(
 def check_report(code, trajectory, dt: float, where: str, scene=None, finite_only: bool = True):
     """The message of the first failed stability check encoded in `code` (`encode`; batched over
     ensemble members: the first member that failed), read with the saved frames of `trajectory`;
-    `None` when none failed (or, with `finite_only`, only in members whose frames turn non-finite)."""
+    `None` when none failed, or, with `finite_only`, when any saved frame is non-finite (the caller
+    raises `NonFiniteError` for it first, as it did before the checks)."""
     codes = np.asarray(code).ravel()
     batched = np.ndim(code) > 0
+    if trajectory is None or not any(decode(c)[1] for c in codes):
+        return None
+    if finite_only and not all(
+        np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves((trajectory.X, trajectory.D))
+    ):
+        return None  # the caller's NonFiniteError comes first (for every member)
     for i, c in enumerate(codes):
         _, check, f = decode(c)
-        if not check or trajectory is None:
+        if not check:
             continue
         tr = trajectory.member(i) if batched else trajectory
-        finite = all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves((tr.X, tr.D)))
-        if finite_only and not finite:
-            continue  # the caller's NonFiniteError names it
         E = np.asarray(tr.energy, np.float64) + np.asarray(tr.kinetic_energy, np.float64)
         steps_, ts = np.asarray(tr.step), np.asarray(tr.t)
         detail = (
