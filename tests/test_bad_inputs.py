@@ -531,7 +531,7 @@ API_FITS = [
     ("ensemble batch empty", lambda: jaxrod.ensemble(DRY, {}, 0.01, 0.01), ValueError, "batch", r"ensemble: batch is empty \(\{\}\); give a mapping"),
     ("ensemble batch unknown", lambda: jaxrod.ensemble(DRY, {"kapa3": [0.1]}, 0.01, 0.01), ValueError, "batch", r"ensemble: unknown parameter 'kapa3'; accepted names: .*; batch keys \('kapa3',\): did you mean 'kappa3'"),
     ("ensemble batch type", lambda: jaxrod.ensemble(DRY, [1.0, 2.0], 0.01, 0.01), TypeError, "batch", r"ensemble: batch must be a mapping of parameter name -> values .*; got list \[1\.0, 2\.0\]"),
-    ("ensemble memory", lambda: jaxrod.ensemble(DRY, {"a3": [0.8, 0.9]}, 1e6, 1e-3), ValueError, "t1", r"ensemble: the frames of 2 members \(1e\+09 each: t1/dt = 1e\+09 steps, save_every = 1\) would need [\d.]+ TB, .*Are t1 and dt in the scene's time units"),
+    ("ensemble memory", lambda: jaxrod.ensemble(DRY, {"a3": [0.8, 0.9]}, 1e6, 1e-3), ValueError, "t1", r"ensemble: the saved frames of 2 members \(t1/dt = 1e\+09 steps, save_every = 1: 1e\+09 frames each\) would need [\d.]+ TB, .*Are t1 and dt in the scene's time units"),
 ]  # fmt: skip
 
 

@@ -84,12 +84,12 @@ class NonFiniteError(FloatingPointError):
         self.trajectory = trajectory
 
 
-def check_run(scene, t1, dt, save_every, where="simulate") -> int:
+def check_run(scene, t1, dt, save_every, where="simulate", members: int = 1) -> int:
     """The checks of every driver's arguments; returns the number of steps t1/dt.
 
     `save_every` may exceed the number of steps: the frames are then the initial state and the state
     at t1 (the last frame is always at t1). The saved frames, which every driver ends up holding in
-    memory, must fit (`jaxrod._memory.require`)."""
+    memory (`members` runs of them for `ensemble`), must fit (`jaxrod._memory.require`)."""
     _checks.instance(where, "scene", scene, Scene, "jaxrod.Scene")
     if _checks.is_traced(t1, dt):
         raise TypeError(
@@ -107,11 +107,13 @@ def check_run(scene, t1, dt, save_every, where="simulate") -> int:
         )
     every = _checks.integer(where, "save_every (steps between saved frames)", save_every, 1)
     frames = n // every + 1 + (1 if n % every else 0)
+    of, each = (f" of {members} members", " each") if members > 1 else ("", "")
     require(
         where,
-        f"the saved frames (t1/dt = {n:.4g} steps, save_every = {every}: {frames:.4g} frames)",
-        frames * frame_bytes(scene),
-        "Raise save_every, or shorten t1.",
+        f"the saved frames{of} (t1/dt = {n:.4g} steps, save_every = {every}: {frames:.4g} frames{each})",
+        members * frames * frame_bytes(scene),
+        "Are t1 and dt in the scene's time units? Raise save_every, or shorten t1"
+        + (", or run fewer members at a time." if members > 1 else "."),
     )
     return int(n)
 

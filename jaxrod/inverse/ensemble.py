@@ -43,7 +43,7 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .. import _checks, _memory
+from .. import _checks
 from ..integrate import engine
 from ..integrate.engine import NonFiniteError, nonfinite_report, stepper_for
 from ..integrate.steppers import AbstractStepper
@@ -208,15 +208,14 @@ def ensemble(
     template, names, values = _members(scene, batch)
     first = _member(template, names, jax.tree.map(lambda x: x[0], values))
     stepper = stepper_for("ensemble", stepper)
-    steps = engine.check_run(first, t1, dt, save_every, "ensemble")
+    B = int(jax.tree.leaves(values)[0].shape[0])
+    steps = engine.check_run(first, t1, dt, save_every, "ensemble", members=B)
     stepper = stepper.check(first, float(dt), "ensemble")
     K = engine.default_checkpoint(first, checkpoint_every, "ensemble", stepper)
-    B = int(jax.tree.leaves(values)[0].shape[0])
     devices = _devices(devices)
     if batch_size is None:
         batch_size = 1 if devices[0].platform == "cpu" else B
     batch_size = _batch_size_of(batch_size)
-    _check_memory(first, B, steps, int(save_every))
     given = values  # the members as passed (for the error message), before padding and sharding
     pad = (-B) % len(devices)
     if pad:
@@ -243,7 +242,7 @@ def ensemble(
         return out
     addressable = all(x.is_fully_addressable for x in jax.tree.leaves(out) if isinstance(x, jax.Array))
     if addressable:
-        engine.diagnose(stepper, code, carry, float(dt), "ensemble", throw=throw, trajectory=out)
+        engine.diagnose(stepper, code, carry, float(dt), "ensemble", throw=throw, trajectory=out, scene=first)
         if throw:
             _raise_nonfinite_member(out, names, given, B)
         return out
@@ -255,7 +254,14 @@ def ensemble(
     frames = _host(out) if bad.any() else None
     try:
         engine.diagnose(
-            stepper, _host(code), _host(carry), float(dt), "ensemble", throw=throw, trajectory=frames
+            stepper,
+            _host(code),
+            _host(carry),
+            float(dt),
+            "ensemble",
+            throw=throw,
+            trajectory=frames,
+            scene=first,
         )
     except StabilityError as e:
         e.trajectory = out if e.trajectory is None else e.trajectory
@@ -312,21 +318,6 @@ def _batch_size_of(batch_size) -> int:
     if not (np.isfinite(batch_size) and batch_size >= 1 and int(batch_size) == batch_size):
         raise ValueError(msg)
     return int(batch_size)
-
-
-def _check_memory(first: Scene, B: int, steps: int, save_every: int) -> None:
-    """`ValueError` (`jaxrod._memory.require`) when the B members' saved frames cannot fit in memory: a
-    lower bound, (B · frames) × (the rods' X and D and four scalars)."""
-    F = -(-steps // save_every) + 1
-    item = np.dtype(first.rods[0].X.dtype).itemsize
-    frame = item * (sum(r.X.size + r.D.size for r in first.rods) + 4)
-    _memory.require(
-        "ensemble",
-        f"the frames of {B} members ({F:.3g} each: t1/dt = {steps:.3g} steps, save_every = {save_every})",
-        B * F * frame,
-        "Are t1 and dt in the scene's time units? Save fewer frames (a larger save_every) or run fewer "
-        "members at a time.",
-    )
 
 
 def _host(tree):

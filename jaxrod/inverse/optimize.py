@@ -82,7 +82,8 @@ class _Progress:
 def _nonfinite(problem: _Problem, i: int, current: dict) -> FloatingPointError:
     vals = {k: np.asarray(v).tolist() for k, v in current.items()}
     return FloatingPointError(
-        f"fit: the simulation turned non-finite at iteration {i} with parameters {vals} "
+        f"fit: the simulation turned non-finite, or failed the runs' stability check (its energy rose or a "
+        f"point moved too far in a step: jaxrod.StabilityError), at iteration {i} with parameters {vals} "
         f"(the steps of {problem.stepper} are unstable there): reduce dt or the optimizer's step, or "
         "start closer."
     )
