@@ -25,6 +25,7 @@ Usage: `python scripts/bench/bench_fit_first.py [--repeats 3] [--reference DIR]`
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import statistics
@@ -53,10 +54,14 @@ def worker(mode: str) -> dict:
     monitoring.register_event_duration_secs_listener(
         lambda event, seconds, **kw: events.append((event, seconds, kw.get("fun_name", "?")))
     )
-    sys.path.insert(0, str(ROOT / "tests" / "inverse"))
-    from test_fit import A3, DT, EVERY, T1, A, B, scene
-
     import jaxrod
+
+    # The Dry ring of tests/inverse/test_fit.py, from this tree's jaxrod/_reference/fit_ring.py (loaded
+    # by path: a reference tree's jaxrod need not have it; it uses the public API only).
+    spec = importlib.util.spec_from_file_location("fit_ring_case", ROOT / "jaxrod/_reference/fit_ring.py")
+    case = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(case)
+    A3, DT, EVERY, T1, A, B, scene = case.A3, case.DT, case.EVERY, case.T1, case.A, case.B, case.dry_scene
 
     observed = jaxrod.solve(scene(A, A3, B), T1, DT, save_every=EVERY)
     jax.block_until_ready(observed.X)

@@ -8,27 +8,8 @@ import optax
 import pytest
 
 import jaxrod
-
-A, A3, B = 0.3, 0.2, 54.0  # IBAMR ex4's moduli
-
-
-def rod():
-    """A 16-node twisted ring (radius 1, twist 2: below Michell's threshold √3·a/a3 = 2.6), bent by modes 2
-    and 3, with a non-uniform twist 0.3·cos θ and stretched by 3%: bending, twisting and stretching all
-    relax, so the data constrain a, a3 and b."""
-    r = jaxrod.ring(16, 1.0, 2, perturbation=[(2, 0.15), (3, 0.1)])
-    th = 2 * np.pi * np.arange(16) / 16
-    D = jaxrod.rotate_triads(r.D, (0.3 * np.cos(th))[:, None] * r.D[:, 2])
-    return jaxrod.Rod(r.X * 1.03, D, r.ds)
-
-
-def scene(a, a3, b):
-    return jaxrod.Scene(rod(), jaxrod.Moduli([a, a, a3], b), jaxrod.Dry(1.0, 1.0))
-
-
-# Δt = 1e-3 is within the explicit limit of the stiff stretch modes (b/(ζΔs²) ≈ 350); 300 steps reach
-# t = 0.3, over which the mode-2 bend relaxes by about a third; a frame every 10 steps.
-DT, T1, EVERY = 1e-3, 0.3, 10
+from jaxrod._reference.fit_ring import A3, DT, EVERY, T1, A, B  # noqa: F401  (test_fit_data, test_uncertainty)
+from jaxrod._reference.fit_ring import dry_scene as scene
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +70,9 @@ def test_fit_bad_input(observed):
     with pytest.raises(ValueError, match="pass dt"):
         jaxrod.fit(sc, {"t": observed.t, "X": observed.X}, "a")
     # b 5000× too large: the explicit step is unstable at this dt from the first iterate.
-    with pytest.raises(FloatingPointError, match="non-finite at iteration 0"):
+    with pytest.raises(
+        FloatingPointError, match="non-finite, or failed the runs' stability check .*at iteration 0"
+    ):
         jaxrod.fit(scene(A, A3, 5000 * B), observed, "a3", steps=2)
     with pytest.raises(ValueError, match="strictly increasing"):
         jaxrod.fit(sc, {"t": jnp.asarray([0.0, 0.03, 0.01]), "X": observed.X[:3]}, "a", dt=DT)
