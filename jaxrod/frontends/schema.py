@@ -446,8 +446,10 @@ PRESETS = {
     ),
     # A long ring (R = 3, length 18.8, 120 nodes: Δs = 0.157 ≈ h/2 as in michell-stokes) with ex4's moduli
     # a = 0.3, a₃ = 0.2, b = 54, twisted 14 turns: Michell's threshold for a ring is √3·a/a₃ = 2.60 turns
-    # (independent of R), so this is 5.4× over it (michell: 5 turns, 1.9×). Measured (t = 0, 10, 20, 30):
-    # writhe 0, 4.4, 5.8, 6.0, the energy 34.4, 19.2, 12.0, 11.3 (non-increasing), the closest
+    # (independent of R), so this is 5.4× over it (michell: 5 turns, 1.9×). RKC at Δt = 0.05: at 0.1 a
+    # point moved 1.22 Δs in one step as the ring buckled (t = 2), which the runs' stability check stops
+    # (issue 28). Measured (t = 0, 10, 20, 30): writhe 0, 4.07, 5.23, 5.46, the energy 34.4, 19.0, 12.0,
+    # 11.2 (falling at every frame); at Δt = 0.1 earlier, writhe 4.4, 5.8, 6.0. The closest
     # non-neighbouring points 0.82-0.83 apart once the strands met at t ≈ 4; with 10 turns the ring
     # locked at writhe 2.8 in its first contact (t ≈ 4, energy constant after), so 14 turns.
     # Self-contact at d = 2a_t = 0.78 (the delta's translational radius a_t = 1.25h, docs/model.md: the
@@ -464,6 +466,7 @@ PRESETS = {
             "twist": 14,
             "amplitude": 0.05,
             "contact_stiffness": 10.0,
+            "dt": 0.05,
             "t1": 30.0,
         }
     ),
