@@ -7,10 +7,10 @@ chunk with `checks=False` (the private switch), on the same state, interleaved r
 (alternating order), `--repeats` times. Scenes: the stability-limit ring (radius 2.5, a = 0.3,
 a₃ = 0.2, b = 54) as `Dry` (64 nodes), `Stokes` and `NavierStokes` (n = 16, 48 nodes, μ = 0.01, ρ = 1),
 at 0.5 of `jaxrod.stable_dt`, one chunk of 4000 (Dry) or 200 steps per timed call, with a frame every
-step (`save_every = 1`: the checks once per step, their worst case), every 10 and every 100 steps. The overhead is
-the median over repeats of the paired ratio − 1, with the min–max stated, and the ratio of the fastest
-calls (less sensitive to a loaded machine); the load average is recorded. Target: ≤ 2% of a step at
-`save_every = 10`; at `save_every = 1` (the checks once per step) it is reported too.
+step (`save_every = 1`: the checks once per step, their worst case), every 10 and every 100 steps. The
+overhead is the median over repeats of the paired ratio − 1, with the min–max stated, and the ratio of
+the fastest calls (less sensitive to a loaded machine); the load average is recorded. Target: ≤ 2% of a
+step; every frame rate is reported.
 
 **Tolerance.** For stable runs near the limit (Midpoint at 0.9 of the measured limit, RKC, Adaptive;
 float64 and float32) the largest rise of the total energy between frames over its tolerance
