@@ -31,7 +31,8 @@ def test_new_presets_resolve_and_build_with_their_terms():
     for name in NEW:
         assert presets.config(name) == presets.PRESETS[name], name
         assert name in presets.DESCRIPTIONS
-        assert presets.check_run(presets.config(name)) == round(presets.config(name)["t1"] / 0.1)
+        cfg = presets.config(name)
+        assert presets.check_run(cfg) == round(cfg["t1"] / cfg["dt"])
 
     plect = presets.build(presets.config("plectoneme"))
     assert plect.kind == "stokes" and plect.rod.closed and plect.rod.n_triads == 120
