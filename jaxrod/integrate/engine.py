@@ -73,15 +73,14 @@ def stepper_for(where: str, stepper=None, method: str | None = None, tol: float 
     return stepper
 
 
-class NonFiniteError(FloatingPointError):
+class NonFiniteError(StabilityError):
     """Raised by `simulate`, `solve` and `ensemble` when the state turns non-finite. The message names
     the step, the time and the first non-finite quantity (and for `ensemble` the member and its
     parameters); the frames are kept in the exception's `trajectory` (for `simulate` those before the
-    failure, which are also in the HDF5 file)."""
-
-    def __init__(self, message, trajectory=None):
-        super().__init__(message)
-        self.trajectory = trajectory
+    failure, which are also in the HDF5 file). A non-finite state is the last stage of an instability,
+    so this is a `jaxrod.StabilityError`: `except jaxrod.StabilityError` catches every run that blew
+    up, finite or not (a `solve` that failed a stability check before it turned non-finite says where,
+    in this message)."""
 
 
 def check_run(scene, t1, dt, save_every, where="simulate", members: int = 1) -> int:
