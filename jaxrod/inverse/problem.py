@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import _checks, _memory
 from ..integrate.drivers import _default_checkpoint, _solve_run
+from ..integrate.engine import frame_bytes
 from ..integrate.steppers import UNSTABLE, AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
@@ -308,7 +309,7 @@ def check_size(problem: _Problem, scene, P: int, where: str = "fit") -> None:
     n = round(problem.t1 / problem.dt)
     F = n // problem.save_every + 1
     item = np.dtype(scene.rods[0].X.dtype).itemsize
-    frame = item * (sum(r.X.size + r.D.size for r in scene.rods) + 4)
+    frame = frame_bytes(scene)
     state = item * (sum(r.X.size + r.D.size for r in scene.rods) + 1 + int(np.size(scene.u)))
     if problem.forward:
         need, how = (1 + P) * (F * frame + state), f"forward mode, {P} tangents"
