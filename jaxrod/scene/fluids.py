@@ -169,12 +169,10 @@ class AbstractFluid(eqx.Module):
         return jnp.zeros((), state.rods[0].X.dtype)
 
     def resolution(self) -> float:
-        """The smallest length the model resolves: the spacing h of its grid (a `grid` field holding a
-        `jaxrod.Grid`, as `Stokes` and `NavierStokes` have), `inf` without one. The runs' stability
-        check refuses a step in which a point moves farther than this or its rod's Δs
-        (`jaxrod.integrate.engine.frame_checks`)."""
-        grid = getattr(self, "grid", None)
-        return float(grid.h) if isinstance(grid, Grid) else math.inf
+        """The smallest length the model resolves: `inf` here (no grid); a grid model returns its spacing
+        h (`Stokes`, `NavierStokes`). The runs' stability check refuses a step in which a point moves
+        farther than this or its rod's Δs (`jaxrod.integrate.engine.frame_checks`)."""
+        return math.inf
 
     def energy_slack(self, kinetic_before, kinetic_after):
         """How far the total energy of a passive run may rise between two frames beyond round-off, from
@@ -333,6 +331,10 @@ class Stokes(AbstractQuasiStatic):
         U, W = rod_velocities(self.grid, self.delta, u, rods, sX, sQ, tau, rotational_drag(self))
         return tuple(U), tuple(W)
 
+    def resolution(self) -> float:
+        """The grid spacing h (`AbstractFluid.resolution`)."""
+        return float(self.grid.h)
+
     def stable_dt(self, scene) -> float:
         """Δt* = 2μc²/(C_b b) (`jaxrod.timestep`)."""
         return 2.0 * _min(self.mu) * self.delta.width**2 / (STOKES_CB * effective_moduli(scene)[1])
@@ -404,6 +406,10 @@ class NavierStokes(AbstractFluid):
         u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect)
         U, W = rod_velocities(grid, delta, 0.5 * (u + u1), half, sX, sQ, tau, drag)
         return state.evolved(advance(rods, U, W, dt), u1, t + dt)
+
+    def resolution(self) -> float:
+        """The grid spacing h (`AbstractFluid.resolution`)."""
+        return float(self.grid.h)
 
     def stable_dt(self, scene) -> float:
         """Δt* = C_ns c² √(ρ/b) (`jaxrod.timestep`)."""
