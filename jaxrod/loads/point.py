@@ -45,18 +45,23 @@ from ..rod.rod import Rod
 from .terms import AbstractTerm, _check_range, _check_rod, _rod_index, _triad_array
 
 
-def _index(where: str, name: str, value, size: int | None, what: str) -> int:
-    """An index into `size` things (negative counts from the end when `size` is known)."""
+def _placed(where: str, rod, rod_at, name: str, value, what: str) -> tuple[int, int]:
+    """`(rod, index)`: the rod's index and an index into its `what` (`"centerline points"` or
+    `"triads"`), which may be negative (counting from the end) when `rod_at`, the rod, is given."""
+    rod = _rod_index(where, rod)
+    if rod_at is not None:
+        _checks.instance(where, "rod_at", rod_at, Rod, "jaxrod.Rod")
     i = _checks.integer(where, name, value)
-    if size is None:
+    if rod_at is None:
         if i < 0:
             raise ValueError(f"{where}: a negative {name} ({i}) counts from the end: give rod_at=the rod.")
-        return i
+        return rod, i
+    size = rod_at.X.shape[-2] if what == "centerline points" else rod_at.D.shape[-3]
     if not -size <= i < size:
         raise ValueError(
             f"{where}: {name} must be in [{-size}, {size - 1}] (rod_at has {size} {what}); got {i}."
         )
-    return i % size
+    return rod, i % size
 
 
 def _profile(where: str, profile):
@@ -133,11 +138,7 @@ class PointForce(_PointLoad):
 
     def __init__(self, point: int, force, *, profile=None, rod: int = 0, rod_at: Rod | None = None):
         w = "PointForce"
-        self.rod = _rod_index(w, rod)
-        if rod_at is not None:
-            _checks.instance(w, "rod_at", rod_at, Rod, "jaxrod.Rod")
-        size = None if rod_at is None else rod_at.X.shape[-2]
-        self.point = _index(w, "point", point, size, "centerline points")
+        self.rod, self.point = _placed(w, rod, rod_at, "point", point, "centerline points")
         self.force = _checks.float_array(w, "force", force, None if rod_at is None else rod_at.X.dtype)
         self.profile = _profile(w, profile)
 
@@ -197,11 +198,7 @@ class PointCouple(_PointLoad):
         self, triad: int, couple, *, reference=None, profile=None, rod: int = 0, rod_at: Rod | None = None
     ):
         w = "PointCouple"
-        self.rod = _rod_index(w, rod)
-        if rod_at is not None:
-            _checks.instance(w, "rod_at", rod_at, Rod, "jaxrod.Rod")
-        size = None if rod_at is None else rod_at.D.shape[-3]
-        self.triad = _index(w, "triad", triad, size, "triads")
+        self.rod, self.triad = _placed(w, rod, rod_at, "triad", triad, "triads")
         if reference is None:
             if rod_at is None:
                 raise ValueError(
