@@ -227,14 +227,14 @@ def _excluded(labels, i, j, exclude: int):
     return (rid[i] == rid[j]) & (dk <= exclude)
 
 
-def _all_pairs(S: int):
-    """Every unordered pair once: (i, (i + m) mod S) for m = 1..⌊S/2⌋, NumPy `(S, ⌊S/2⌋)` (static), and which
-    of them to keep (for even S the m = S/2 pairs appear twice)."""
+def _ordered_pairs(S: int):
+    """Every ordered pair of distinct segments: (i, (i + m) mod S) for m = 1..S − 1, NumPy `(S, S − 1)`
+    (static), each unordered pair in both rows (the symmetric list of `Contact.partners`), and which to
+    keep (all)."""
     i = np.arange(S, dtype=np.int32)[:, None]
-    m = np.arange(1, S // 2 + 1, dtype=np.int32)[None, :]
-    j = (i + m) % S
-    keep = ~((2 * m == S) & (i >= S // 2))
-    return np.broadcast_to(i, j.shape), j.astype(np.int32), keep
+    m = np.arange(1, S, dtype=np.int32)[None, :]
+    j = ((i + m) % S).astype(np.int32)
+    return np.broadcast_to(i, j.shape), j, np.ones(j.shape, bool)
 
 
 def _bounds(P0, P1):
@@ -263,15 +263,15 @@ def _compact(mask, capacity: int):
 
 def dense_candidates(P0, P1, radius, allowed, capacity: int):
     """The candidate partners of every segment from the bounding-sphere test on all pairs (not
-    differentiated): pairs (i, (i + m) mod S), m = 1..⌊S/2⌋ (each unordered pair once), that are `allowed`
-    (static NumPy `(S, ⌊S/2⌋)`: not excluded and not a duplicate) and pass `_near`, the first `capacity`
-    of them per segment.
+    differentiated): pairs (i, (i + m) mod S), m = 1..S − 1 (each unordered pair in both rows, a symmetric
+    list), that are `allowed` (static NumPy `(S, S − 1)`: not excluded) and pass `_near`, the first
+    `capacity` of them per segment.
 
     **Returns:** `(cand, valid, needed)` as `cell_candidates`."""
     S = P0.shape[0]
     mid, half = _bounds(P0, P1)
     radius = jax.lax.stop_gradient(radius)
-    n = S // 2
+    n = S - 1
 
     def windows(x):  # x[(i + m) mod S] for m = 1..n, (S, n): contiguous windows of x repeated twice
         xx = jnp.concatenate([x, x])
@@ -340,6 +340,17 @@ def _overflow_messages(capacity: int, S: int):
         f"Contact(..., capacity={up}) or more (or method='all_pairs')."
         for lo, up in bounds
     ], np.array([up for _, up in bounds])
+
+
+def symmetric_pair_sum(P0, P1, j, keep, d, b, r) -> Float[Array, ""]:
+    """½ Σ_a Σ_c keep[a, c] φ(Δ(a, j[a, c])) over symmetric partner lists (`Contact.partners`): each
+    unordered pair counted from both of its rows, so the sum is the energy per unit stiffness, Σ over
+    unordered pairs of φ(Δ_ab) (module docstring), with pairs at Δ ≥ r dropped. `P0`, `P1` `(S, 3)` the
+    segments' end points, `j`, `keep` `(S, C)`."""
+    A0, A1 = P0.T, P1.T  # components first, (3, S): the pair evaluation is elementwise (module docstring)
+    delta = _distance(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(A0[:, j]), tuple(A1[:, j]))
+    phi = (jax.nn.softplus(b * (d - delta)) / b) ** 2
+    return 0.5 * jnp.sum(jnp.where(keep & (delta < r), phi, 0))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -503,7 +514,7 @@ class Contact(AbstractTerm):
         once and pass the bounding-sphere test."""
         S = P0.shape[0]
         if S < CELLS_FROM:
-            i, j, keep = _all_pairs(S)
+            i, j, keep = _ordered_pairs(S)
             allowed = keep & ~_excluded(labels, i, j, self.exclude)
             return dense_candidates(P0, P1, r, allowed, capacity)
         cand, valid, needed = cell_candidates(P0, P1, r, capacity)
@@ -512,7 +523,7 @@ class Contact(AbstractTerm):
         near = _near(
             tuple(m[:, None] for m in mid), half[:, None], tuple(m[cand] for m in mid), half[cand], r
         )
-        valid = valid & (cand > i) & ~_excluded(labels, i, cand, self.exclude) & near
+        valid = valid & (cand != i) & ~_excluded(labels, i, cand, self.exclude) & near
         return cand, valid, needed
 
     def energy(self, rods, t=None) -> Float[Array, ""]:
@@ -534,19 +545,23 @@ class Contact(AbstractTerm):
         dtype = P0.dtype
         d, k, b = (jnp.asarray(v, dtype) for v in (self.distance, self.stiffness, self.beta()))
         r = self.cutoff(dtype).astype(dtype)
-        if method == "all_pairs":
-            i, j, keep = _all_pairs(S)  # static: the exclusion is a NumPy mask fixed at trace time
-            keep = keep & ~_excluded(labels, i, j, self.exclude)
-        else:
-            j, keep, needed = self._search(P0, P1, labels, r, self.capacity)
-            msgs, ups = _overflow_messages(self.capacity, S)
-            branch = jnp.minimum(jnp.searchsorted(jnp.asarray(ups), needed), len(msgs) - 1)
-            j = eqx.branched_error_if(j, needed > self.capacity, branch, msgs)
-        # Components first, (3, S): the pair evaluation is then elementwise (module docstring, Search).
-        A0, A1 = P0.T, P1.T
-        delta = _distance(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(A0[:, j]), tuple(A1[:, j]))
-        phi = (jax.nn.softplus(b * (d - delta)) / b) ** 2
-        return k * jnp.sum(jnp.where(keep & (delta < r), phi, 0))
+        j, keep = self.partners(P0, P1, labels, r)
+        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r)
+
+    def partners(self, P0, P1, labels, r):
+        """The symmetric partner lists `(j, keep)`, `j` `(S, C)` segment indices and `keep` `(S, C)` which
+        slots hold a pair to evaluate: every unordered pair {a, b} that is evaluated appears in both rows,
+        (a, b) in row a and (b, a) in row b, so that the energy is ½ Σ over all rows and the gradient of a
+        segment is a reduction over its own row (`symmetric_pair_sum`: no scatter in reverse mode)."""
+        S = P0.shape[0]
+        if self._method(S) == "all_pairs":
+            i, j, keep = _ordered_pairs(S)  # static: the exclusion is a NumPy mask fixed at trace time
+            return j, keep & ~_excluded(labels, i, j, self.exclude)
+        j, keep, needed = self._search(P0, P1, labels, r, self.capacity)
+        msgs, ups = _overflow_messages(self.capacity, S)
+        branch = jnp.minimum(jnp.searchsorted(jnp.asarray(ups), needed), len(msgs) - 1)
+        j = eqx.branched_error_if(j, needed > self.capacity, branch, msgs)
+        return j, keep
 
     def check(self, rods, where):
         chosen = self._chosen(rods)
