@@ -749,6 +749,12 @@ _NOISE30 = jaxrod.Trajectory(  # 10 random walks of 8 steps: C(Δs) ≈ 0 within
 
 API += API_30 + API_30_DIAG
 
+# issue 31: performance at scale (contact lists, devices, adaptive)
+API_31 = [
+]  # fmt: skip
+
+API += API_31
+
 
 def _named(param: str, msg: str) -> bool:
     """Whether `param` occurs in `msg` as a whole name (not inside a longer identifier)."""
@@ -873,6 +879,11 @@ CLI_30 = [
 ]  # fmt: skip
 
 CLI += CLI_30
+
+CLI_31 = [
+]  # fmt: skip
+
+CLI += CLI_31
 
 
 @pytest.fixture(scope="module")
