@@ -751,6 +751,13 @@ API += API_30 + API_30_DIAG
 
 # issue 31: performance at scale (contact lists, devices, adaptive)
 API_31 = [
+    ("Stokes devices int", lambda: jaxrod.Stokes(GRID, 1.0, devices=2), TypeError, "devices", r"Stokes: devices must be None, a sequence of jax\.Device \(e\.g\. jax\.devices\(\)\) or a jax\.sharding\.Mesh; got int 2"),
+    ("NavierStokes devices one device", lambda: jaxrod.NavierStokes(GRID, 1.0, 1.0, devices=jax.devices()[0]), TypeError, "devices", r"NavierStokes: devices must be None, a sequence of jax\.Device .*; got \w+ .* Pass a list: devices=\[device\]"),
+    ("Stokes devices not a device", lambda: jaxrod.Stokes(GRID, 1.0, devices=["cpu"]), TypeError, "devices", r"Stokes: devices must be a sequence of jax\.Device \(e\.g\. jax\.devices\(\)\); got an element 'cpu' of type str"),
+    ("Stokes devices empty", lambda: jaxrod.Stokes(GRID, 1.0, devices=[]), ValueError, "devices", r"Stokes: devices must hold at least one jax\.Device; got an empty list"),
+    ("NavierStokes devices twice", lambda: jaxrod.NavierStokes(GRID, 1.0, 1.0, devices=jax.devices()[:1] * 2), ValueError, "devices", r"NavierStokes: devices must be distinct; got .* \(a device given twice\)"),
+    ("stokes_solve devices str", lambda: jaxrod.stokes_solve(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, devices="gpu"), TypeError, "devices", r"stokes_solve: devices must be None, a sequence of jax\.Device \(e\.g\. jax\.devices\(\)\) or a jax\.sharding\.Mesh; got str 'gpu'"),
+    ("navier_stokes_step devices int", lambda: jaxrod.navier_stokes_step(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, 1.0, 0.1, devices=8), TypeError, "devices", r"navier_stokes_step: devices must be None, a sequence of jax\.Device .*; got int 8"),
 ]  # fmt: skip
 
 API += API_31

@@ -25,6 +25,7 @@ from jaxtyping import Array, Float
 
 from .. import _checks
 from .grid import Grid, grid_field, project_hat
+from .sharding import slabs
 
 
 def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]:
@@ -51,12 +52,14 @@ def advection(grid: Grid, u: Float[Array, "3 n n n"]) -> Float[Array, "3 n n n"]
     return jnp.stack(out)
 
 
-def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = True):
+def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = True, devices=None):
     """One step of the scheme in the module docstring: `uⁿ` `(3, n, n, n)` → `uⁿ⁺¹`.
 
     **Arguments:** `grid`; `u` (divergence-free); `rho`, `mu`, `dt` (arrays or floats, differentiable);
     `f` the force density at the midpoint tⁿ + Δt/2 (`(3, n, n, n)` or `None`); `advect` (static):
-    `False` drops S_h(u)u (unsteady Stokes). The mean of u changes by Δt⟨f⟩/ρ (periodic box).
+    `False` drops S_h(u)u (unsteady Stokes); `devices` (`None`, a sequence of `jax.Device` or a
+    `jax.sharding.Mesh`, whose size divides n): u, f and the transforms in slabs across them
+    (`jaxrod.fluid.sharding`; uⁿ⁺¹ in x-slabs). The mean of u changes by Δt⟨f⟩/ρ (periodic box).
     """
     where = "navier_stokes_step"
     grid_field(where, "u", u, grid)
@@ -66,10 +69,14 @@ def navier_stokes_step(grid: Grid, u, rho, mu, dt, f=None, *, advect: bool = Tru
         _checks.positive_scalar(where, name, v)
     advect = _checks.boolean(where, "advect", advect)
     n = grid.n
+    lay = slabs(where, devices, n)
     _, lap = grid.symbols()
     nu = mu / rho
-    fft = lambda a: jnp.fft.rfftn(a, axes=(1, 2, 3))
-    ifft = lambda a: jnp.fft.irfftn(a, s=(n, n, n), axes=(1, 2, 3)).astype(u.dtype)
+    fft = lambda a: lay.rfftn(a)
+    ifft = lambda a: lay.real(lay.irfftn(lay.spectral(a), n).astype(u.dtype))
+    u = lay.real(u)
+    if f is not None:
+        f = lay.real(f)
 
     def rhs_hat(v):
         """The Fourier coefficients of f/ρ − S_h(v)v, unprojected (None when both are absent)."""
@@ -98,12 +105,14 @@ def kinetic_energy(grid: Grid, u, rho=1.0):
     return 0.5 * rho * jnp.sum(u * u) * grid.h**3
 
 
-def navier_stokes_solve(grid: Grid, u0, rho, mu, dt, steps: int, *, forcing=None, advect: bool = True):
+def navier_stokes_solve(
+    grid: Grid, u0, rho, mu, dt, steps: int, *, forcing=None, advect: bool = True, devices=None
+):
     """The standalone fluid solver: `steps` steps of `navier_stokes_step` in one `lax.scan`.
 
     **Arguments:** `u0` `(3, n, n, n)` divergence-free; `rho`, `mu`, `dt` (differentiable, vmappable);
     `steps` (static); `forcing`: `None` or a function t ↦ f `(3, n, n, n)`, evaluated at the midpoint
-    of each step; `advect` (static).
+    of each step; `advect` (static); `devices` (as `navier_stokes_step`).
 
     **Returns:** `(u, energy)`: the final velocity and the kinetic energy ½ρΣ|u|²h³ after each step
     `(steps,)`.
@@ -118,7 +127,7 @@ def navier_stokes_solve(grid: Grid, u0, rho, mu, dt, steps: int, *, forcing=None
     def body(carry, k):
         u = carry
         f = None if forcing is None else forcing((k + 0.5) * dt)
-        u = navier_stokes_step(grid, u, rho, mu, dt, f, advect=advect)
+        u = navier_stokes_step(grid, u, rho, mu, dt, f, advect=advect, devices=devices)
         return u, kinetic_energy(grid, u, rho)
 
     return jax.lax.scan(body, u0, jnp.arange(int(steps)))

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .. import _checks
 from .grid import Grid, grid_field, project_hat
+from .sharding import slabs
 
 
-def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 n n n"]:
+def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu, *, devices=None) -> Float[Array, "3 n n n"]:
     """Solve μ Δ_h u − ∇_h p + f = 0, ∇_h·u = 0 on the periodic grid (eqs. 99–100 without inertia).
 
     In Fourier space, with ∇_h ↔ i d and Δ_h ↔ λ = −(4/h²) Σ sin²(k h/2) (`Grid.symbols`), the pressure
@@ -27,12 +27,15 @@ def stokes_solve(grid: Grid, f: Float[Array, "3 n n n"], mu) -> Float[Array, "3 
       k_j = π/h is projected as usual (d has other non-zero components).
 
     **Arguments:** `grid`, `f` the force density `(3, n, n, n)`, `mu` the viscosity (an array or float;
-    differentiable). **Returns:** `u` `(3, n, n, n)`, divergence-free to round-off.
+    differentiable), `devices` (`None`, a sequence of `jax.Device` or a `jax.sharding.Mesh`, whose size
+    divides n): f, u and the transforms in slabs across them (`jaxrod.fluid.sharding`). **Returns:** `u`
+    `(3, n, n, n)`, divergence-free to round-off (x-slabs with `devices`).
     """
     grid_field("stokes_solve", "f", f, grid)
     _checks.positive_scalar("stokes_solve", "mu", mu)
     n = grid.n
+    lay = slabs("stokes_solve", devices, n)
     _, _, inv_lap = grid.projection_factors()  # constants: n, L static
-    fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
-    uh = project_hat(grid, fh, inv_lap / mu)  # times −1/(μλ), 0 at k = 0
-    return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(f.dtype)
+    fh = lay.rfftn(f)
+    uh = lay.spectral(project_hat(grid, fh, inv_lap / mu))  # times −1/(μλ), 0 at k = 0
+    return lay.real(lay.irfftn(uh, n).astype(f.dtype))

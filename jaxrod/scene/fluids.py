@@ -79,6 +79,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh
 from jaxtyping import Array, Float
 
 from .. import _checks, _declare, _memory
@@ -88,6 +89,7 @@ from ..coupling.exchange import forcing, rod_velocities, velocities_at
 from ..coupling.ib import interpolate
 from ..fluid.grid import Grid, project_hat
 from ..fluid.navier_stokes import kinetic_energy, navier_stokes_step
+from ..fluid.sharding import Slabs, mesh_of
 from ..fluid.stokes import stokes_solve
 from ..rod.rod import Rod
 from .state import State, advance, as_rods, form, tuple_of
@@ -389,29 +391,32 @@ def noise_root(grid: Grid):
     return np.where(inv > 0, 1.0 / np.sqrt(np.where(inv > 0, inv, 1.0)), 0.0).astype(inv_lap.dtype)
 
 
-def thermal_solve(grid: Grid, f, mu, xi, scale):
+def thermal_solve(grid: Grid, f, mu, xi, scale, *, devices=None):
     """u = G (f + g), G the Stokes solution operator of `jaxrod.stokes_solve`, with the random force
     ĝ = scale √μ (−Δ_h)^{1/2} ξ̂: a random stress whose divergence has the covariance scale² μ(−Δ_h)
     (ξ̂ = `white_hat`, given as its parts `xi` = `white_parts`). Then G g has the covariance scale² G:
     with scale = √(2kT)/h^{3/2} the interpolated velocities have 2kT times the IB mobility (spreading is
     interpolation's adjoint over h³). One transform each way, as a deterministic solve (`f` `None`: the
-    noise alone)."""
+    noise alone). `devices` (the `Mesh` of a sharded model, or `None`): the fields in slabs
+    (`jaxrod.fluid.sharding`)."""
     n = grid.n
+    lay = Slabs(devices)
     _, _, inv_lap = grid.projection_factors()
     c = (scale * jnp.sqrt(mu)) * noise_root(grid)  # real: added to f̂'s real and imaginary parts
-    re, im = xi
+    re, im = (lay.spectral(x) for x in xi)
     if f is None:
         gh = jax.lax.complex(c * re, c * im)
     else:
-        fh = jnp.fft.rfftn(f, axes=(1, 2, 3))
+        fh = lay.rfftn(f)
         gh = jax.lax.complex(fh.real + c * re, fh.imag + c * im)
-    uh = project_hat(grid, gh, inv_lap / mu)
+    uh = lay.spectral(project_hat(grid, gh, inv_lap / mu))
     dtype = f.dtype if f is not None else re.dtype
-    return jnp.fft.irfftn(uh, s=(n, n, n), axes=(1, 2, 3)).astype(dtype)
+    return lay.real(lay.irfftn(uh, n).astype(dtype))
 
 
-def _grid_fluid_init(self, where, grid, mu, delta):
+def _grid_fluid_init(self, where, grid, mu, delta, devices):
     self.grid = _checks.instance(where, "grid", grid, Grid, "jaxrod.Grid")
+    self.mesh = mesh_of(where, devices, grid.n)
     self.mu = _checks.float_array(where, "mu", mu, grid.dtype)
     self.delta = (
         Delta(grid.h) if delta is None else _checks.instance(where, "delta", delta, Delta, "jaxrod.Delta")
@@ -421,7 +426,8 @@ def _grid_fluid_init(self, where, grid, mu, delta):
 def _check_grid_fluid(fluid, where: str, held: int):
     """The grid model's construction checks: c/h a positive integer (`Delta.cells`), a support of the
     delta (4c/h points per direction) no wider than the box, and the fields it holds (`held` velocity-sized
-    real fields `(3, n, n, n)` besides the transform of one) within the memory (`jaxrod._memory`)."""
+    real fields `(3, n, n, n)` besides the transform of one) within the memory (`jaxrod._memory`), per
+    device when the fields are split across `devices` (each holds 1/d of them)."""
     grid, delta = fluid.grid, fluid.delta
     cells = delta.cells(grid)  # ValueError unless c/h is a positive integer
     if 4 * cells > grid.n:  # 4c/h distinct nodes per direction while 4c/h ≤ n; beyond, they repeat
@@ -434,11 +440,12 @@ def _check_grid_fluid(fluid, where: str, held: int):
     n, item = grid.n, jnp.dtype(grid.dtype).itemsize
     field = 3 * n**3 * item
     transform = 3 * n * n * (n // 2 + 1) * 2 * item  # rfftn of a vector field, complex
+    d = fluid.slabs.count
     _memory.require(
         where,
         f"the fluid on the grid n = {n} ({held} velocity-sized fields (3, n, n, n) and one transform, "
-        f"{jnp.dtype(grid.dtype)})",
-        held * field + transform,
+        f"{jnp.dtype(grid.dtype)}" + (f", split across {d} devices" if d > 1 else "") + ")",
+        (held * field + transform) / d,
         "Use a smaller grid n.",
     )
 
@@ -476,26 +483,31 @@ class Stokes(AbstractQuasiStatic):
     velocity comes from one `jaxrod.stokes_solve` per stage.
 
     **Arguments:** `grid` (`jaxrod.Grid`), `mu` the viscosity (> 0; an array leaf), `delta` the
-    regularized delta (`jaxrod.Delta`; its width c must be an integer multiple of h).
+    regularized delta (`jaxrod.Delta`; its width c must be an integer multiple of h), `kT`, and
+    `devices` (static): `None` (one device), a sequence of `jax.Device` or a `jax.sharding.Mesh`, whose
+    size d divides n: the grid's fields and transforms in slabs of n/d planes across them, the rods
+    replicated (`jaxrod.fluid.sharding`, `docs/devices.md`); kept as the `Mesh` `mesh`.
 
     **Raises:** `ValueError` for a vector or non-positive μ, a delta whose width is not a multiple of h
     or whose support 4c reaches across the box (4c/h ≥ n: it would wrap onto itself), and a grid whose
     fields (the force, the velocity and the transform of one, a lower bound of what a solve holds)
-    exceed the memory, with the figure (`jaxrod._memory.require`), before anything is allocated.
+    exceed the memory, with the figure (`jaxrod._memory.require`), before anything is allocated;
+    `TypeError`/`ValueError` for `devices` that are not devices or whose number does not divide n.
     """
 
     grid: Grid
     mu: Float[Array, ""]
     delta: Delta
     kT: Float[Array, ""]
+    mesh: Mesh | None = eqx.field(static=True, default=None)
 
     parameters = (
         Parameter("mu", positive=True, scaling=True),
         Parameter("kT", nonnegative=True, log=False),
     )
 
-    def __init__(self, grid: Grid, mu, delta: Delta | None = None, kT=0.0):
-        _grid_fluid_init(self, "Stokes", grid, mu, delta)
+    def __init__(self, grid: Grid, mu, delta: Delta | None = None, kT=0.0, *, devices=None):
+        _grid_fluid_init(self, "Stokes", grid, mu, delta, devices)
         self.kT = _kT_init("Stokes", kT, grid.dtype)
 
     def __check_init__(self):
@@ -510,7 +522,7 @@ class Stokes(AbstractQuasiStatic):
     def _velocities(self, scene, rods, t):
         gX, tau = scene.gradient(rods, t)
         f, sX, sQ = forcing(self.grid, self.delta, rods, gX, tau, scene.couples)
-        u = stokes_solve(self.grid, f, self.mu)
+        u = stokes_solve(self.grid, f, self.mu, devices=self.mesh)
         U, W = rod_velocities(self.grid, self.delta, u, rods, sX, sQ, tau, rotational_drag(self))
         return tuple(U), tuple(W)
 
@@ -520,7 +532,7 @@ class Stokes(AbstractQuasiStatic):
         rotational drag's noise)."""
         n, dtype = self.grid.n, rods[0].X.dtype
         kf, kr = jax.random.split(key)
-        out = {"field": normals(kf, (draws, 2, 3, n, n, n // 2 + 1), dtype)}
+        out = {"field": self.slabs.spectral(normals(kf, (draws, 2, 3, n, n, n // 2 + 1), dtype))}
         if not scene.couples:
             out["rot"] = point_normals(kr, rods, draws)[1]
         return out
@@ -536,7 +548,7 @@ class Stokes(AbstractQuasiStatic):
         """√(2kT) B ξ: the noise field's velocity (`thermal_solve` without a force) interpolated at the
         rods (eqs. 93–95), or without couples the triads' local noise √(2kT/ζ_r) ξ_Q."""
         xh, scale, local = self._noise_parts(scene, xi, 1.0)
-        u = thermal_solve(self.grid, None, self.mu, xh, scale)
+        u = thermal_solve(self.grid, None, self.mu, xh, scale, devices=self.mesh)
         zero = [jnp.zeros_like(r.D[..., 0, :]) for r in rods]
         U, W = velocities_at(self.grid, self.delta, u, rods, scene.couples, lambda: zero, 1.0)
         if not scene.couples:
@@ -549,7 +561,7 @@ class Stokes(AbstractQuasiStatic):
         gX, tau = scene.gradient(rods, t)
         f, sX, sQ = forcing(self.grid, self.delta, rods, gX, tau, scene.couples)
         xh, scale, local = self._noise_parts(scene, xi, c)
-        u = thermal_solve(self.grid, f, self.mu, xh, scale)
+        u = thermal_solve(self.grid, f, self.mu, xh, scale, devices=self.mesh)
         U, W = rod_velocities(self.grid, self.delta, u, rods, sX, sQ, tau, rotational_drag(self))
         if not scene.couples:
             W = [w + local * x for w, x in zip(W, xi["rot"])]
@@ -559,6 +571,11 @@ class Stokes(AbstractQuasiStatic):
         """The grid spacing h (`AbstractFluid.resolution`)."""
         return float(self.grid.h)
 
+    @property
+    def slabs(self) -> Slabs:
+        """The layout of the grid's fields on the model's devices (`jaxrod.fluid.sharding.Slabs`)."""
+        return Slabs(self.mesh)
+
     def flow(self, scene, rods, points, t, u=None):
         """The velocity of the rods' loads at `points` `(P, 3)`: spread, one `jaxrod.stokes_solve`,
         interpolated with the model's delta (eq. 93) at the points, which may lie anywhere (the box is
@@ -566,7 +583,7 @@ class Stokes(AbstractQuasiStatic):
         if u is None:
             gX, tau = scene.gradient(rods, t)
             f, _, _ = forcing(self.grid, self.delta, rods, gX, tau, scene.couples)
-            u = stokes_solve(self.grid, f, self.mu)
+            u = stokes_solve(self.grid, f, self.mu, devices=self.mesh)
         return interpolate(self.grid, self.delta, u, points)
 
     def stable_dt(self, scene) -> float:
@@ -583,8 +600,9 @@ class Stokes(AbstractQuasiStatic):
 class NavierStokes(AbstractFluid):
     """Incompressible Navier–Stokes flow (eqs. 99–101): the state includes the velocity u.
 
-    **Arguments:** `grid`, `rho` the density (> 0), `mu` the viscosity (> 0), `delta`, and `advect`
-    (static; `False` drops S_h(u)u: unsteady Stokes).
+    **Arguments:** `grid`, `rho` the density (> 0), `mu` the viscosity (> 0), `delta`, `advect`
+    (static; `False` drops S_h(u)u: unsteady Stokes), and `devices` (static; as `Stokes`: u, the force
+    and the transforms in slabs across them, the state's u in x-slabs).
 
     **Raises:** as `Stokes`; the memory estimate counts uⁿ, uⁿ⁺¹, the force and one transform.
     """
@@ -594,13 +612,16 @@ class NavierStokes(AbstractFluid):
     mu: Float[Array, ""]
     delta: Delta
     advect: bool = eqx.field(static=True, default=True)
+    mesh: Mesh | None = eqx.field(static=True, default=None)
 
     # ρ and μ scale the momentum equation ρ(∂u/∂t + u·∇u) − μΔu + ∇p = f as a whole.
     parameters = (Parameter("mu", positive=True, scaling=True), Parameter("rho", positive=True, scaling=True))
     # The state holds the velocity field, so fewer, larger checkpoint segments (`jaxrod.solve`).
     checkpoint_every: ClassVar[int] = 16
 
-    def __init__(self, grid: Grid, rho, mu, delta: Delta | None = None, *, advect: bool = True, kT=0.0):
+    def __init__(
+        self, grid: Grid, rho, mu, delta: Delta | None = None, *, advect: bool = True, kT=0.0, devices=None
+    ):
         if not _checks.is_traced(kT):
             v = _checks.float_array("NavierStokes", "kT", kT)
             _checks.finite_values("NavierStokes", "kT", v, nonnegative=True)
@@ -610,7 +631,7 @@ class NavierStokes(AbstractFluid):
                     f"got kT = {_checks.show(kT)}. Thermal rods run in Stokes(grid, mu, kT=...) (the "
                     "overdamped limit), Dry or FreeSpace."
                 )
-        _grid_fluid_init(self, "NavierStokes", grid, mu, delta)
+        _grid_fluid_init(self, "NavierStokes", grid, mu, delta, devices)
         self.rho = _checks.float_array("NavierStokes", "rho", rho, grid.dtype)
         self.advect = _checks.boolean("NavierStokes", "advect", advect)
 
@@ -623,10 +644,13 @@ class NavierStokes(AbstractFluid):
         return "navier-stokes" if self.advect else "unsteady-stokes"
 
     def initial_velocity(self, u, dtype):
-        """u at rest (zeros `(3, n, n, n)`) unless given."""
+        """u at rest (zeros `(3, n, n, n)`) unless given; in x-slabs on the model's devices (created
+        there: no device holds the whole field)."""
         n = self.grid.n
+        place = self.slabs.sharding()
         if u is None:
-            return jnp.zeros((3, n, n, n), dtype)
+            zeros = lambda: jnp.zeros((3, n, n, n), dtype)
+            return zeros() if place is None else jax.jit(zeros, out_shardings=place)()
         given = getattr(u, "dtype", None)
         want = jnp.dtype(dtype)
         if given is not None and jnp.issubdtype(given, jnp.floating) and jnp.dtype(given) != want:
@@ -635,7 +659,8 @@ class NavierStokes(AbstractFluid):
                 f"Scene: u must have the scene's dtype {want} (the rod's); got a {given} array. Convert it, "
                 f"u.astype(jnp.{want}), or build the scene in {given}."
             )
-        return _checks.float_array("Scene", "u", u, dtype)
+        u = _checks.float_array("Scene", "u", u, dtype)
+        return u if place is None else jax.device_put(u, place)
 
     def step(self, scene, state: State, dt) -> State:
         """The Lai–Peskin step of the module docstring: the rod to the midpoint with uⁿ, one
@@ -646,13 +671,18 @@ class NavierStokes(AbstractFluid):
         half = advance(rods, U0, W0, 0.5 * dt)
         gX, tau = scene.gradient(half, t + 0.5 * dt)
         f, sX, sQ = forcing(grid, delta, half, gX, tau, scene.couples)
-        u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect)
+        u1 = navier_stokes_step(grid, u, self.rho, self.mu, dt, f, advect=self.advect, devices=self.mesh)
         U, W = rod_velocities(grid, delta, 0.5 * (u + u1), half, sX, sQ, tau, drag)
         return state.evolved(advance(rods, U, W, dt), u1, t + dt)
 
     def resolution(self) -> float:
         """The grid spacing h (`AbstractFluid.resolution`)."""
         return float(self.grid.h)
+
+    @property
+    def slabs(self) -> Slabs:
+        """The layout of the grid's fields on the model's devices (`jaxrod.fluid.sharding.Slabs`)."""
+        return Slabs(self.mesh)
 
     def flow(self, scene, rods, points, t, u=None):
         """The velocity field `u` of the fluid's state (default: the scene's initial `scene.u`)
