@@ -119,6 +119,7 @@ nav:
   - Results:
       - Validation: validation.md
       - Performance: performance.md
+      - One scene across devices: devices.md
   - Developers:
       - Extending jaxrod: extending.md
       - Package layout: layout.md

@@ -120,6 +120,14 @@ def worker(spec):
         path.write_text(json.dumps(out, indent=1))
 
     cases = [("fluid", case_fluid), ("scenes", case_scenes)]
+    if spec.get("sharded", True):
+        if len(devices_for(spec["n"])) > 1:
+            cases.append(("sharded", case_sharded))
+        else:
+            out["skipped"].append(
+                f"sharded: {jax.device_count()} device(s) of {jax.default_backend()}; one scene across "
+                "devices needs a machine with several GPUs (docs/devices.md)"
+            )
     if spec["n"] == spec["target_n"]:
         cases += [("michell", case_michell), ("ensemble", case_ensemble)]
     if spec["gradient"]:
@@ -243,6 +251,131 @@ def _xla_bytes(compiled):
     if m is None:  # backends without the analysis
         return None
     return int(m.temp_size_in_bytes + m.output_size_in_bytes + m.argument_size_in_bytes)
+
+
+def devices_for(n):
+    """The first d of `jax.devices()`, d the largest device count that divides n (the slabs of
+    `devices=`: n/d planes each)."""
+    import jax
+
+    devs = jax.devices()
+    d = max(k for k in range(1, len(devs) + 1) if n % k == 0)
+    return devs[:d]
+
+
+def with_devices(scene, devices):
+    """`scene` with its grid fluid model (`Stokes` or `NavierStokes`) on `devices` (`devices=`)."""
+    import jaxrod
+
+    f = scene.fluid
+    if isinstance(f, jaxrod.NavierStokes):
+        fluid = jaxrod.NavierStokes(f.grid, f.rho, f.mu, f.delta, advect=f.advect, devices=devices)
+    else:
+        fluid = jaxrod.Stokes(f.grid, f.mu, f.delta, f.kT, devices=devices)
+    mods = scene.moduli_list if scene.several else scene.moduli_list[0]
+    return jaxrod.Scene(scene.rod, mods, fluid, couples=scene.couples, terms=scene.terms)
+
+
+def step_memory(scene, dt):
+    """XLA's account of one compiled `jaxrod.step` of `scene` per device (`memory_analysis`: the bytes of
+    its arguments, outputs and temporaries on each device), and the seconds to compile it."""
+    import jax
+
+    import jaxrod
+
+    t0 = time.perf_counter()
+    compiled = jax.jit(jaxrod.step).lower(scene, jaxrod.State(scene.rod, scene.u), dt).compile()
+    compile_s = time.perf_counter() - t0
+    m = compiled.memory_analysis()
+    if m is None:
+        return {"compile_s": compile_s}
+    row = {k: int(getattr(m, f"{k}_size_in_bytes")) for k in ("argument", "output", "temp")}
+    row["total"] = row["argument"] + row["output"] + row["temp"]
+    row["compile_s"] = compile_s
+    return row
+
+
+def case_sharded(spec, done, left):
+    """One coupled step of the michell ring at n in Stokes and in Navier–Stokes, with the grid on all the
+    devices that divide n (`devices=`) against one device: per-step times of jitted loops (interleaved),
+    the speed-up, XLA's memory per device of one step, and the largest difference of the rod after the
+    loop (round-off)."""
+    import jax
+    import numpy as np
+    from bench_scenes import runner, time_call
+
+    import jaxrod
+
+    n, dtype, steps = spec["n"], spec["dtype"], spec["steps"]
+    devs = devices_for(n)
+    row = {"devices": len(devs), "device_kind": devs[0].device_kind, "steps_per_call": steps}
+    for model in ("stokes", "navier-stokes"):
+        one = ring(model, n, dtype)
+        many = with_devices(one, devs)
+        dt = 0.5 * jaxrod.stable_dt(one)
+        fns = {"one": runner(one, steps, dt), "sharded": runner(many, steps, dt)}
+        first = {k: first_call(f) for k, f in fns.items()}
+        diff = float(
+            np.max(np.abs(np.asarray(first["one"][1].rods[0].X) - np.asarray(first["sharded"][1].rods[0].X)))
+        )
+        samples = {k: [] for k in fns}
+        for r in range(spec["repeats"]):
+            for k in list(fns) if r % 2 == 0 else reversed(list(fns)):
+                samples[k].append(time_call(fns[k], steps))
+        tag = model.replace("-", "_")
+        for k in fns:
+            row[f"{tag}_{k}_step_s"] = statistics.median(samples[k])
+            row[f"{tag}_{k}_compile_s"] = max(first[k][0] - steps * row[f"{tag}_{k}_step_s"], 0.0)
+        row[f"{tag}_speedup"] = statistics.median(a / b for a, b in zip(samples["one"], samples["sharded"]))
+        row[f"{tag}_max_dX"] = diff
+        row[f"{tag}_memory_one"] = step_memory(one, dt)
+        row[f"{tag}_memory_sharded"] = step_memory(many, dt)
+        del one, many, fns, first
+        jax.clear_caches()
+    row["compile_s"] = sum(v for k, v in row.items() if k.endswith("_compile_s"))
+    return row
+
+
+def small_scene(model, n, dtype):
+    """A ring of 16 nodes (R = 1, the sharded test's) in a box of side 4 at grid size n, the delta of
+    width c = h: the grid's fields dominate what a step holds, the rod's part (32 points with 4³ or 6³
+    support points each) is small."""
+    import jax.numpy as jnp
+
+    import jaxrod
+    from jaxrod.scene import centered
+
+    L = 4.0
+    grid = jaxrod.Grid(n, L, dtype=jnp.dtype(dtype))
+    delta = jaxrod.Delta(L / n)
+    rod = centered(jaxrod.ring(16, 1.0, 1, perturbation=(2, 0.1), dtype=jnp.dtype(dtype)), L)
+    M = jaxrod.Moduli([1.0, 1.0, 0.8], 10.0)
+    fluid = (
+        jaxrod.Stokes(grid, 1.0, delta) if model == "stokes" else jaxrod.NavierStokes(grid, 1.0, 1.0, delta)
+    )
+    return jaxrod.Scene(rod, M, fluid)
+
+
+def memory_worker(spec):
+    """XLA's memory per device of one `jaxrod.step` (`small_scene`: Stokes and Navier–Stokes) at the
+    grid sizes `spec["n"]` on d = 1, 2, 4 forced host devices (CPU), float32 and float64 (`--memory`):
+    what the fields take per device, scaled to larger n in docs/devices.md."""
+    import jax
+
+    rows = []
+    for dtype in spec["dtypes"]:
+        jax.config.update("jax_enable_x64", dtype == "float64")
+        for n in spec["n"]:
+            for model in ("stokes", "navier-stokes"):
+                one = small_scene(model, n, dtype)
+                for d in spec["devices"]:
+                    sc = one if d == 1 else with_devices(one, jax.devices()[:d])
+                    r = {"model": model, "n": n, "dtype": dtype, "devices": d, **step_memory(sc, 1e-4)}
+                    r["total_over_field"] = r["total"] / (3 * n**3 * (4 if dtype == "float32" else 8) / d)
+                    rows.append(r)
+                    print(json.dumps(r), flush=True)
+                jax.clear_caches()
+    return rows
 
 
 def case_gradient(spec, done, left):
@@ -380,6 +513,7 @@ def run_cell(n, dtype, args, prior, deadline, tmp):
         "michell_t1": args.michell_t1,
         "michell_max": args.michell_max,
         "target_n": args.target_n,
+        "sharded": not args.no_sharded,
     }
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(spec)]
     t0 = time.perf_counter()
@@ -497,6 +631,34 @@ def print_summary(result):
         print(f"skipped: {s}")
 
 
+def memory_main(args):
+    """`--memory`: one worker on 4 forced host devices (the CPU), its rows in bench_gpu_memory.json."""
+    import os
+
+    spec = {"n": args.memory or [32, 64], "dtypes": args.dtypes, "devices": [1, 2, 4]}
+    out = args.out or RESULTS / "bench_gpu_memory.json"
+    with tempfile.TemporaryDirectory() as tmp:
+        spec["out"] = str(Path(tmp) / "rows.json")
+        env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+        env["XLA_FLAGS"] = env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--memory-worker", json.dumps(spec)]
+        subprocess.run(cmd, env=env, check=True)
+        rows = json.loads(Path(spec["out"]).read_text())
+    from benchmarking import machine_info
+
+    write_json(
+        out,
+        {
+            "machine": machine_info(),
+            "method": "compiled.memory_analysis() of jax.jit(jaxrod.step) of small_scene (a 16-node ring, "
+            "L = 4) per device, on d forced host devices "
+            "(XLA_FLAGS=--xla_force_host_platform_device_count=4); total = argument + output + temp "
+            "bytes; total_over_field = total / (3 n^3 itemsize / d)",
+            "rows": rows,
+        },
+    )
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument(
@@ -524,10 +686,26 @@ def main():
     p.add_argument(
         "--out", type=Path, default=None, help="result file (default: bench_gpu.json in scripts/results/)"
     )
+    p.add_argument("--no-sharded", action="store_true", help="skip the sharded case (several devices)")
+    p.add_argument(
+        "--memory",
+        type=int,
+        nargs="*",
+        default=None,
+        help="only XLA's memory per device of one step on forced host devices (CPU) at these n (32 64), "
+        "d = 1, 2, 4; writes bench_gpu_memory.json",
+    )
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--memory-worker", default=None, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.worker is not None:
         return worker(json.loads(args.worker))
+    if args.memory_worker is not None:
+        spec = json.loads(args.memory_worker)
+        Path(spec["out"]).write_text(json.dumps(memory_worker(spec)))
+        return None
+    if args.memory is not None:
+        return memory_main(args)
     q = args.quick
     defaults = dict(repeats=(3, 5), steps=(3, 50), grad_steps=(4, 20), ens_members=(4, 32), ens_steps=(4, 20))
     for k, (quick, full) in defaults.items():
