@@ -41,6 +41,20 @@ cache; one set by the environment, `JAX_COMPILATION_CACHE_DIR`, is recorded as `
   solve: the paired ratio, each compile time (`lower().compile()`), and XLA's account of each compiled
   function's buffers. With `--quick`, in the first of `--dtypes` only.
 
+- `sharded` (every cell, when jax sees more than one device; otherwise skipped with a note in
+  `skipped`): one scene across devices (`docs/devices.md`). The `scenes` case's Stokes and Navier–Stokes
+  ring with `devices=` the first d of `jax.devices()` (d the largest count that divides n) against the
+  same scene on one device: per-step times of jitted loops of `--steps` steps (interleaved), the
+  speed-up (one ÷ sharded, paired), XLA's memory per device of one compiled step for both
+  (`memory_analysis`), and the largest difference of the rod after the loop (round-off). `--no-sharded`
+  skips it.
+
+`--memory [N ...]` measures only XLA's memory per device of one `jaxrod.step` of a small ring (16 nodes,
+c = h, so the fields dominate) at n = 32 and 64 (or the given N) on d = 1, 2, 4 forced host devices of the
+CPU (a worker with `XLA_FLAGS=--xla_force_host_platform_device_count=4`), in `--dtypes`, into
+`bench_gpu_memory.json` (docs/devices.md scales it to n = 256 and 512). No GPU needed; timings on forced
+host devices would mean nothing (they share the cores), so none are taken.
+
 **Processes.** Each cell runs in a fresh worker process of this script, one at a time (so each has the
 GPU to itself; the parent never starts a jax backend), with `jax_enable_x64` on for float64 only: the
 float32 cells run as a GPU user runs by default. Order: n as given (n = 256 last by default), within each

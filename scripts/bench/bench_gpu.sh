@@ -5,6 +5,12 @@
 #
 #   bash scripts/bench/bench_gpu.sh [bench_gpu.py options]     e.g. --quick, --budget 300, --n 64 128
 #
+# On a machine with several GPUs every cell also runs the `sharded` case (one scene across all the GPUs
+# that divide n, `devices=`, against one GPU; docs/devices.md); on one GPU it is skipped with a note.
+# The figures of docs/devices.md at n = 256 and 512 in float32 (every case of those cells, sharded included):
+#
+#   bash scripts/bench/bench_gpu.sh --n 256 512 --dtypes float32 --budget 600
+#
 # On a machine with an NVIDIA GPU, jax needs its CUDA plugin in the venv:
 #
 #   .venv/bin/pip install -U "jax[cuda12]"
