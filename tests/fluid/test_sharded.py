@@ -22,8 +22,8 @@ from jaxrod.fluid.sharding import Slabs, mesh_of
 
 def test_slab_transforms_equal_rfftn():
     """On a one-device mesh the slab transforms (a 2D `rfftn` per slab, a change of layout, a 1D FFT)
-    equal `jnp.fft.rfftn`, and `stokes_solve`/`navier_stokes_step` with `devices=` equal them without, to
-    round-off."""
+    equal `jnp.fft.rfftn`, and `stokes_solve` with `devices=` equals it without, to round-off (the
+    Navier–Stokes step on two devices: the slow test)."""
     n = 8
     grid = jaxrod.Grid(n, 2.0)
     f = jax.random.normal(jax.random.key(0), (3, n, n, n), jnp.float64)
@@ -32,14 +32,13 @@ def test_slab_transforms_equal_rfftn():
 
     def both(f, devices):
         fh = lay.rfftn(f) if devices else jnp.fft.rfftn(f, axes=(1, 2, 3))
-        u = jaxrod.stokes_solve(grid, f, 1.0, devices=devices)
-        return fh, u, jaxrod.navier_stokes_step(grid, u, 1.0, 1.0, 0.01, f, devices=devices)
+        return fh, jaxrod.stokes_solve(grid, f, 1.0, devices=devices)
 
     run = jax.jit(both, static_argnums=1)
     plain, slabs = run(f, None), run(f, one)
     # the same separable transforms in another order: round-off of length-8 FFTs of O(1) values
     # (~1e-15 of Σ|f| ~ 1e3 for the coefficients; ~1e-15 of the O(0.1) velocities)
-    for a, b, tol in zip(plain, slabs, (1e-12, 1e-14, 1e-14)):
+    for a, b, tol in zip(plain, slabs, (1e-12, 1e-14)):
         assert np.max(np.abs(a - b)) < tol
 
 
