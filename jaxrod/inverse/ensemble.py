@@ -200,7 +200,10 @@ def ensemble(
     - `batch_size`: members vectorized together (`jax.vmap`) on each device; a device runs its members
       in groups of `batch_size` one after the other (`jax.lax.map`). Default: all of a device's members
       at once on accelerators, and 1 on CPUs, where one member's grid fields fit in cache and a
-      vectorized batch is slower (`scripts/bench/bench_ensemble.py` measures both).
+      vectorized batch is slower (`scripts/bench/bench_ensemble.py` measures both). `batch_size=1` is
+      a `lax.scan` of the unbatched run (not a `vmap` of one member, under which every `lax.cond` of
+      the step, e.g. the rotation's series/closed-form choice, would run both branches): each member
+      runs the program `jaxrod.solve` runs.
     - `key`: for a thermal scene (kT > 0), one random key (`jax.random.key(seed)`: the members get
       `jax.random.split(key, B)`, member i the i-th) or B keys, one per member. A seed sweep is the batch
       `{"key": jax.random.split(key, B)}` (alone, or beside other parameters): the keys are batched as any
@@ -227,7 +230,7 @@ def ensemble(
     template, names, values = (
         (scene, (), ()) if batched_keys is not None and not batch else _members(scene, batch)
     )
-    first = _member(template, names, jax.tree.map(lambda x: x[0], values))
+    first = _first(template, names, values)
     stepper = stepper_for("ensemble", stepper)
     leaves = jax.tree.leaves(values)
     B = int(leaves[0].shape[0]) if leaves else int(np.shape(batched_keys)[0])
@@ -272,22 +275,22 @@ def ensemble(
     in_graph = throw and _checks.is_traced(values, template)
     checked = not _checks.is_traced(values, template)  # concrete kT values: thermal_key checked them
     run = (steps, int(save_every), K, int(batch_size), mesh, in_graph, stepper, checked)
-    out, carry, code = _run(template, names, (values, keys), dt_arr, *run)
+    out, carry, code, bad = _run(template, names, (values, keys), dt_arr, *run)
     if pad:
-        out, carry, code = jax.tree.map(lambda x: x[:B], (out, carry, code))
+        out, carry, code, bad = jax.tree.map(lambda x: x[:B], (out, carry, code, bad))
     if _checks.is_traced(values, template):
         return out
     addressable = all(x.is_fully_addressable for x in jax.tree.leaves(out) if isinstance(x, jax.Array))
     if addressable:
         engine.diagnose(stepper, code, carry, float(dt), "ensemble", throw=throw, trajectory=out, scene=first)
         if throw:
-            _raise_nonfinite_member(out, names, given, B)
+            _raise_nonfinite_member(out, names, given, B, np.asarray(bad))
         return out
     # Across processes the host checks read gathered values (every process takes the same branches:
     # the gathers are collectives): the per-member flags, the stepper's codes and carry, and the frames
     # only when some member turned non-finite (a StabilityError of a finite run carries the global
     # trajectory).
-    bad = _host(jax.vmap(engine.nonfinite)(out.X, out.D))
+    bad = np.asarray(_host(bad))
     frames = _host(out) if bad.any() else None
     try:
         engine.diagnose(
@@ -304,7 +307,7 @@ def ensemble(
         e.trajectory = out if e.trajectory is None else e.trajectory
         raise
     if throw and frames is not None:
-        _raise_nonfinite_member(frames, names, given, B)
+        _raise_nonfinite_member(frames, names, given, B, bad)
     return out
 
 
@@ -369,10 +372,10 @@ def _host(tree):
     return jax.tree.map(one, tree)
 
 
-def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
-    """`NonFiniteError` naming the first member whose saved frames turn non-finite, its parameter values,
-    the step of the first non-finite frame and the quantity (`jaxrod.integrate.engine.nonfinite_report`)."""
-    bad = np.asarray(jax.vmap(engine.nonfinite)(out.X, out.D))
+def _raise_nonfinite_member(out: Trajectory, names, values, B: int, bad: np.ndarray):
+    """`NonFiniteError` naming the first member whose saved frames turn non-finite (`bad`: `(B,)`, the
+    per-member flags of `_run`), its parameter values, the step of the first non-finite frame and the
+    quantity (`jaxrod.integrate.engine.nonfinite_report`)."""
     if not bad.any():
         return
 
@@ -395,6 +398,13 @@ def _raise_nonfinite_member(out: Trajectory, names, values, B: int):
 
 
 @eqx.filter_jit
+def _first(template, names, values) -> Scene:
+    """The first member's scene, for the host's checks: one compiled call (op by op, the indexing and
+    the parameters' `.at[].set` were ~8 ms of each `ensemble` call on the 2-CPU VM)."""
+    return _member(template, names, jax.tree.map(lambda x: x[0], values))
+
+
+@eqx.filter_jit
 def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, throw, stepper, checked):
     # Every member's full scene, built inside the compiled call (no eager per-member work); `values` is
     # (the parameters' values, the members' random keys or None).
@@ -411,8 +421,16 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
     def local(arrays, keys):  # the members on one device
         def one(a):
             a, k = a
-            return engine.run(eqx.combine(a, static), dt, steps, save_every, K, stepper, True, k, checked)
+            out, carry, code = engine.run(
+                eqx.combine(a, static), dt, steps, save_every, K, stepper, True, k, checked
+            )
+            return out, carry, code, engine.nonfinite(out.X, out.D)  # the member's flag, for the host
 
+        if batch_size == 1:
+            # A scan of the unbatched run. lax.map's batch_size=1 is a scan of vmaps of one member,
+            # with every cond of the step (its predicate batched) a select of both branches and every
+            # op batched: loop ÷ ensemble was 0.68-0.70 with it (bench_ensemble, 2-CPU VM).
+            return jax.lax.map(one, (arrays, keys))
         return jax.lax.map(one, (arrays, keys), batch_size=batch_size)
 
     if mesh is not None:
@@ -421,12 +439,11 @@ def _run(template, names, values, dt, steps, save_every, K, batch_size, mesh, th
         # has nothing to guard; with it a stepper's loop started from a constant (the power-iteration
         # vector of jaxrod.RKC) fails to trace, its carry turning device-varying in the first step.
         local = jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
-    out, carry, code = local(arrays, keys)
+    out, carry, code, bad = local(arrays, keys)
     if throw:
         # The check on a scalar (error_if does not run inside shard_map, and on the sharded arrays it
         # would gather them); adding the zero it returns ties the outputs to it without moving them.
-        bad = engine.nonfinite(out.X, out.D)
         msg = "ensemble: a member's state turned non-finite (reduce dt, or rerun the member with simulate)."
-        zero = eqx.error_if(jnp.zeros((), jax.tree.leaves(out.X)[0].dtype), bad, msg)
+        zero = eqx.error_if(jnp.zeros((), jax.tree.leaves(out.X)[0].dtype), jnp.any(bad), msg)
         out = eqx.tree_at(lambda t: t.X, out, jax.tree.map(lambda x: x + zero, out.X))
-    return out, carry, code
+    return out, carry, code, bad
