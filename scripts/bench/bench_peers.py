@@ -32,18 +32,44 @@ integrates the second-order Cosserat rod dynamics (mass and rotational inertia, 
 cost per step per node of the rod mechanics, not the same physics, and each uses its own stable Δt. Without
 PyElastica installed this part is skipped (and recorded as "skipped").
 
+**3. PyElastica with self-contact** (issue 31). The same two rings and steppers, jaxrod's `Dry` scene with
+`Contact(d, 10)` and PyElastica's rod with `RodSelfContact(k=20, nu=0)` on itself
+(`simulator.detect_contact_between(rod, rod).using(RodSelfContact, k=..., nu=...)`, the simulator
+class with the `Contact` mixin), each at the Δt of part 2 (jaxrod 0.2 Δs²/b, below the contact scene's
+`stable_dt`; PyElastica 0.01 Δs), `--contact-steps` steps per call. The contact sizes agree:
+PyElastica's contact distance is the sum of the two elements' radii, 2r = 2√(4a/b) = 0.298, and jaxrod's
+d is set to it (at both sizes: the same rod). The stiffnesses agree in full contact: PyElastica's force
+on a pair is k(2r − Δ), jaxrod's 2k(d − Δ) (φ ≈ (d − Δ)², `jaxrod/loads/contact.py`), hence k = 20
+against 10. What differs: `CONTACT_MODELS_DIFFER` (recorded in the JSON). The ring is the circular ex4
+ring, so jaxrod finds no pair within its range: the rows measure what contact costs a rod that is not
+(yet) in contact, the search and the pairs near the cutoff.
+
+**Installing PyElastica** without changing the project's packages: `pip install --dry-run "pyelastica>=1.0"`
+in the project's `.venv` (2026-12-24: it adds pyelastica 1.0.0, numba 0.68.1, llvmlite 0.50.0 and cma
+4.6.0 and changes nothing installed, numpy 2.4.6, scipy 1.17.1, jax 0.10.2 staying), then
+`.venv/bin/pip install "pyelastica>=1.0"` (the `bench` extra, `pip install -e '.[bench]'`). Where the
+dry run would up- or downgrade a package, use a separate venv instead: `python3 -m venv /tmp/peers &&
+/tmp/peers/bin/pip install "pyelastica>=1.0" jax==0.10.2 jaxlib==0.10.2 equinox jaxtyping h5py &&
+/tmp/peers/bin/pip install -e . --no-deps`, and run this script with `/tmp/peers/bin/python`. numba
+compiles PyElastica's kernels on the first run (about 2 minutes on 2 loaded CPUs) and caches them in
+the package's `__pycache__`; later runs load them.
+
 Timing: every competitor is called once first (compile / numba JIT), then the competitors of a table are
 interleaved repeat by repeat (`bench_fluid.timeit_many`) and the median per step is reported with the
 paired ratio (median over repeats of the ratio within a repeat). Writes `scripts/results/bench_peers.json`.
 
-Usage: `python scripts/bench/bench_peers.py [--n 32 64] [--steps 10] [--nodes 200 2000] [--dry-steps 500]
-[--repeats 15]`.
+Usage: `python scripts/bench/bench_peers.py [--parts numpy dry contact] [--n 32 64] [--steps 10]
+[--nodes 200 2000] [--dry-steps 500] [--repeats 15] [--contact-nodes 200 2000] [--contact-steps 20]
+[--contact-repeats 7]`; a run of some parts keeps the others' results in the JSON. The contact part
+alone: `python scripts/bench/bench_peers.py --parts contact`.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import json
+import os
 import time
 from pathlib import Path
 
@@ -67,6 +93,19 @@ from jaxrod._reference.reference_ib import NumpyStokesIB, cross, rotate  # noqa:
 
 L, MU = 10.0, 0.01
 A, B = [0.3, 0.3, 0.2], 54.0
+K_CONTACT = 10.0  # jaxrod's contact stiffness k (2k: a pair's spring constant in full contact)
+CONTACT_MODELS_DIFFER = (
+    "Contact: jaxrod's Contact is an energy, the IMC softplus-squared barrier on the segment-segment "
+    "distance (smooth, range about 1.75 d, forces by automatic differentiation), over all pairs below 512 "
+    "segments and over the candidates of a cell list above; PyElastica's RodSelfContact is a force, a "
+    "linear spring k (2r - distance) on the overlap of two elements (onset exactly at 2r, plus a damping "
+    "nu on the approach velocity, 0 here), put equally on the two nodes of each element, found by a "
+    "double loop over all element pairs (numba) with a bounding-sphere test. PyElastica skips 1 + "
+    "ceil(0.8 pi r / l) neighbours (6 at 200 nodes, 49 at 2000), jaxrod excludes ceil(range/ds) + 1 (8 and "
+    "68). PyElastica's self-contact does not know that a ring closes: it drops the last element and "
+    "does not skip neighbours across the seam, so elements a few apart there are in contact (6 pairs at "
+    "200 nodes, 703 at 2000 in the initial ring: spurious forces at the seam, no extra cost)."
+)
 
 
 def stokes_dt(n):
@@ -180,16 +219,22 @@ def chord_triads(rod):
     return X.T.copy(), np.transpose(rotate(D, theta), (1, 2, 0)).copy()
 
 
-def pyelastica_runner(rod, steps):
-    """`steps` PositionVerlet steps of a damped PyElastica ring (continuing on each call), and its Δt."""
+def pyelastica_radius():
+    """The PyElastica rod's radius: E I / (E A) = r²/4 = a/b."""
+    return float(np.sqrt(4 * A[0] / B))
+
+
+def pyelastica_runner(rod, steps, contact_k=None):
+    """`steps` PositionVerlet steps of a damped PyElastica ring (continuing on each call), its Δt and the
+    rod; with `contact_k`, with `RodSelfContact(k=contact_k, nu=0)` (needs the `Contact` mixin)."""
     import elastica as ea
 
-    class Ring(ea.BaseSystemCollection, ea.Constraints, ea.Damping):
-        pass
+    mixins = (ea.BaseSystemCollection, ea.Constraints, ea.Damping)
+    Ring = type("Ring", mixins + ((ea.Contact,) if contact_k is not None else ()), {})
 
     nodes = rod.n_triads
     position, directors = chord_triads(rod)
-    radius = np.sqrt(4 * A[0] / B)  # E I / (E A) = r²/4
+    radius = pyelastica_radius()
     E = B / (np.pi * radius**2)  # E A = b₃
     sim = Ring()
     pe = ea.CosseratRod.ring_rod(
@@ -209,6 +254,8 @@ def pyelastica_runner(rod, steps):
     sim.append(pe)
     dt = 0.01 * float(rod.ds)  # CFL number ≈ 0.28 for the wave speed √(E/ρ)
     sim.dampen(pe).using(ea.AnalyticalLinearDamper, uniform_damping_constant=1.0, time_step=dt)
+    if contact_k is not None:
+        sim.detect_contact_between(pe, pe).using(ea.RodSelfContact, k=contact_k, nu=0.0)
     sim.finalize()
     stepper = ea.PositionVerlet()
     clock = [0.0]
@@ -223,15 +270,37 @@ def pyelastica_runner(rod, steps):
     return run, dt, pe
 
 
-def bench_dry(nodes, steps, repeats, with_pyelastica):
+def bench_dry(nodes, steps, repeats, with_pyelastica, contact=False):
+    """One row of the rod-only comparison; with `contact`, jaxrod's scene has `Contact(d, K_CONTACT)` with
+    d = 2 × the PyElastica rod's radius and PyElastica's rod `RodSelfContact(k = 2 K_CONTACT, nu = 0)`."""
     rod = ex4_ring(nodes)
-    scene = jaxrod.Scene(rod, jaxrod.Moduli(A, B), jaxrod.Dry(1.0, 1.0))
+    d = 2 * pyelastica_radius()
+    terms = (jaxrod.Contact(d, K_CONTACT),) if contact else ()
+    scene = jaxrod.Scene(rod, jaxrod.Moduli(A, B), jaxrod.Dry(1.0, 1.0), terms=terms)
     dt = 0.2 * float(rod.ds) ** 2 / B  # explicit midpoint: stable below 0.5 ζ Δs²/b
     fns = {"jaxrod_dry": runner(scene, steps, dt)}
     row = {"nodes": nodes, "steps_per_call": steps, "jaxrod_dry_dt": dt}
+    if contact:
+        term = scene.terms[0]
+        row["jaxrod_contact"] = {
+            "distance": d,
+            "stiffness": K_CONTACT,
+            "exclude": term.exclude,
+            "capacity": term.capacity,
+            "method": term.method,
+            "stable_dt": jaxrod.stable_dt(scene),
+        }
+        row["pyelastica_contact"] = {
+            "k": 2 * K_CONTACT,
+            "nu": 0.0,
+            "radius": pyelastica_radius(),
+            "skip": int(1 + np.ceil(0.8 * np.pi * pyelastica_radius() / float(rod.ds))),
+        }
     pe = None
     if with_pyelastica:
-        fns["pyelastica"], row["pyelastica_dt"], pe = pyelastica_runner(rod, steps)
+        fns["pyelastica"], row["pyelastica_dt"], pe = pyelastica_runner(
+            rod, steps, 2 * K_CONTACT if contact else None
+        )
     row["first_call_s"] = {k: first_call(f) for k, f in fns.items()}
     med, samples, _ = timeit_many(list(fns.values()), [()] * len(fns), repeats)  # (medians, samples, faults)
     S = dict(zip(fns, samples))
@@ -246,71 +315,84 @@ def bench_dry(nodes, steps, repeats, with_pyelastica):
     row["pyelastica_step_s"] = med[1] / steps
     row["pyelastica_step_per_node_s"] = med[1] / steps / nodes
     row["pyelastica_over_jaxrod_dry"] = paired(S["pyelastica"], S["jaxrod_dry"])
+    ratios = [a / b for a, b in zip(S["pyelastica"], S["jaxrod_dry"])]
+    row["pyelastica_over_jaxrod_dry_min"], row["pyelastica_over_jaxrod_dry_max"] = min(ratios), max(ratios)
     return row
+
+
+def print_dry(r, pe_version):
+    line = (
+        f"  {r['nodes']:5d} nodes  jaxrod Dry {r['jaxrod_dry_step_s'] * 1e6:9.1f} µs "
+        f"({r['jaxrod_dry_step_per_node_s'] * 1e9:7.1f} ns/node)"
+    )
+    if pe_version is not None:
+        line += (
+            f"  PyElastica {r['pyelastica_step_s'] * 1e6:9.1f} µs "
+            f"({r['pyelastica_step_per_node_s'] * 1e9:7.1f} ns/node)  "
+            f"PyElastica/jaxrod {r['pyelastica_over_jaxrod_dry']:6.2f} "
+            f"[{r['pyelastica_over_jaxrod_dry_min']:.2f}–{r['pyelastica_over_jaxrod_dry_max']:.2f}]"
+        )
+    print(line, flush=True)
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument(
+        "--parts",
+        nargs="+",
+        default=["numpy", "dry", "contact"],
+        choices=["numpy", "dry", "contact"],
+        help="which comparisons (a run of some keeps the others in the JSON)",
+    )
     p.add_argument("--n", type=int, nargs="+", default=[32, 64], help="grid sizes of the Stokes comparison")
     p.add_argument("--steps", type=int, default=10, help="Stokes steps per timed call")
     p.add_argument("--nodes", type=int, nargs="+", default=[200, 2000], help="ring sizes, dry comparison")
     p.add_argument("--dry-steps", type=int, default=500, help="rod-only steps per timed call")
     p.add_argument("--repeats", type=int, default=15)
+    p.add_argument("--contact-nodes", type=int, nargs="+", default=[200, 2000], help="ring sizes, contact")
+    p.add_argument("--contact-steps", type=int, default=20, help="steps per timed call, with contact")
+    p.add_argument("--contact-repeats", type=int, default=7)
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_peers.json")
     args = p.parse_args()
+    out = json.loads(args.out.read_text()) if args.out.exists() else {}
+    out.update(
+        {
+            "machine": machine_info(),
+            "dtype": str(jnp.result_type(float)),
+            "method": (
+                f"first call (compile / numba JIT) excluded; {args.repeats} interleaved repeats; medians "
+                "per step and paired ratios (bench_fluid.timeit_many, paired)"
+            ),
+        }
+    )
 
-    validation = {}
-    for n in args.n:
-        v = validation[str(n)] = validate(n)
-        print(f"validation n = {n}: NumPy − jaxrod (max abs; relative to max |X|, max |D|)")
-        lo = v["loads_max_abs_diff"]
-        print(f"  loads   ∂E/∂X {lo['dE_dX']:.2e} (of {v['loads_scale']['dE_dX']:.2e})  τ {lo['tau']:.2e}")
-        for k in ("1_step", "10_steps"):
-            d = v[k]
+    if "numpy" in args.parts:
+        validation = {}
+        for n in args.n:
+            v = validation[str(n)] = validate(n)
+            print(f"validation n = {n}: NumPy − jaxrod (max abs; relative to max |X|, max |D|)")
+            lo = v["loads_max_abs_diff"]
             print(
-                f"  {k:8s} X {d['X_max_abs_diff']:.2e} (rel {d['X_rel_diff']:.2e})  "
-                f"D {d['D_max_abs_diff']:.2e} (rel {d['D_rel_diff']:.2e})  moved {d['X_displacement']:.2e}"
+                f"  loads   ∂E/∂X {lo['dE_dX']:.2e} (of {v['loads_scale']['dE_dX']:.2e})  τ {lo['tau']:.2e}"
             )
-
-    stokes = []
-    print(f"\nStokes step, 200 nodes, couples (per step, median of {args.repeats}; paired ratio)")
-    for n in args.n:
-        r = bench_stokes(n, args.steps, args.repeats)
-        stokes.append(r)
-        print(
-            f"  n = {n:3d}  jaxrod {r['jaxrod_step_s'] * 1e3:8.3f} ms  "
-            f"numpy {r['numpy_step_s'] * 1e3:8.3f} ms  "
-            f"numpy/jaxrod {r['numpy_over_jaxrod']:6.2f}"
-        )
-
-    pe_version = pyelastica_version()
-    if pe_version is None:
-        print("\npyelastica is not installed (pip install -e .[bench]): skipping the PyElastica comparison")
-    dry = []
-    print(f"\nRod only, per step (per node), median of {args.repeats}; PyElastica {pe_version or 'skipped'}")
-    for nodes in args.nodes:
-        r = bench_dry(nodes, args.dry_steps, args.repeats, pe_version is not None)
-        dry.append(r)
-        line = (
-            f"  {nodes:5d} nodes  jaxrod Dry {r['jaxrod_dry_step_s'] * 1e6:9.1f} µs "
-            f"({r['jaxrod_dry_step_per_node_s'] * 1e9:7.1f} ns/node)"
-        )
-        if pe_version is not None:
-            line += (
-                f"  PyElastica {r['pyelastica_step_s'] * 1e6:9.1f} µs "
-                f"({r['pyelastica_step_per_node_s'] * 1e9:7.1f} ns/node)  "
-                f"PyElastica/jaxrod {r['pyelastica_over_jaxrod_dry']:6.2f}"
+            for k in ("1_step", "10_steps"):
+                d = v[k]
+                print(
+                    f"  {k:8s} X {d['X_max_abs_diff']:.2e} (rel {d['X_rel_diff']:.2e})  "
+                    f"D {d['D_max_abs_diff']:.2e} (rel {d['D_rel_diff']:.2e})  "
+                    f"moved {d['X_displacement']:.2e}"
+                )
+        stokes = []
+        print(f"\nStokes step, 200 nodes, couples (per step, median of {args.repeats}; paired ratio)")
+        for n in args.n:
+            r = bench_stokes(n, args.steps, args.repeats)
+            stokes.append(r)
+            print(
+                f"  n = {n:3d}  jaxrod {r['jaxrod_step_s'] * 1e3:8.3f} ms  "
+                f"numpy {r['numpy_step_s'] * 1e3:8.3f} ms  "
+                f"numpy/jaxrod {r['numpy_over_jaxrod']:6.2f}"
             )
-        print(line)
-
-    out = {
-        "machine": machine_info(),
-        "dtype": str(jnp.result_type(float)),
-        "method": (
-            f"first call (compile / numba JIT) excluded; {args.repeats} interleaved repeats; medians per "
-            "step and paired ratios (bench_fluid.timeit_many, paired)"
-        ),
-        "numpy_vs_jaxrod": {
+        out["numpy_vs_jaxrod"] = {
             "what": (
                 "jaxrod.step (Stokes, couples=True; jitted lax.fori_loop) against a from-scratch NumPy "
                 "implementation of the same method (analytic eqs. 84-89 loads, Peskin 4-point delta c = h, "
@@ -322,24 +404,63 @@ def main():
             "dt = 0.0002 (64/n)^2 (stable; 0.002 blows up within 20 steps at n = 64)",
             "validation": validation,
             "results": stokes,
-        },
-        "pyelastica_vs_jaxrod_dry": {
+        }
+
+    pe_version = pyelastica_version()
+    if pe_version is None and ("dry" in args.parts or "contact" in args.parts):
+        print("\npyelastica is not installed (pip install -e .[bench]): skipping the PyElastica comparison")
+    setup = (
+        "the ex4 ring's centerline and twisted triads (PyElastica: D3 turned onto the chords), "
+        "EI = 0.3, GJ = 0.2, EA = shear = 54, density 1, radius sqrt(4*0.3/54), uniform "
+        "AnalyticalLinearDamper 1.0, PositionVerlet; jaxrod Dry(1, 1), Moduli([0.3, 0.3, 0.2], 54)"
+    )
+    models_differ = (
+        "PyElastica integrates second-order Cosserat rod dynamics (mass, rotational inertia) with "
+        "position Verlet; jaxrod's Dry is first-order gradient flow with local drag (explicit "
+        "midpoint). Compared: cost per step per node of the rod mechanics, not the same physics; "
+        "each runs at its own stable dt."
+    )
+    if "dry" in args.parts:
+        dry = []
+        print(
+            f"\nRod only, per step (per node), median of {args.repeats}; PyElastica {pe_version or 'skipped'}"
+        )
+        for nodes in args.nodes:
+            r = bench_dry(nodes, args.dry_steps, args.repeats, pe_version is not None)
+            dry.append(r)
+            print_dry(r, pe_version)
+        out["pyelastica_vs_jaxrod_dry"] = {
             "pyelastica": pe_version or "skipped",
             "numba": importlib.metadata.version("numba") if pe_version else None,
-            "models_differ": (
-                "PyElastica integrates second-order Cosserat rod dynamics (mass, rotational inertia) with "
-                "position Verlet; jaxrod's Dry is first-order gradient flow with local drag (explicit "
-                "midpoint). Compared: cost per step per node of the rod mechanics, not the same physics; "
-                "each runs at its own stable dt."
-            ),
-            "setup": (
-                "the ex4 ring's centerline and twisted triads (PyElastica: D3 turned onto the chords), "
-                "EI = 0.3, GJ = 0.2, EA = shear = 54, density 1, radius sqrt(4*0.3/54), uniform "
-                "AnalyticalLinearDamper 1.0, PositionVerlet; jaxrod Dry(1, 1), Moduli([0.3, 0.3, 0.2], 54)"
-            ),
+            "models_differ": models_differ,
+            "setup": setup,
             "results": dry,
-        },
-    }
+        }
+    if "contact" in args.parts:
+        rows = []
+        load_before = [round(x, 2) for x in os.getloadavg()]
+        print(
+            f"\nRod only with self-contact, per step (per node), median of {args.contact_repeats}; "
+            f"PyElastica {pe_version or 'skipped'}"
+        )
+        for nodes in args.contact_nodes:
+            r = bench_dry(
+                nodes, args.contact_steps, args.contact_repeats, pe_version is not None, contact=True
+            )
+            r["load_after"] = [round(x, 2) for x in os.getloadavg()]
+            rows.append(r)
+            print_dry(r, pe_version)
+        out["pyelastica_vs_jaxrod_dry_contact"] = {
+            "pyelastica": pe_version or "skipped",
+            "numba": importlib.metadata.version("numba") if pe_version else None,
+            "models_differ": models_differ + " " + CONTACT_MODELS_DIFFER,
+            "setup": setup
+            + "; jaxrod Contact(d = 2 radius = 0.298, k = 10), PyElastica RodSelfContact(k = 20, "
+            "nu = 0) on the rod with itself; the ring circular (no pair in contact in jaxrod's range)",
+            "repeats": args.contact_repeats,
+            "load_before": load_before,
+            "results": rows,
+        }
     write_json(args.out, out)
 
 
