@@ -18,7 +18,8 @@ defaults (`method="auto"`, `exclude` and `capacity` from `prepare`), a 12-turn r
   2 000 nodes d = 38 Δs and each segment has ~10× the partners of the 200-node one (`pairs_in_range`
   in the JSON).
 
-**Tables** (`--tables`, default all but `long`; a run of some tables keeps the others in the JSON):
+**Tables** (`--tables`, default all but `long`; a run of some tables, or of some scenes, sizes or shapes,
+keeps the other rows in the JSON, each with its own load figures):
 
 1. `steps`: a jitted `lax.fori_loop` of N steps of `jaxrod.step` (the explicit midpoint rule, the
    default stepper; N a traced argument, one compile per scene), the scene with `Contact` against the
@@ -502,6 +503,13 @@ def bench_long(t1, t1_plain):
 # --------------------------------------------------------------------------------------------------
 
 
+def _merge(old, new, keys):
+    """The rows `new`, after the rows of `old` whose `keys` no row of `new` has (a run of some scenes or
+    sizes keeps the others' rows; their load and date are those of their own run)."""
+    have = {tuple(r[k] for k in keys) for r in new}
+    return [r for r in old if tuple(r.get(k) for k in keys) not in have] + new
+
+
 def fmt_t(s):
     return f"{s * 1e6:9.1f} µs" if s < 1e-3 else f"{s * 1e3:9.3f} ms"
 
@@ -555,7 +563,8 @@ def main(argv=None):
         setup = {}
         for table in ("steps", "solve"):
             if table in args.tables:
-                data[table] = {"load_before": load(), "repeats": args.repeats, "rows": []}
+                kept = data.get(table, {}).get("rows", [])
+                data[table] = {"load_before": load(), "repeats": args.repeats, "rows": [], "kept": kept}
         print("Dry step with Contact ÷ without (paired, median [min–max])", flush=True)
         for kind in args.scenes:
             for M in args.nodes:
@@ -573,6 +582,7 @@ def main(argv=None):
         for table in ("steps", "solve"):
             if table in args.tables:
                 data[table]["load_after"] = load()
+                data[table]["rows"] = _merge(data[table].pop("kept"), data[table]["rows"], ("scene", "M"))
         data["steps_method"] = (
             "steps: jitted lax.fori_loop of N jaxrod.step (explicit midpoint) calls, N traced; solve: "
             "jaxrod.solve(scene, N dt, dt, save_every=N) after its first call; both: the scene with "
@@ -581,7 +591,10 @@ def main(argv=None):
         )
     if "gradient" in args.tables:
         lb = load()
-        rows = [bench_size(M, args.repeats, shape) for shape in args.shapes for M in args.sizes]
+        rows = []
+        for shape in args.shapes:
+            for M in args.sizes:
+                rows.append({**bench_size(M, args.repeats, shape), "load_after": load()})
         for r in rows:
             print(
                 f"gradient {r['shape']} M = {r['M']} (exclude {r['exclude']}, capacity {r['capacity']}, "
@@ -593,7 +606,7 @@ def main(argv=None):
                     f"compile {r['compile_s'][name]:.2f} s"
                 )
             print(f"  all_pairs vs cells: max rel diff {r['max_rel_diff_all_pairs_vs_cells']:.1e}")
-        data["results"] = rows
+        data["results"] = _merge(data.get("results", []), rows, ("shape", "M"))
         data["gradient"] = {
             "what": "jaxrod.energy_gradient with and without jax.grad of Contact.energy",
             "rod": "closed ring, twist 2, d = 1.5 ds; circular ('ring') or flattened to self-contact, sides "
