@@ -36,7 +36,9 @@ PyElastica installed this part is skipped (and recorded as "skipped").
 `Contact(d, 10)` and PyElastica's rod with `RodSelfContact(k=20, nu=0)` on itself
 (`simulator.detect_contact_between(rod, rod).using(RodSelfContact, k=..., nu=...)`, the simulator
 class with the `Contact` mixin), each at the Δt of part 2 (jaxrod 0.2 Δs²/b, below the contact scene's
-`stable_dt`; PyElastica 0.01 Δs), `--contact-steps` steps per call. The contact sizes agree:
+`stable_dt`; PyElastica 0.01 Δs), `--contact-steps` steps per call, each call from the initial ring (as
+jaxrod's runner always does; PyElastica's 2 000-node ring otherwise turns non-finite, see
+`pyelastica_runner`). The contact sizes agree:
 PyElastica's contact distance is the sum of the two elements' radii, 2r = 2√(4a/b) = 0.298, and jaxrod's
 d is set to it (at both sizes: the same rod). The stiffnesses agree in full contact: PyElastica's force
 on a pair is k(2r − Δ), jaxrod's 2k(d − Δ) (φ ≈ (d − Δ)², `jaxrod/loads/contact.py`), hence k = 20
@@ -226,7 +228,8 @@ def pyelastica_radius():
 
 def pyelastica_runner(rod, steps, contact_k=None):
     """`steps` PositionVerlet steps of a damped PyElastica ring (continuing on each call), its Δt and the
-    rod; with `contact_k`, with `RodSelfContact(k=contact_k, nu=0)` (needs the `Contact` mixin)."""
+    rod; with `contact_k`, with `RodSelfContact(k=contact_k, nu=0)` (needs the `Contact` mixin), each
+    call from the initial ring."""
     import elastica as ea
 
     mixins = (ea.BaseSystemCollection, ea.Constraints, ea.Damping)
@@ -259,8 +262,18 @@ def pyelastica_runner(rod, steps, contact_k=None):
     sim.finalize()
     stepper = ea.PositionVerlet()
     clock = [0.0]
+    # With contact every call starts again from the initial ring: PyElastica's self-contact pushes the
+    # ring apart at its seam (CONTACT_MODELS_DIFFER), and the 2 000-node ring turns non-finite after some
+    # hundred steps, after which every pair passes the bounding test (NaN comparisons) and the step costs
+    # more than that of a finite rod.
+    fields = ("position_collection", "velocity_collection", "omega_collection", "director_collection")
+    start = {k: getattr(pe, k).copy() for k in fields} if contact_k is not None else None
 
     def run():
+        if start is not None:
+            for k, v in start.items():
+                getattr(pe, k)[...] = v
+            clock[0] = 0.0
         t = clock[0]
         for _ in range(steps):
             t = stepper.step(sim, t, dt)
