@@ -87,9 +87,12 @@ from benchmarking import machine_info, per_call_time, time_repeat, write_json  #
 
 import jaxrod  # noqa: E402
 from jaxrod.integrate.step import initial_state  # noqa: E402
-from jaxrod.loads.contact import ALL_PAIRS_UP_TO, Contact  # noqa: E402
+from jaxrod.loads import contact as contact_module  # noqa: E402
+from jaxrod.loads.contact import Contact  # noqa: E402
 
 MIN_REPEAT_S = 0.05
+# The size from which method="auto" searches (issue 31 may change or drop it: then not recorded).
+ALL_PAIRS_UP_TO = getattr(contact_module, "ALL_PAIRS_UP_TO", None)
 RESULTS = ROOT / "scripts" / "results"
 WRITHED = RESULTS / "bench_contact_writhed.npz"
 
@@ -348,7 +351,9 @@ def bench_steps(kind, M, repeats, min_s, max_s):
         "exclude": term.exclude,
         "capacity": term.capacity,
         "method": term.method,
-        "search": "all_pairs" if term.method == "all_pairs" or M < ALL_PAIRS_UP_TO else "cells",
+        "search": term.method
+        if term.method != "auto" or ALL_PAIRS_UP_TO is None
+        else ("all_pairs" if M < ALL_PAIRS_UP_TO else "cells"),
         "dt": dt,
         "compile_s": compile_s,
         "finite": finite,
@@ -454,7 +459,7 @@ def bench_size(M, repeats, shape):
         "distance_over_ds": d / float(rod.ds),
         "exclude": terms["cells"].exclude,
         "capacity": terms["cells"].capacity,
-        "auto_method": "all_pairs" if M < ALL_PAIRS_UP_TO else "cells",
+        "auto_method": None if ALL_PAIRS_UP_TO is None else ("all_pairs" if M < ALL_PAIRS_UP_TO else "cells"),
         "contact_energy": float(terms["cells"].energy((rod,), 0.0)),
         "inner_calls": n_inner,
         "repeats": repeats,
