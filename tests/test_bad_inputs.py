@@ -751,6 +751,10 @@ API += API_30 + API_30_DIAG
 
 # issue 31: performance at scale (contact lists, devices, adaptive)
 API_31 = [
+    ("Contact skin negative", lambda: jaxrod.Contact(0.3, skin=-0.1), ValueError, "skin", r"Contact: skin must be a finite length ≥ 0; got -0\.1"),
+    ("Contact skin nan", lambda: jaxrod.Contact(0.3, skin=nan), ValueError, "skin", r"Contact: skin must be a finite length ≥ 0; got nan"),
+    ("Contact skin str", lambda: jaxrod.Contact(0.3, skin="0.1"), TypeError, "skin", r"Contact: skin must be an array of real numbers; got '0\.1'"),
+    ("Contact skin vector", lambda: jaxrod.Contact(0.3, skin=[0.1, 0.2]), ValueError, "skin", r"Contact: skin must be a scalar length ≥ 0; got shape \(2,\)"),
 ]  # fmt: skip
 
 API += API_31

@@ -222,18 +222,24 @@ def default_checkpoint(scene: Scene, K, where: str, stepper: AbstractStepper | N
 
 def advance(stepper: AbstractStepper, scene: Scene, dt):
     """The step of every driver: `(state, carry, code)` → the same after one step of `stepper`, `code`
-    the largest `info` so far."""
+    the largest `info` so far. The step sees the scene's terms with the state's caches
+    (`Scene.cached`), which are refreshed after it at the new rods (`Scene.refresh`: a neighbour list
+    rebuilt only when a point has moved too far)."""
 
     def one(c):
         state, carry, code = c
-        state, carry, info = stepper.step(scene, state, dt, carry)
+        state, carry, info = stepper.step(scene.cached(state.caches), state, dt, carry)
+        if state.caches is not None:
+            state = state.cached(scene.refresh(state.rods, state.caches))
         return state, carry, jnp.maximum(code, info)
 
     return one
 
 
 def start(stepper: AbstractStepper, scene: Scene, state: State, dt):
-    """The triple `advance` works on, at the start of a run from `state`."""
+    """The triple `advance` works on, at the start of a run from `state`, with the terms' caches built
+    at its rods (`Scene.refresh`)."""
+    state = state.cached(scene.refresh(state.rods))
     return state, stepper.init(scene, state, dt), jnp.zeros((), jnp.int32)
 
 

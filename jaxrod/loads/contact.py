@@ -42,24 +42,49 @@ nearest ends, so the default `exclude = ⌈r/Δs⌉ + 1` (the largest over the r
 pair beyond the range r in the unstressed straight rod with one spacing to spare, for compression and
 curvature. Segments of different rods are never excluded.
 
-**Search.** Below `ALL_PAIRS_UP_TO` segments in all (static) every pair is evaluated (the S × ⌊S/2⌋
-pairs (i, (i + m) mod S), each unordered pair once, the exclusion a NumPy mask fixed at trace time).
-From it on a two-stage candidate search (`method="cells"`): a cheap, not differentiated test on
-bounding spheres (midpoints m, lengths ℓ: |m_a − m_b| ≤ r + (ℓ_a + ℓ_b)/2, necessary for Δ_ab < r)
-on all pairs, counted once and not excluded (`dense_candidates`, below `CELLS_FROM` segments), keeps
-the first `capacity` candidates of each segment (static; fixed array shapes, jittable); from
-`CELLS_FROM` on a cell list gives them (cells of side r + the longest segment about the midpoints,
-the segments of the 27 cells around a segment's own, `cell_candidates`; `capacity` is then the count
-in the 27 cells), filtered by the same test. When a segment has more candidates than `capacity`,
-`eqx.error_if` raises (inside `jit`) with the capacity and the range of the count needed: an error,
-not NaN, because an overflowing search silently misses contacts and the rods could pass through each
-other, which no later check would see. The distances and the barrier are then evaluated on the S ×
-`capacity` (or S × ⌊S/2⌋) pairs only, with the coordinates as three component arrays (elementwise, one
-fused loop; on CPU ~40× faster than on `(..., 3)` arrays). Measured (`scripts/bench/bench_contact.py`, 2
-CPUs, float64): the pair evaluation is then cheap, and what remains dominant is the reverse-mode
-transpose of the gather of the partners' end points (an XLA scatter-add, ~35 ns per entry on CPU);
-the all-pairs evaluation is kept below 128 segments, the search above; the dense test is quadratic
-(its per-row cumulative count too), so the cell list takes over at 1 024 segments.
+**Search.** The pairs are given as symmetric partner lists (`Contact.partners`: each pair in the rows
+of both its segments, `(S, C)` segment indices and which slots to keep), found in one of two ways.
+
+- *A fresh search, at every evaluation* (a direct call: `jaxrod.forces`, the energies,
+  `jaxrod.stable_dt`, statics, `jaxrod.step`). Below `ALL_PAIRS_UP_TO` segments in all (static)
+  every ordered pair (i, (i + m) mod S), m = 1..S − 1, is evaluated, the exclusion a NumPy mask fixed at
+  trace time. From it on a two-stage candidate search: a cheap, not differentiated test on bounding
+  spheres (midpoints m, lengths ℓ: |m_a − m_b| ≤ r + (ℓ_a + ℓ_b)/2, necessary for Δ_ab < r) on all
+  pairs (`dense_candidates`, below `CELLS_FROM` segments) keeps the first `capacity` candidates of
+  each segment (static; fixed array shapes, jittable); from `CELLS_FROM` on a cell list gives them
+  (cells of side r + the longest segment about the midpoints, the segments of the 27 cells around a
+  segment's own, `cell_candidates`; `capacity` is then the count in the 27 cells), filtered by the same
+  test.
+- *A neighbour list kept over the steps of a run* (`Contact.refresh`, `NeighbourList`): the drivers
+  (`solve`, `simulate`, `ensemble`, `fit`: `jaxrod.integrate.engine.advance`) keep it in the state
+  (`jaxrod.State.caches`) and give it to the step's energies (`with_cache`). It is the candidate
+  search above at the range r + skin (`skin`, default `SKIN` × d = d/2), built at the start of the run
+  with the segments' end points, and rebuilt after a step only when some end point has moved more
+  than skin/2 since (Verlet's criterion: a segment distance changes by at most the largest
+  displacement of its end points, so every pair now within r was within r + skin at the build). The
+  decision is traced: a `lax.while_loop` that runs its body once or not at all (`_when`), which alone
+  is a `lax.cond`, and under `vmap` (an ensemble) rebuilds every member's list in the steps where some
+  member needs it, each member keeping its own list where it does not (a `cond` would become a select
+  that searches at every step). An evaluation inside a step whose stage points have already moved
+  beyond skin/2 (a step that crosses the threshold) searches afresh for itself, the same condition, so
+  no evaluation ever misses a pair in range. With `method="auto"` a run keeps the list at every size
+  (below `ALL_PAIRS_UP_TO` segments too, where it evaluates `capacity` partners per segment instead of
+  all S − 1); `method="all_pairs"` keeps none. The list holds integers and reference points cut from
+  the gradient: `jax.grad` through a run does not differentiate it. It is not saved with the frames: a
+  resumed run builds it afresh, and since pairs beyond r contribute nothing, the run is the same to
+  round-off (the order of a row's pairs) wherever it was split; chunks carry it, so `simulate`'s chunks
+  give exactly the frames of one chunk.
+
+When a segment has more candidates than `capacity`, `eqx.error_if` raises (inside `jit`, at the build
+of a list too) with the capacity and the range of the count needed: an error, not NaN, because an
+overflowing search silently misses contacts and the rods could pass through each other, which no later
+check would see. The default `capacity` (`prepare`) is four times the count the initial rods need at
+r + skin, at least `MIN_CAPACITY`. The distances and the barrier are then evaluated on the S × C pairs
+only, with the coordinates as three component arrays (elementwise, one fused loop; on CPU ~40× faster
+than on `(..., 3)` arrays). Measured (`scripts/bench/bench_neighbours.py`, a Dry ring, 2 CPUs,
+float64): the list removes the search from every evaluation but one per rebuild, and evaluates
+C ≪ S − 1 partners per segment below `ALL_PAIRS_UP_TO`; what remains is the pair evaluation and its
+gradient. JAX MD's neighbour list (`jax_md.partition`) was measured against it in the same script.
 """
 
 from __future__ import annotations
@@ -91,6 +116,10 @@ once the rings crowded together."""
 CELLS_FROM = 1024
 """The candidate search (`method="cells"`) tests the bounding spheres of all pairs below this many
 segments in all (`dense_candidates`), of those in neighbouring cells from it on (`cell_candidates`)."""
+
+SKIN = 0.5
+"""Default skin of the neighbour list, as a fraction of d: the list holds the pairs within r + skin and is
+rebuilt once a point has moved more than skin/2 (module docstring, Search)."""
 
 MIN_CAPACITY = 32
 """The smallest default `capacity` (`Contact.prepare`): room for the contacts that arise later."""
@@ -354,8 +383,55 @@ def symmetric_pair_sum(P0, P1, j, keep, d, b, r) -> Float[Array, ""]:
 
 
 # --------------------------------------------------------------------------------------------------
+# The neighbour list kept from step to step
+# --------------------------------------------------------------------------------------------------
+
+
+class NeighbourList(eqx.Module):
+    """The symmetric candidate partners of a `Contact` (`Contact.partners`: `j` `(S, C)` segment indices,
+    `keep` `(S, C)` the slots that hold one) within the list's range r + skin of the end points `P0`, `P1`
+    `(S, 3)` it was built at, and `builds` the number of builds in the run so far (a traced count).
+    While no end point has moved more than skin/2 since, it holds every pair now within r (module
+    docstring, Search). What `Contact.refresh` keeps in a run's state (`jaxrod.State.caches`); not
+    differentiated."""
+
+    j: Array
+    keep: Array
+    P0: Array
+    P1: Array
+    builds: Array
+
+
+def _when(pred, f, x, *args):
+    """`f(x, *args)` where `pred`, else `x`, for values that are not differentiated (the arguments are
+    cut from the gradient): a `lax.while_loop` that runs its body once or not at all. Alone it is a
+    `lax.cond`; under `vmap` (an ensemble) the body runs, for all members, only in the steps where some
+    member's `pred` holds, each member keeping its `x` where its own does not (a cond becomes a select
+    under `vmap`, which would run `f` at every step)."""
+    x, args = jax.lax.stop_gradient((x, args))
+    body = lambda c: (jnp.zeros_like(c[0]), f(c[1], *args))
+    return jax.lax.while_loop(lambda c: c[0], body, (jnp.asarray(pred), x))[1]
+
+
+def _moved(P0, P1, nl: NeighbourList):
+    """The largest squared displacement of an end point from those of the list's build."""
+    sq = lambda a, b: jnp.max(jnp.sum((a - b) ** 2, axis=-1))
+    return jnp.maximum(sq(P0, nl.P0), sq(P1, nl.P1))
+
+
+# --------------------------------------------------------------------------------------------------
 # The term
 # --------------------------------------------------------------------------------------------------
+
+
+def _skin(where: str, value, dtype):
+    """The checked `skin`: a real scalar ≥ 0 (finite when concrete)."""
+    x = _checks.float_array(where, "skin", value, dtype)
+    if x.ndim != 0:
+        raise ValueError(f"{where}: skin must be a scalar length ≥ 0; got shape {tuple(x.shape)}.")
+    if not _checks.is_traced(x) and not (np.isfinite(float(x)) and float(x) >= 0):
+        raise ValueError(f"{where}: skin must be a finite length ≥ 0; got {_checks.show(value)}.")
+    return x
 
 
 class Contact(AbstractTerm):
@@ -372,16 +448,23 @@ class Contact(AbstractTerm):
     - `exclude`: segments of one rod at index distance ≤ `exclude` along it are not paired (static
       int ≥ 1; default `None`: ⌈r/Δs⌉ + 1, fixed by `prepare` from the concrete rods).
     - `sharpness`: β, per length (> 0; an array leaf; default `None`: β = `SHARPNESS`/d, following d).
-    - `capacity`: the candidate partners per segment of the cell list (static int ≥ 1; default `None`:
-      fixed by `prepare`, four times the count the initial rods need and at least `MIN_CAPACITY` = 32;
-      rods that crowd more than that raise the overflow error, which names the capacity to pass).
-    - `method`: `"auto"` (all pairs below `ALL_PAIRS_UP_TO` segments in all, else cells), `"all_pairs"` or
-      `"cells"` (static).
+    - `capacity`: the candidate partners per segment of the candidate search and of a run's neighbour
+      list (static int ≥ 1; default `None`: fixed by `prepare`, four times the count the initial rods
+      need within r + skin and at least `MIN_CAPACITY` = 32; rods that crowd more than that raise the
+      overflow error, which names the capacity to pass).
+    - `method`: `"auto"` (a direct evaluation: all pairs below `ALL_PAIRS_UP_TO` segments in all, else
+      the candidate search; a run: the neighbour list), `"all_pairs"` (always, no list) or `"cells"`
+      (the candidate search, and the list in a run) (static).
     - `rods`: which rods of the scene take part (static; default all).
+    - `skin`: the neighbour list's skin (a length ≥ 0; an array leaf; default `None`: `SKIN` × d): a
+      run's list holds the pairs within r + skin and is rebuilt once a point has moved more than
+      skin/2 (module docstring, Search). A larger skin rebuilds less often but holds more pairs.
 
     `prepare(rods)` returns the term with `exclude` and `capacity` fixed from concrete rods; the `Scene`
-    calls it with its initial rods. **Raises:** `ValueError` naming the parameter for a non-positive or
-    non-finite d, k or β, `exclude < 1`, `capacity < 1` or an unknown method; at `prepare` (the `Scene`),
+    calls it with its initial rods. In a run the term carries its neighbour list (`neighbours`, a
+    `NeighbourList` set by `with_cache`; `None` otherwise). **Raises:** `ValueError` naming the parameter
+    for a non-positive or non-finite d, k or β, `exclude < 1`, `capacity < 1`, a negative, non-finite or
+    non-scalar `skin` or an unknown method (`TypeError` for a skin that is not a real number); at `prepare` (the `Scene`),
     naming the distance and `exclude`, for an `exclude` (given, or the default for the distance) that
     leaves no pair at all (one rod, every index distance within it: the term would add no force yet
     lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's neighbours would repel at
@@ -396,6 +479,8 @@ class Contact(AbstractTerm):
     capacity: int | None = eqx.field(static=True)
     method: str = eqx.field(static=True)
     rods: tuple[int, ...] | None = eqx.field(static=True)
+    skin: Float[Array, ""] | None
+    neighbours: NeighbourList | None = eqx.field(default=None, init=False)
 
     # E is proportional to k; d and β are lengths (β: per length), not scales of the energy.
     parameters = (
@@ -414,6 +499,7 @@ class Contact(AbstractTerm):
         capacity: int | None = None,
         method: str = "auto",
         rods=None,
+        skin=None,
     ):
         w = "Contact"
         self.distance = _checks.float_array(w, "distance", distance)
@@ -424,6 +510,8 @@ class Contact(AbstractTerm):
         self.capacity = None if capacity is None else _checks.integer(w, "capacity", capacity, 1)
         self.method = _checks.choice(w, "method", method, _METHODS)
         self.rods = None if rods is None else _indices(w, "rods", rods)
+        self.skin = None if skin is None else _skin(w, skin, dtype)
+        self.neighbours = None
 
     # --- parameters --------------------------------------------------------------------------------
 
@@ -438,6 +526,11 @@ class Contact(AbstractTerm):
         eps = jnp.finfo(dtype or d.dtype).eps
         tau = jnp.maximum(0.0, -jnp.log(jnp.sqrt(eps) * b * d))
         return d + tau / b
+
+    def list_skin(self, dtype=None) -> Float[Array, ""]:
+        """The neighbour list's skin: `skin`, or `SKIN` × d."""
+        skin = SKIN * self.distance if self.skin is None else self.skin
+        return skin if dtype is None else skin.astype(dtype)
 
     def _chosen(self, rods):
         return tuple(range(len(rods))) if self.rods is None else self.rods
@@ -459,19 +552,19 @@ class Contact(AbstractTerm):
 
     def needed_capacity(self, rods) -> int:
         """The largest number of candidates of a segment of the concrete `rods` in the candidate search
-        (module docstring, Search): pairs counted once, not excluded (`exclude`, default
-        `default_exclude`), within the bounding-sphere reach below `CELLS_FROM` segments; in its 27 cells
-        from it on."""
+        (module docstring, Search) at the neighbour list's range r + skin: pairs not excluded (`exclude`,
+        default `default_exclude`), within the bounding-sphere reach below `CELLS_FROM` segments; in its
+        27 cells from it on."""
         P0, P1, labels = _segments(rods, self._chosen(rods))
-        r = jnp.max(self.cutoff(P0.dtype))
+        r = jnp.max(self.cutoff(P0.dtype) + self.list_skin(P0.dtype))
         exclude = self.exclude if self.exclude is not None else self.default_exclude(rods)
         term = dataclasses.replace(self, exclude=exclude)
         return int(jax.jit(lambda P0, P1, r: term._search(P0, P1, labels, r, 1)[2])(P0, P1, r))
 
     def prepare(self, rods: tuple[Rod, ...]) -> Contact:
-        """The term with what needs concrete rods fixed: `exclude` (`default_exclude`) and, where the
-        cell list is used, `capacity` (max(64, 2 × `needed_capacity`), at most the segment count). Given
-        values are kept. Called by the `Scene` with its initial rods; `rods` must be concrete."""
+        """The term with what needs concrete rods fixed: `exclude` (`default_exclude`) and, unless
+        `method="all_pairs"`, `capacity` (max(`MIN_CAPACITY`, 4 × `needed_capacity`), at most the segment
+        count). Given values are kept. Called by the `Scene` with its initial rods; `rods` must be concrete."""
         if _checks.is_traced(rods, self):
             raise ValueError(
                 "Contact.prepare: rods and the term's parameters must be concrete; got traced values."
@@ -481,7 +574,7 @@ class Contact(AbstractTerm):
         self._check_some_pair(rods, exclude)
         capacity = self.capacity
         S = sum(rods[i].D.shape[-3] for i in self._chosen(rods))
-        if capacity is None and self._method(S) == "cells":
+        if capacity is None and self.method != "all_pairs":  # the cell list's, or the run's list's
             needed = dataclasses.replace(self, exclude=exclude).needed_capacity(rods)
             capacity = min(S, max(MIN_CAPACITY, 4 * needed))
         return dataclasses.replace(self, exclude=exclude, capacity=capacity)
@@ -554,14 +647,65 @@ class Contact(AbstractTerm):
         (a, b) in row a and (b, a) in row b, so that the energy is ½ Σ over all rows and the gradient of a
         segment is a reduction over its own row (`symmetric_pair_sum`: no scatter in reverse mode)."""
         S = P0.shape[0]
-        if self._method(S) == "all_pairs":
+        nl = self.neighbours
+        if nl is None and self._method(S) == "all_pairs":
             i, j, keep = _ordered_pairs(S)  # static: the exclusion is a NumPy mask fixed at trace time
             return j, keep & ~_excluded(labels, i, j, self.exclude)
-        j, keep, needed = self._search(P0, P1, labels, r, self.capacity)
+        if nl is None:
+            return self._checked_search(P0, P1, labels, r)
+        # The list of the run (`refresh`): valid while no end point has moved more than skin/2 since its
+        # build; an evaluation beyond (a stage of a step that crosses it) searches afresh.
+        skin = self.list_skin(P0.dtype)
+        P0, P1 = jax.lax.stop_gradient((P0, P1))
+        stale = _moved(P0, P1, nl) > (0.5 * skin) ** 2
+        fresh = lambda _, P0, P1, radius: self._checked_search(P0, P1, labels, radius)
+        return _when(stale, fresh, (nl.j, nl.keep), P0, P1, r + skin)
+
+    def _checked_search(self, P0, P1, labels, radius):
+        """`(j, keep)` of the candidate search within `radius`, `eqx.error_if` (inside `jit`) when a segment
+        has more candidates than `capacity`: the message names the capacity to pass."""
+        S = P0.shape[0]
+        j, keep, needed = self._search(P0, P1, labels, radius, self.capacity)
         msgs, ups = _overflow_messages(self.capacity, S)
         branch = jnp.minimum(jnp.searchsorted(jnp.asarray(ups), needed), len(msgs) - 1)
         j = eqx.branched_error_if(j, needed > self.capacity, branch, msgs)
         return j, keep
+
+    # --- the neighbour list of a run (`jaxrod.AbstractTerm.refresh`) --------------------------------
+
+    def _listed(self) -> bool:
+        """Whether a run keeps a neighbour list: unless `method="all_pairs"`, once `exclude` and `capacity`
+        are fixed (`prepare`)."""
+        return self.method != "all_pairs" and self.exclude is not None and self.capacity is not None
+
+    def refresh(self, rods, cache=None) -> NeighbourList | None:
+        """The neighbour list at `rods` after a step: `cache` itself while no end point of a segment has
+        moved more than skin/2 since its build, else (a traced condition, `_when`) a new list within
+        r + skin, `builds` counting them; built at the start of a run (`cache` `None`). `None` where no
+        list is kept (all pairs). Overflowing `capacity` raises (`eqx.error_if`), naming the capacity to
+        pass."""
+        P0, P1, labels = _segments(rods, self._chosen(rods))
+        if not self._listed():
+            return None
+        dtype = P0.dtype
+        P0, P1 = jax.lax.stop_gradient((P0, P1))
+        skin = self.list_skin(dtype)
+        radius = self.cutoff(dtype).astype(dtype) + skin
+
+        def build(c, P0, P1, radius):
+            j, keep = self._checked_search(P0, P1, labels, radius)
+            return NeighbourList(j, keep, P0, P1, c.builds + 1)
+
+        if cache is None:
+            zero = NeighbourList(None, None, None, None, jnp.zeros((), jnp.int32))
+            return build(zero, *jax.lax.stop_gradient((P0, P1, radius)))
+        return _when(_moved(P0, P1, cache) > (0.5 * skin) ** 2, build, cache, P0, P1, radius)
+
+    def with_cache(self, cache) -> Contact:
+        """The term whose `energy` uses the neighbour list `cache` (`refresh`)."""
+        if cache is None:
+            return self
+        return eqx.tree_at(lambda t: t.neighbours, self, cache, is_leaf=lambda x: x is None)
 
     def check(self, rods, where):
         chosen = self._chosen(rods)

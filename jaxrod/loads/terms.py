@@ -20,6 +20,8 @@ on them) and whose indices (which rod, which points) are static. It provides
 - `check(rods, where)`: raise `ValueError` on the host when it does not fit the rods (index ranges);
 - `prepare(rods)`: the term with what needs the concrete initial rods fixed (`jaxrod.Contact`'s
   exclusion and capacity), called by the `Scene`; default the term itself;
+- `refresh(rods, cache)` and `with_cache(cache)`: what it keeps from step to step of a run (default
+  nothing; `jaxrod.Contact`'s neighbour list), and the term that uses it;
 - `springs(rods)`: the largest point spring constants it adds, `(k, k_r)` (force per length and torque
   per angle), which the explicit stability estimate `jaxrod.stable_dt` adds to the rod's own;
 - `energy_scales()`: the fields its energy is proportional to (default: the declared `scaling` ones);
@@ -61,10 +63,10 @@ from ..rod.rotation import rotate_triads
 class AbstractTerm(eqx.Module):
     """An energy term of a scene (module docstring). Subclasses define `energy` (abstract: a class
     without it cannot be built), declare their physical parameters in `parameters` (a tuple of
-    `jaxrod.Parameter`, added to those of their bases) and may define `check`, `prepare`, `springs`,
-    `energy_scales` and `attributes`. The construction check (`__check_init__`) refuses a concrete
-    parameter of another shape than declared, a non-finite one, or a non-positive one where declared
-    positive, naming the class and the field."""
+    `jaxrod.Parameter`, added to those of their bases) and may define `check`, `prepare`, `refresh` and
+    `with_cache`, `springs`, `energy_scales` and `attributes`. The construction check
+    (`__check_init__`) refuses a concrete parameter of another shape than declared, a non-finite one,
+    or a non-positive one where declared positive, naming the class and the field."""
 
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     passive: ClassVar[bool] = True
@@ -91,6 +93,20 @@ class AbstractTerm(eqx.Module):
     def prepare(self, rods: tuple[Rod, ...]) -> AbstractTerm:
         """The term with what needs the concrete rods fixed (called by the `Scene` with its initial
         rods, before `check`): here the term itself."""
+        return self
+
+    def refresh(self, rods: tuple[Rod, ...], cache=None):
+        """What the term keeps from step to step of a run (`None`, the default: nothing), at `rods` after a
+        step, from `cache`, the value after the step before (`None` at the start of a run: build it). The
+        run engine calls it after every step (`jaxrod.integrate.engine.advance`) and hands the result to
+        the next step's energies through `with_cache`; it must return one pytree structure whatever
+        `cache` (`jaxrod.Contact`: its neighbour list, rebuilt when a point has moved too far). Not
+        saved with the frames: a resumed run builds it afresh."""
+        return None
+
+    def with_cache(self, cache) -> AbstractTerm:
+        """The term whose `energy` uses `cache` (from `refresh`); here the term itself. A term without a
+        cache (the default) and every direct evaluation (`jaxrod.forces`, statics) use the term as built."""
         return self
 
     def springs(self, rods: tuple[Rod, ...]) -> tuple[float, float]:

@@ -202,6 +202,22 @@ class Scene(eqx.Module):
 
         return total_energy(as_rods(rod), self.moduli_list, self.terms, t)
 
+    def refresh(self, rods, caches=None) -> tuple | None:
+        """The terms' caches at `rods` (a tuple) after a step of a run, one per term
+        (`jaxrod.AbstractTerm.refresh`; `caches` those after the step before, `None` at the start), or
+        `None` when no term keeps one."""
+        old = (None,) * len(self.terms) if caches is None else caches
+        new = tuple(term.refresh(rods, c) for term, c in zip(self.terms, old))
+        return None if all(c is None for c in new) else new
+
+    def cached(self, caches) -> Scene:
+        """The scene whose terms evaluate their energies with `caches` (`refresh`;
+        `jaxrod.AbstractTerm.with_cache`): itself for `None`."""
+        if caches is None:
+            return self
+        terms = tuple(term.with_cache(c) for term, c in zip(self.terms, caches))
+        return eqx.tree_at(lambda s: s.terms, self, terms)
+
     @property
     def passive(self) -> bool:
         """Whether every energy term is passive (`jaxrod.AbstractTerm.passive`): the scene's total energy

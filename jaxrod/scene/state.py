@@ -43,7 +43,10 @@ class State(eqx.Module):
     t + Δt, so `t` is always an array. `key`: the random key of a thermal run (`jax.random.key(seed)`,
     `None` for a deterministic one): a step that draws noise splits it and returns the state with the
     new key, so the key is part of the state (it is saved with the frames, and a resumed run continues
-    the same random stream: `docs/temperature.md`).
+    the same random stream: `docs/temperature.md`). `caches`: what the scene's terms keep from step to
+    step of a run (`jaxrod.AbstractTerm.refresh`, one entry per term: `jaxrod.Contact`'s neighbour list),
+    `None` outside a run; the run engine fills it (`jaxrod.Scene.refresh`). It is not saved: a resumed run
+    builds it afresh.
 
     **Fields:** `rods` the rods as a tuple (of one for a single `Rod`), what every step works on;
     `several` (static) whether `rod` was given as a tuple; `state.rod` gives it back in that form, and
@@ -54,13 +57,15 @@ class State(eqx.Module):
     u: Float[Array, "3 n n n"] | None
     t: Float[Array, ""]
     key: Array | None = None
+    caches: tuple | None = None
     several: bool = eqx.field(static=True, default=False)
 
-    def __init__(self, rod, u=None, t=0.0, key=None):
+    def __init__(self, rod, u=None, t=0.0, key=None, caches=None):
         self.rods = as_rods(rod)
         self.several = isinstance(rod, (tuple, list))
         self.u = u
         self.key = key
+        self.caches = caches
         # a host number becomes a NumPy scalar of the rods' dtype (an array leaf like any other; a
         # device array here cost ~25 µs a State on the host, a NumPy one ~1 µs)
         self.t = np.asarray(t, self.rods[0].X.dtype) if isinstance(t, (int, float)) else t
@@ -72,8 +77,13 @@ class State(eqx.Module):
 
     def evolved(self, rods: tuple[Rod, ...], u, t, key=_KEEP) -> State:
         """The state that follows this one, in its form: `rods` (a tuple aligned with `self.rods`), `u`
-        and `t` (what a step returns), and the random `key` (default: this state's)."""
-        return State(form(self.several, rods), u, t, self.key if key is _KEEP else key)
+        and `t` (what a step returns), the random `key` (default: this state's) and this state's `caches`
+        (the run engine refreshes them after the step)."""
+        return State(form(self.several, rods), u, t, self.key if key is _KEEP else key, self.caches)
+
+    def cached(self, caches) -> State:
+        """This state with the terms' `caches` (`jaxrod.Scene.refresh`)."""
+        return State(self.rod, self.u, self.t, self.key, caches)
 
 
 def advance(rod, U, W, dt):
