@@ -464,12 +464,12 @@ class Contact(AbstractTerm):
     calls it with its initial rods. In a run the term carries its neighbour list (`neighbours`, a
     `NeighbourList` set by `with_cache`; `None` otherwise). **Raises:** `ValueError` naming the parameter
     for a non-positive or non-finite d, k or β, `exclude < 1`, `capacity < 1`, a negative, non-finite or
-    non-scalar `skin` or an unknown method (`TypeError` for a skin that is not a real number); at `prepare` (the `Scene`),
-    naming the distance and `exclude`, for an `exclude` (given, or the default for the distance) that
-    leaves no pair at all (one rod, every index distance within it: the term would add no force yet
-    lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's neighbours would repel at
-    rest); `energy` raises (through `eqx.error_if`, inside `jit`) when a segment has more candidates
-    than `capacity`.
+    non-scalar `skin` or an unknown method (`TypeError` for a skin that is not a real number); at
+    `prepare` (the `Scene`), naming the distance and `exclude`, for an `exclude` (given, or the default
+    for the distance) that leaves no pair at all (one rod, every index distance within it: the term
+    would add no force yet lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's
+    neighbours would repel at rest); `energy` and a run's list build raise (through `eqx.error_if`,
+    inside `jit`) when a segment has more candidates than `capacity`.
     """
 
     distance: Float[Array, ""]
@@ -564,7 +564,8 @@ class Contact(AbstractTerm):
     def prepare(self, rods: tuple[Rod, ...]) -> Contact:
         """The term with what needs concrete rods fixed: `exclude` (`default_exclude`) and, unless
         `method="all_pairs"`, `capacity` (max(`MIN_CAPACITY`, 4 × `needed_capacity`), at most the segment
-        count). Given values are kept. Called by the `Scene` with its initial rods; `rods` must be concrete."""
+        count). Given values are kept. Called by the `Scene` with its initial rods; `rods` must be
+        concrete."""
         if _checks.is_traced(rods, self):
             raise ValueError(
                 "Contact.prepare: rods and the term's parameters must be concrete; got traced values."
