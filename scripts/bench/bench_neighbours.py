@@ -17,7 +17,14 @@ variant. Variants, each a jitted loop of `--steps` Midpoint steps (`jaxrod.integ
 * `jax_md`: JAX MD's cell-list neighbour list (`partition.neighbor_list`, format `Dense`, the same
   r + skin, the same rebuild rule `update` applies) on the segments' midpoints, reused the same way;
   the partners are the list's, filtered by the exclusion and the bounding-sphere test, so that the
-  pair evaluation is the same (only when `jax_md` imports; otherwise the reason is recorded).
+  pair evaluation is the same (only when `jax_md` imports; otherwise the reason is recorded);
+* `list_jax_md_width`: the own list with `capacity` = the width JAX MD allocated (1.25 × the initial
+  occupancy, against the default 4 × the need): the same pair cost, so the lists themselves compare
+  (below `CELLS_FROM` segments, where the own capacity counts partners, not a cell list's 27 cells).
+
+JAX MD is not a dependency of jaxrod: run this script in an environment that has `jax-md` too, e.g.
+`python3 -m venv /tmp/jaxmd && /tmp/jaxmd/bin/pip install jax==<this JAX> jaxlib==<this JAX> jax-md`
+and jaxrod's own requirements, then `PYTHONPATH=. /tmp/jaxmd/bin/python scripts/bench/bench_neighbours.py`.
 
 Timing: per variant the wall time of one call of the loop (blocked), repeats interleaved; the ratios
 to `plain` are formed per repeat (paired, same run) and their median and range reported. The end
@@ -180,11 +187,19 @@ def bench(M, shape, steps, repeats, skin_frac):
     scenes = {"plain": jaxrod.Scene(rod, moduli, fluid), "fresh": with_contact, "list": with_contact}
     dt = 0.5 * float(jaxrod.stable_dt(with_contact))
     variants = {name: loop(stepper, sc, dt, steps, name != "fresh") for name, sc in scenes.items()}
+    widths = {"list": with_contact.terms[0].capacity}
     if JAX_MD is None:
         jm = jax_md_term(with_contact.terms[0], rod)
-        variants["jax_md"] = loop(
-            stepper, eqx.tree_at(lambda s: s.terms, with_contact, (jm,)), dt, steps, True
-        )
+        jm_scene = eqx.tree_at(lambda s: s.terms, with_contact, (jm,))
+        variants["jax_md"] = loop(stepper, jm_scene, dt, steps, True)
+        width = int(jm.seed.idx.shape[1])
+        widths["jax_md"] = width
+        if M < contact.CELLS_FROM:  # the cell list's capacity counts its 27 cells: not comparable
+            # the own list at JAX MD's width (its allocation: 1.25 × the initial occupancy)
+            terms = (Contact(d, 1.0, skin=skin, capacity=width),)
+            narrow = jaxrod.Scene(rod, moduli, fluid, terms=terms)
+            variants["list_jax_md_width"] = loop(stepper, narrow, dt, steps, True)
+            widths["list_jax_md_width"] = width
     compile_s, outs = {}, {}
     for name, f in variants.items():
         t0 = time.perf_counter()
@@ -210,6 +225,7 @@ def bench(M, shape, steps, repeats, skin_frac):
         "dt": dt,
         "skin_over_d": skin_frac,
         "capacity": term.capacity,
+        "widths": widths,
         "exclude": term.exclude,
         "builds": {name: int(o[1]) for name, o in outs.items()},
         "moved_max": float(jnp.max(jnp.linalg.norm(ref - rod.X, axis=-1))),
@@ -240,7 +256,7 @@ def main(argv=None):
                 r = bench(M, shape, args.steps, args.repeats, skin)
                 rows.append(r)
                 print(
-                    f"{shape} M = {M}, skin {skin:g} d (capacity {r['capacity']}, builds {r['builds']}, "
+                    f"{shape} M = {M}, skin {skin:g} d (widths {r['widths']}, builds {r['builds']}, "
                     f"moved {r['moved_max']:.3g}):"
                 )
                 for name, t in r["median_step_s"].items():

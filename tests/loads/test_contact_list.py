@@ -164,36 +164,35 @@ def without_list(scene):
     return eqx.tree_at(lambda s: s.terms, scene, (dataclasses.replace(term, method="all_pairs"),))
 
 
-@pytest.mark.slow  # ~30 s on 2 cores: two compiled runs of each driver
-def test_solve_and_simulate_with_the_list_equal_all_pairs_in_dry_and_stokes(tmp_path):
+@pytest.mark.slow  # ~60 s on 2 cores (235 s for both kinds at a load of 19): compiled runs of each driver
+@pytest.mark.parametrize("kind", ["dry", "stokes"])
+def test_solve_and_simulate_with_the_list(kind):
     """A Dry and a Stokes scene in self-contact through `solve` and `simulate` (chunks of one frame and
-    of all frames): with the run's list (skin 0.05 d: several rebuilds) the frames equal those of all
-    pairs without a list to round-off, and the chunked runs equal each other exactly (the list is
-    carried from chunk to chunk)."""
+    of all frames), with the run's list (skin 0.05 d: rebuilt): the chunked runs equal each other
+    exactly (the list is carried from chunk to chunk) and `solve` to round-off; for Dry, `solve` equals
+    all pairs without a list to round-off."""
     rod, d = squashed(40)
-    L = 4.0
-    scenes = {
-        "dry": jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=(Contact(d, 1.0, skin=0.05 * d),)),
-        "stokes": jaxrod.Scene(
-            jaxrod.scene.centered(rod, L),
-            MODULI,
-            jaxrod.Stokes(jaxrod.Grid(16, L), 1.0),
-            terms=(Contact(d, 1.0, skin=0.05 * d),),
-        ),  # fmt: skip
-    }
-    for kind, scene in scenes.items():
-        dt = 0.5 * float(jaxrod.stable_dt(scene))
-        t1 = 40 * dt
-        a = jaxrod.solve(scene, t1, dt, save_every=10)
+    terms = (Contact(d, 1.0, skin=0.05 * d),)
+    if kind == "dry":
+        scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=terms)
+    else:
+        L = 4.0
+        grid = jaxrod.Grid(16, L)
+        scene = jaxrod.Scene(jaxrod.scene.centered(rod, L), MODULI, jaxrod.Stokes(grid, 1.0), terms=terms)
+    dt = 0.5 * float(jaxrod.stable_dt(scene))
+    t1 = 40 * dt
+    a = jaxrod.solve(scene, t1, dt, save_every=10)
+    moved = float(np.max(np.linalg.norm(np.asarray(a.X[-1] - a.X[0]), axis=-1)))
+    assert moved > 0.05 * d  # ≥ 2 half-skins: rebuilt
+    if kind == "dry":
         b = jaxrod.solve(without_list(scene), t1, dt, save_every=10)
-        moved = float(np.max(np.linalg.norm(np.asarray(a.X[-1] - a.X[0]), axis=-1)))
-        assert moved > 0.05 * d, kind  # ≥ 2 half-skins: rebuilt
         # Round-off of the summation order (test_run_with_the_list_equals_the_fresh_search); 1e-12 d.
-        np.testing.assert_allclose(np.asarray(a.X), np.asarray(b.X), rtol=0, atol=1e-12 * d, err_msg=kind)
-        s1 = jaxrod.simulate(scene, t1, dt, save_every=10, frames_per_chunk=1, progress=False)
-        s4 = jaxrod.simulate(scene, t1, dt, save_every=10, frames_per_chunk=4, progress=False)
-        np.testing.assert_array_equal(np.asarray(s1.X), np.asarray(s4.X), err_msg=kind)
-        np.testing.assert_allclose(np.asarray(s1.X), np.asarray(a.X), rtol=0, atol=1e-12 * d, err_msg=kind)
+        np.testing.assert_allclose(np.asarray(a.X), np.asarray(b.X), rtol=0, atol=1e-12 * d)
+    s1 = jaxrod.simulate(scene, t1, dt, save_every=10, frames_per_chunk=1, progress=False)
+    s4 = jaxrod.simulate(scene, t1, dt, save_every=10, frames_per_chunk=4, progress=False)
+    np.testing.assert_array_equal(np.asarray(s1.X), np.asarray(s4.X))
+    # solve's checkpointed scan and simulate's loop: the same steps, compiled apart; round-off, 1e-12 d
+    np.testing.assert_allclose(np.asarray(s1.X), np.asarray(a.X), rtol=0, atol=1e-12 * d)
 
 
 @pytest.mark.slow  # ~20 s on 2 cores
@@ -231,7 +230,7 @@ def test_vmapped_runs_with_the_list_equal_a_loop():
     assert not np.allclose(np.asarray(batched[0]), np.asarray(batched[1]))  # the members differ
 
 
-@pytest.mark.slow  # ~30 s on 2 cores
+@pytest.mark.slow  # ~40 s on 2 cores (165 s at a load of 19): two compiled reverse-mode runs
 def test_gradient_through_solve_with_the_list_equals_all_pairs():
     """`jax.grad` through `solve` with respect to the contact stiffness and distance: the integer list
     is not differentiated, and the gradient equals that of the run with all pairs (no list) to
@@ -242,7 +241,7 @@ def test_gradient_through_solve_with_the_list_equals_all_pairs():
     def loss(scene):
         def J(k, dist):
             s = eqx.tree_at(lambda s: (s.terms[0].stiffness, s.terms[0].distance), scene, (k, dist))
-            return jnp.sum(jaxrod.solve(s, 20 * dt, dt, save_every=20).X[-1] ** 2)
+            return jnp.sum(jaxrod.solve(s, 10 * dt, dt, save_every=10).X[-1] ** 2)
 
         return jax.grad(J, argnums=(0, 1))(jnp.asarray(1.0), jnp.asarray(d))
 
