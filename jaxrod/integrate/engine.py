@@ -228,9 +228,10 @@ def advance(stepper: AbstractStepper, scene: Scene, dt):
 
     def one(c):
         state, carry, code = c
-        state, carry, info = stepper.step(scene.cached(state.caches), state, dt, carry)
-        if state.caches is not None:
-            state = state.cached(scene.refresh(state.rods, state.caches))
+        caches = state.caches
+        state, carry, info = stepper.step(scene.cached(caches), state, dt, carry)
+        if caches is not None:  # from the caches before the step (a stepper's own State may drop them)
+            state = state.cached(scene.refresh(state.rods, caches))
         return state, carry, jnp.maximum(code, info)
 
     return one

@@ -67,13 +67,14 @@ of both its segments, `(S, C)` segment indices and which slots to keep), found i
   member needs it, each member keeping its own list where it does not (a `cond` would become a select
   that searches at every step). An evaluation inside a step whose stage points have already moved
   beyond skin/2 (a step that crosses the threshold) searches afresh for itself, the same condition, so
-  no evaluation ever misses a pair in range. With `method="auto"` a run keeps the list at every size
-  (below `ALL_PAIRS_UP_TO` segments too, where it evaluates `capacity` partners per segment instead of
-  all S − 1); `method="all_pairs"` keeps none. The list holds integers and reference points cut from
-  the gradient: `jax.grad` through a run does not differentiate it. It is not saved with the frames: a
-  resumed run builds it afresh, and since pairs beyond r contribute nothing, the run is the same to
-  round-off (the order of a row's pairs) wherever it was split; chunks carry it, so `simulate`'s chunks
-  give exactly the frames of one chunk.
+  no evaluation ever misses a pair in range. The list is kept where the candidate search is used
+  (`method="cells"`, or `"auto"` from `ALL_PAIRS_UP_TO` segments on); below it `"auto"` evaluates all
+  pairs, which no crowding can overflow (`method="cells"` gives a small scene the list, `capacity`
+  partners per segment instead of S − 1, at the risk of an overflow). The list holds integers and
+  reference points cut from the gradient: `jax.grad` through a run does not differentiate it. It is
+  not saved with the frames: a resumed run builds it afresh, and since pairs beyond r contribute
+  nothing, the run is the same to round-off (the order of a row's pairs) wherever it was split; chunks
+  carry it, so `simulate`'s chunks give exactly the frames of one chunk.
 
 When a segment has more candidates than `capacity`, `eqx.error_if` raises (inside `jit`, at the build
 of a list too) with the capacity and the range of the count needed: an error, not NaN, because an
@@ -82,9 +83,10 @@ check would see. The default `capacity` (`prepare`) is four times the count the 
 r + skin, at least `MIN_CAPACITY`. The distances and the barrier are then evaluated on the S × C pairs
 only, with the coordinates as three component arrays (elementwise, one fused loop; on CPU ~40× faster
 than on `(..., 3)` arrays). Measured (`scripts/bench/bench_neighbours.py`, a Dry ring, 2 CPUs,
-float64): the list removes the search from every evaluation but one per rebuild, and evaluates
-C ≪ S − 1 partners per segment below `ALL_PAIRS_UP_TO`; what remains is the pair evaluation and its
-gradient. JAX MD's neighbour list (`jax_md.partition`) was measured against it in the same script.
+float64): the list removes the search from every evaluation but one per rebuild; what remains is the
+pair evaluation and its gradient, whose cost is S × C. JAX MD's neighbour list (`jax_md.partition`),
+measured against it in the same script, is no faster at the same width C (the default `capacity`, four
+times the initial need, is wider than JAX MD's 1.25 times, which is what costs).
 """
 
 from __future__ import annotations
@@ -452,9 +454,8 @@ class Contact(AbstractTerm):
       list (static int ≥ 1; default `None`: fixed by `prepare`, four times the count the initial rods
       need within r + skin and at least `MIN_CAPACITY` = 32; rods that crowd more than that raise the
       overflow error, which names the capacity to pass).
-    - `method`: `"auto"` (a direct evaluation: all pairs below `ALL_PAIRS_UP_TO` segments in all, else
-      the candidate search; a run: the neighbour list), `"all_pairs"` (always, no list) or `"cells"`
-      (the candidate search, and the list in a run) (static).
+    - `method`: `"auto"` (all pairs below `ALL_PAIRS_UP_TO` segments in all, else `"cells"`),
+      `"all_pairs"` or `"cells"` (the candidate search, and in a run its neighbour list) (static).
     - `rods`: which rods of the scene take part (static; default all).
     - `skin`: the neighbour list's skin (a length ≥ 0; an array leaf; default `None`: `SKIN` × d): a
       run's list holds the pairs within r + skin and is rebuilt once a point has moved more than
@@ -562,9 +563,9 @@ class Contact(AbstractTerm):
         return int(jax.jit(lambda P0, P1, r: term._search(P0, P1, labels, r, 1)[2])(P0, P1, r))
 
     def prepare(self, rods: tuple[Rod, ...]) -> Contact:
-        """The term with what needs concrete rods fixed: `exclude` (`default_exclude`) and, unless
-        `method="all_pairs"`, `capacity` (max(`MIN_CAPACITY`, 4 × `needed_capacity`), at most the segment
-        count). Given values are kept. Called by the `Scene` with its initial rods; `rods` must be
+        """The term with what needs concrete rods fixed: `exclude` (`default_exclude`) and, where the
+        candidate search is used, `capacity` (max(`MIN_CAPACITY`, 4 × `needed_capacity`), at most the
+        segment count). Given values are kept. Called by the `Scene` with its initial rods; `rods` must be
         concrete."""
         if _checks.is_traced(rods, self):
             raise ValueError(
@@ -575,7 +576,7 @@ class Contact(AbstractTerm):
         self._check_some_pair(rods, exclude)
         capacity = self.capacity
         S = sum(rods[i].D.shape[-3] for i in self._chosen(rods))
-        if capacity is None and self.method != "all_pairs":  # the cell list's, or the run's list's
+        if capacity is None and self._method(S) == "cells":  # the search's, and the run's list's
             needed = dataclasses.replace(self, exclude=exclude).needed_capacity(rods)
             capacity = min(S, max(MIN_CAPACITY, 4 * needed))
         return dataclasses.replace(self, exclude=exclude, capacity=capacity)
@@ -674,10 +675,11 @@ class Contact(AbstractTerm):
 
     # --- the neighbour list of a run (`jaxrod.AbstractTerm.refresh`) --------------------------------
 
-    def _listed(self) -> bool:
-        """Whether a run keeps a neighbour list: unless `method="all_pairs"`, once `exclude` and `capacity`
-        are fixed (`prepare`)."""
-        return self.method != "all_pairs" and self.exclude is not None and self.capacity is not None
+    def _listed(self, S: int) -> bool:
+        """Whether a run keeps a neighbour list: where the candidate search is used (`method="cells"`, or
+        `"auto"` from `ALL_PAIRS_UP_TO` segments on), once `exclude` and `capacity` are fixed (`prepare`).
+        Below it `"auto"` evaluates all pairs, which cannot overflow a capacity."""
+        return self._method(S) == "cells" and self.exclude is not None and self.capacity is not None
 
     def refresh(self, rods, cache=None) -> NeighbourList | None:
         """The neighbour list at `rods` after a step: `cache` itself while no end point of a segment has
@@ -686,7 +688,7 @@ class Contact(AbstractTerm):
         list is kept (all pairs). Overflowing `capacity` raises (`eqx.error_if`), naming the capacity to
         pass."""
         P0, P1, labels = _segments(rods, self._chosen(rods))
-        if not self._listed():
+        if not self._listed(P0.shape[0]):
             return None
         dtype = P0.dtype
         P0, P1 = jax.lax.stop_gradient((P0, P1))

@@ -10,10 +10,12 @@ and moves, so the list is rebuilt). Δt = ½ `jaxrod.stable_dt` of the scene wit
 variant. Variants, each a jitted loop of `--steps` Midpoint steps (`jaxrod.integrate.engine.advance`):
 
 * `plain`: the scene without `Contact`;
-* `fresh`: `Contact(d)` searched afresh at every evaluation, as outside a run (all pairs below 512
-  segments, the candidate search above: the cell list from 1 024);
-* `list`: the same term with the run's neighbour list (the engine's caches; skin `SKIN` × d unless
-  `--skins`), the number of builds over the loop recorded;
+* `fresh`: `Contact(d)`, the default, in a run without a list: all pairs below 512 segments (the
+  default keeps no list there), the candidate search at every evaluation above (the cell list from
+  1 024), as a run did before lists;
+* `list`: `Contact(d, method="cells")` with the run's neighbour list (the engine's caches; skin
+  `SKIN` × d unless `--skins`), the number of builds over the loop recorded: from 512 segments on
+  what the default does in a run;
 * `jax_md`: JAX MD's cell-list neighbour list (`partition.neighbor_list`, format `Dense`, the same
   r + skin, the same rebuild rule `update` applies) on the segments' midpoints, reused the same way;
   the partners are the list's, filtered by the exclusion and the bounding-sphere test, so that the
@@ -32,7 +34,8 @@ states of `fresh` and `list` must agree to round-off (recorded as `max_diff_list
 Writes `scripts/results/bench_neighbours.json`.
 
 Usage: `python scripts/bench/bench_neighbours.py [--sizes 200 2000] [--shapes ring squashed]
-[--steps 200] [--repeats 7] [--skins 0.5] [--out PATH]`.
+[--steps 200] [--repeats 7] [--skins 0.5] [--lists-only] [--out PATH]` (`--lists-only`: `plain` and
+`list` alone, for a scan of skins: `--skins 0.1 0.25 0.5 1 --lists-only`).
 """
 
 from __future__ import annotations
@@ -177,18 +180,21 @@ def loop(stepper, scene, dt, steps, cached: bool):
     return run
 
 
-def bench(M, shape, steps, repeats, skin_frac):
+def bench(M, shape, steps, repeats, skin_frac, lists_only=False):
     rod, d = make_rod(M, shape)
     moduli = jaxrod.Moduli(1.0, 100.0)
     fluid = jaxrod.Dry()
     stepper = jaxrod.Midpoint()
     skin = skin_frac * d
-    with_contact = jaxrod.Scene(rod, moduli, fluid, terms=(Contact(d, 1.0, skin=skin),))
-    scenes = {"plain": jaxrod.Scene(rod, moduli, fluid), "fresh": with_contact, "list": with_contact}
+    fresh = jaxrod.Scene(rod, moduli, fluid, terms=(Contact(d, 1.0, skin=skin),))
+    with_contact = jaxrod.Scene(rod, moduli, fluid, terms=(Contact(d, 1.0, skin=skin, method="cells"),))
+    scenes = {"plain": jaxrod.Scene(rod, moduli, fluid), "fresh": fresh, "list": with_contact}
     dt = 0.5 * float(jaxrod.stable_dt(with_contact))
+    if lists_only:
+        del scenes["fresh"]
     variants = {name: loop(stepper, sc, dt, steps, name != "fresh") for name, sc in scenes.items()}
     widths = {"list": with_contact.terms[0].capacity}
-    if JAX_MD is None:
+    if JAX_MD is None and not lists_only:
         jm = jax_md_term(with_contact.terms[0], rod)
         jm_scene = eqx.tree_at(lambda s: s.terms, with_contact, (jm,))
         variants["jax_md"] = loop(stepper, jm_scene, dt, steps, True)
@@ -196,7 +202,7 @@ def bench(M, shape, steps, repeats, skin_frac):
         widths["jax_md"] = width
         if M < contact.CELLS_FROM:  # the cell list's capacity counts its 27 cells: not comparable
             # the own list at JAX MD's width (its allocation: 1.25 × the initial occupancy)
-            terms = (Contact(d, 1.0, skin=skin, capacity=width),)
+            terms = (Contact(d, 1.0, skin=skin, capacity=width, method="cells"),)
             narrow = jaxrod.Scene(rod, moduli, fluid, terms=terms)
             variants["list_jax_md_width"] = loop(stepper, narrow, dt, steps, True)
             widths["list_jax_md_width"] = width
@@ -205,7 +211,7 @@ def bench(M, shape, steps, repeats, skin_frac):
         t0 = time.perf_counter()
         outs[name] = jax.block_until_ready(f(rod))
         compile_s[name] = time.perf_counter() - t0
-    ref = outs["fresh"][0]
+    ref = outs["list" if lists_only else "fresh"][0]
     diffs = {name: float(jnp.max(jnp.abs(o[0] - ref))) for name, o in outs.items() if name != "plain"}
     samples = {name: [] for name in variants}
     order = list(variants)
@@ -244,6 +250,7 @@ def main(argv=None):
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--skins", type=float, nargs="+", default=[SKIN], help="skins, as fractions of d")
+    p.add_argument("--lists-only", action="store_true", help="plain and list only (for a scan of skins)")
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_neighbours.json")
     args = p.parse_args(argv)
     info = machine_info()
@@ -253,7 +260,7 @@ def main(argv=None):
     for skin in args.skins:
         for shape in args.shapes:
             for M in args.sizes:
-                r = bench(M, shape, args.steps, args.repeats, skin)
+                r = bench(M, shape, args.steps, args.repeats, skin, args.lists_only)
                 rows.append(r)
                 print(
                     f"{shape} M = {M}, skin {skin:g} d (widths {r['widths']}, builds {r['builds']}, "

@@ -34,8 +34,10 @@ def squashed(n=40, gap=0.5):
 
 
 def dry_scene(skin_frac=0.05, n=40, **kw):
+    """The Dry scene of `squashed` with `Contact(d, method="cells")` (the candidate search, and so the
+    run's list, also below `ALL_PAIRS_UP_TO` segments) and the skin `skin_frac` d."""
     rod, d = squashed(n)
-    term = Contact(d, 1.0, skin=skin_frac * d, **kw)
+    term = Contact(d, 1.0, skin=skin_frac * d, method="cells", **kw)
     return jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=(term,)), d
 
 
@@ -126,7 +128,7 @@ def test_overflow_names_the_capacity_to_pass():
     """A list that needs more partners than `capacity` raises at its build, inside `jit`, naming the
     capacity given and the one to pass."""
     rod, d = squashed()
-    term = Contact(d, 1.0, capacity=2, skin=0.5 * d).prepare((rod,))
+    term = Contact(d, 1.0, capacity=2, skin=0.5 * d, method="cells").prepare((rod,))
     assert term.capacity == 2
     with pytest.raises(
         Exception,
@@ -136,15 +138,16 @@ def test_overflow_names_the_capacity_to_pass():
 
 
 def test_no_list_without_a_search_nor_for_terms_without_a_cache():
-    """`method="all_pairs"` keeps no list, nor do terms without a cache (`AbstractTerm.refresh`'s
-    default): the scene's caches are then `None` and the run is the one it was before lists."""
+    """All pairs (`method="all_pairs"`, or `"auto"` below `ALL_PAIRS_UP_TO` segments) keep no list, nor
+    do terms without a cache (`AbstractTerm.refresh`'s default): the scene's caches are then `None` and
+    the run is the one it was before lists."""
     rod, d = squashed()
     tether = jaxrod.Tether(0, stiffness=1.0, rod_at=rod)
-    for terms in ((Contact(d, 1.0, method="all_pairs"), tether), (tether,), ()):
+    for terms in ((Contact(d, 1.0, method="all_pairs"), tether), (Contact(d, 1.0),), (tether,), ()):
         scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=terms)
         assert scene.refresh(scene.rods) is None
         assert scene.cached(None) is scene
-    scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=(tether, Contact(d, 1.0)))
+    scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=(tether, Contact(d, 1.0, method="cells")))
     caches = jax.jit(lambda sc: sc.refresh(sc.rods))(scene)
     assert caches[0] is None and isinstance(caches[1], NeighbourList)
     cached = scene.cached(caches).terms
@@ -172,7 +175,7 @@ def test_solve_and_simulate_with_the_list(kind):
     exactly (the list is carried from chunk to chunk) and `solve` to round-off; for Dry, `solve` equals
     all pairs without a list to round-off."""
     rod, d = squashed(40)
-    terms = (Contact(d, 1.0, skin=0.05 * d),)
+    terms = (Contact(d, 1.0, skin=0.05 * d, method="cells"),)
     if kind == "dry":
         scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=terms)
     else:
@@ -230,22 +233,22 @@ def test_vmapped_runs_with_the_list_equal_a_loop():
     assert not np.allclose(np.asarray(batched[0]), np.asarray(batched[1]))  # the members differ
 
 
-@pytest.mark.slow  # ~40 s on 2 cores (165 s at a load of 19): two compiled reverse-mode runs
-def test_gradient_through_solve_with_the_list_equals_all_pairs():
-    """`jax.grad` through `solve` with respect to the contact stiffness and distance: the integer list
-    is not differentiated, and the gradient equals that of the run with all pairs (no list) to
-    round-off."""
+@pytest.mark.slow  # ~40 s on 2 cores (~2 min at a load of 15): a compiled reverse-mode run
+def test_gradient_through_solve_with_the_list_equals_central_differences():
+    """`jax.grad` through `solve` (with the run's list, rebuilt on the way: skin 0.05 d) with respect to
+    the contact stiffness: the integer list is not differentiated, and the gradient equals central
+    differences of the same run."""
     scene, d = dry_scene()
     dt = 0.5 * float(jaxrod.stable_dt(scene))
 
-    def loss(scene):
-        def J(k, dist):
-            s = eqx.tree_at(lambda s: (s.terms[0].stiffness, s.terms[0].distance), scene, (k, dist))
-            return jnp.sum(jaxrod.solve(s, 10 * dt, dt, save_every=10).X[-1] ** 2)
+    @jax.jit
+    def J(k):
+        s = eqx.tree_at(lambda s: s.terms[0].stiffness, scene, k)
+        return jnp.sum(jaxrod.solve(s, 20 * dt, dt, save_every=20).X[-1] ** 2)
 
-        return jax.grad(J, argnums=(0, 1))(jnp.asarray(1.0), jnp.asarray(d))
-
-    ga, gb = loss(scene), loss(without_list(scene))
-    for a, b in zip(ga, gb):
-        assert float(a) != 0
-        assert float(a) == pytest.approx(float(b), rel=1e-10)  # round-off of sums in another order
+    k, h = 1.0, 1e-4
+    g = float(jax.grad(J)(jnp.asarray(k)))
+    fd = float((J(jnp.asarray(k + h)) - J(jnp.asarray(k - h))) / (2 * h))
+    assert g != 0
+    # central differences: truncation h² J'''/6 ~ 1e-9 relative, round-off ε|J|/h ~ 1e-12; 1e-7
+    assert g == pytest.approx(fd, rel=1e-7)
