@@ -58,7 +58,7 @@ of both its segments, `(S, C)` segment indices and which slots to keep), found i
 - *A neighbour list kept over the steps of a run* (`Contact.refresh`, `NeighbourList`): the drivers
   (`solve`, `simulate`, `ensemble`, `fit`: `jaxrod.integrate.engine.advance`) keep it in the state
   (`jaxrod.State.caches`) and give it to the step's energies (`with_cache`). It is the candidate
-  search above at the range r + skin (`skin`, default `SKIN` × d = d/2), built at the start of the run
+  search above at the range r + skin (`skin`, default `SKIN` × d = d/4), built at the start of the run
   with the segments' end points, and rebuilt after a step only when some end point has moved more
   than skin/2 since (Verlet's criterion: a segment distance changes by at most the largest
   displacement of its end points, so every pair now within r was within r + skin at the build). The
@@ -119,9 +119,15 @@ CELLS_FROM = 1024
 """The candidate search (`method="cells"`) tests the bounding spheres of all pairs below this many
 segments in all (`dense_candidates`), of those in neighbouring cells from it on (`cell_candidates`)."""
 
-SKIN = 0.5
+SKIN = 0.25
 """Default skin of the neighbour list, as a fraction of d: the list holds the pairs within r + skin and is
-rebuilt once a point has moved more than skin/2 (module docstring, Search)."""
+rebuilt once a point has moved more than skin/2 (module docstring, Search). Its width grows with r + skin
+(r ≈ 1.75 d in float64) and its rebuilds as 1/skin. Measured (`scripts/bench/bench_neighbours.py
+--sizes 200 --shapes squashed --skins 0.1 0.25 0.5 1 --lists-only`, 200 Dry steps of a relaxing 200-node
+loop in self-contact, 2 CPUs at a load of ~12): skins of 0.1, 0.25, 0.5 and 1 d gave widths 120, 128, 144,
+156, 19, 8, 4 and 2 builds, and 11.3, 14.2, 16.8 and 16.5 ms a step: the pair evaluation over the width
+costs more than the builds, so the skin is small, and 0.25 d rather than 0.1 d keeps the rebuilds rare
+in runs that move faster (thermal ones)."""
 
 MIN_CAPACITY = 32
 """The smallest default `capacity` (`Contact.prepare`): room for the contacts that arise later."""
