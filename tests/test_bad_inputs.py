@@ -758,6 +758,10 @@ API_31 = [
     ("NavierStokes devices twice", lambda: jaxrod.NavierStokes(GRID, 1.0, 1.0, devices=jax.devices()[:1] * 2), ValueError, "devices", r"NavierStokes: devices must be distinct; got .* \(a device given twice\)"),
     ("stokes_solve devices str", lambda: jaxrod.stokes_solve(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, devices="gpu"), TypeError, "devices", r"stokes_solve: devices must be None, a sequence of jax\.Device \(e\.g\. jax\.devices\(\)\) or a jax\.sharding\.Mesh; got str 'gpu'"),
     ("navier_stokes_step devices int", lambda: jaxrod.navier_stokes_step(GRID, jnp.zeros((3, 8, 8, 8)), 1.0, 1.0, 0.1, devices=8), TypeError, "devices", r"navier_stokes_step: devices must be None, a sequence of jax\.Device .*; got int 8"),
+    ("Contact skin negative", lambda: jaxrod.Contact(0.3, skin=-0.1), ValueError, "skin", r"Contact: skin must be a finite length ≥ 0; got -0\.1"),
+    ("Contact skin nan", lambda: jaxrod.Contact(0.3, skin=nan), ValueError, "skin", r"Contact: skin must be a finite length ≥ 0; got nan"),
+    ("Contact skin str", lambda: jaxrod.Contact(0.3, skin="0.1"), TypeError, "skin", r"Contact: skin must be an array of real numbers; got '0\.1'"),
+    ("Contact skin vector", lambda: jaxrod.Contact(0.3, skin=[0.1, 0.2]), ValueError, "skin", r"Contact: skin must be a scalar length ≥ 0; got shape \(2,\)"),
 ]  # fmt: skip
 
 API += API_31
