@@ -90,9 +90,10 @@ def enable_compilation_cache(path=None, *, min_compile_time_secs: float = 0.0) -
     of the program itself (its StableHLO), the compile options, the backend and the jaxlib version, so a
     second run of the same scene *structure* (the same shapes, dtypes, fluid model, stepper and chunk
     size; any parameter values) hits the cache, and a changed structure or a new JAX version compiles
-    and adds entries. JAX never writes a program that calls back to the host: the chunks of `jaxrod.RKC` and
-    `jaxrod.Adaptive` runs, whose guards raise through `eqx.error_if`, compile in every process (their
-    other programs load). The command line `jaxrod run` / `jaxrod resume` calls this by default.
+    and adds entries. JAX never writes a program that calls back to the host (an `eqx.error_if` inside
+    `jit` is one): such a program compiles in every process. The steppers' guards hold none (`jaxrod.RKC`
+    and `jaxrod.Adaptive` stop a failed run by a NaN state and their diagnostic), so every stepper's
+    chunk is written. The command line `jaxrod run` / `jaxrod resume` calls this by default.
 
     **Arguments:**
 
