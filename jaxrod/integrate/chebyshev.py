@@ -103,9 +103,14 @@ def chebyshev_step(F, y0, dt, s, *, damping: float = DAMPING, F0=None, bound: in
     return _chebyshev(F, y0, dt, s, damping, F0, bound)[0]
 
 
-def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
-    """`chebyshev_step`, returning `(y, F(y0))`. Without `F0` the first stage's F(Y₀) is evaluated in
-    the stage loop itself, so the step holds a single instance of F (half the compilation)."""
+def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None, v=None):
+    """`chebyshev_step`, returning `(y, F(y0), Jv)`. Without `F0` the first stage's F(Y₀) is evaluated in
+    the stage loop itself, so the step holds a single instance of F (half the compilation). With a power
+    vector `v` (a pytree like F's values; needs `F0` None), the loop takes one iteration more after the
+    stages, the finite-difference power iteration Jv = (F(ȳ₀ + ε v̂) − F(ȳ₀))/ε at ȳ₀ = y₀ behind
+    `lax.stop_gradient`: F(Y₀), the stages and the power iteration then share the loop body
+    and its single instance of the rates, instead of a second instance for the power iteration (issue
+    31: compile time). Jv carries no derivative; it is `None` without `v`."""
     dtype = jax.tree.leaves(y0)[0].dtype
     s_f = jnp.asarray(s, dtype)
     w0 = 1 + damping / s_f**2
@@ -124,12 +129,19 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
     w1 = Ts[2] / Ts[4]  # T_s′(w₀)/T_s″(w₀)
     b2 = 1 / (4 * w0**2)  # T₂″/T₂′² with T₂′ = 4w₀, T₂″ = 4; b₀ = b₁ = b₂
     fold = F0 is None
+    powered = v is not None
+    if powered:
+        assert fold, "the power iteration in the loop needs F(Y₀) from the loop"
+        sg = jax.lax.stop_gradient
+        yn = sg(y0)
+        eps = _eps(yn)
 
-    def stage(j, c):
-        ym2, ym1, cs, b1, b0, f0 = (
-            c  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}, F(Y₀)
-        )
-        Fj = F(ym1)
+    def stage(j, c, Fj=None):
+        ym2, ym1, cs, b1, b0, f0 = c[
+            :6
+        ]  # Y_{j−2}, Y_{j−1}, the recursion state at j − 1, b_{j−1}, b_{j−2}, F(Y₀)
+        if Fj is None:
+            Fj = F(ym1)
         a1 = 1 - b1 * cs[0]  # a_{j−1} = 1 − b_{j−1} T_{j−1}
         cs_j = cheb(j, cs)
         bj = cs_j[4] / cs_j[2] ** 2
@@ -150,19 +162,32 @@ def _chebyshev(F, y0, dt, s, damping, F0=None, bound=None):
             Fj,
             f0,
         )
-        return ym1, yj, cs_j, bj, b1, f0
+        return (ym1, yj, cs_j, bj, b1, f0, *c[6:])
 
+    def staged_or_power(j, c):  # j ≤ s: stage j; j = s + 1: the power iteration at ȳ₀
+        last = j == s + 1
+        vc = c[6]
+        probe = jax.tree.map(lambda a, b: a + (eps / _norm(vc)) * b, yn, vc)
+        Fj = F(_select(last, probe, c[1]))
+        after = stage(jnp.minimum(j, s), c, Fj)  # (at j = s + 1 the stage's values are not kept)
+        Jv = sg(jax.tree.map(lambda a, b: (a - b) / eps, Fj, sg(c[5])))
+        return (*_select(last, c[:6], after[:6]), _select(last, Jv, vc))
+
+    body = staged_or_power if powered else stage
+    extra = 1 if powered else 0
     if fold:
         c0, j0 = (y0, y0, start, b2, b2, jax.tree.map(jnp.zeros_like, y0)), 1
     else:
         y1 = jax.tree.map(lambda y, f: y + b2 * w1 * dt * f, y0, F0)
         c0, j0 = (y0, y1, start, b2, b2, F0), 2
+    if powered:
+        c0 = (*c0, v)
     if bound is None:
-        out = jax.lax.fori_loop(j0, s + 1, stage, c0)
+        out = jax.lax.fori_loop(j0, s + 1 + extra, body, c0)
     else:
-        guarded = lambda j, c: jax.lax.cond(j <= s, lambda c: stage(j, c), lambda c: c, c)
-        out = jax.lax.fori_loop(j0, bound + 1, guarded, c0)
-    return out[1], out[5]
+        guarded = lambda j, c: jax.lax.cond(j <= s + extra, lambda c: body(j, c), lambda c: c, c)
+        out = jax.lax.fori_loop(j0, bound + 1 + extra, guarded, c0)
+    return out[1], out[5], (out[6] if powered else None)
 
 
 def _estimated_step(F, y0, h_of, v, rho, warm, safety, damping, max_stages):
@@ -265,14 +290,6 @@ def _eps(y0):
     return jnp.sqrt(jnp.finfo(dtype).eps) * (
         1 + jnp.sqrt(sum(jnp.sum(x**2) for x in X) / sum(x.size for x in X))
     )
-
-
-def _power(F, y0, F0, v):
-    """One finite-difference power iteration: (F(y₀ + ε v̂) − F(y₀))/ε, v̂ = v/|v|."""
-    eps = _eps(y0)
-    n = _norm(v)
-    Fv = F(jax.tree.map(lambda a, b: a + (eps / n) * b, y0, v))
-    return jax.tree.map(lambda a, b: (a - b) / eps, Fv, F0)
 
 
 def _select(first, a, b):
@@ -557,11 +574,9 @@ class RKC(AbstractQuasiStaticStepper):
         `bound`) and one power iteration: `(state, carry, info, stages needed)`. F(Y₀) comes from the
         stage loop, the estimate after it. (Stages chosen per step: `_advance_estimated`.)"""
         F, rods_at, y0 = rotation_rates(scene, state.rods, state.t)
-        frozen = _frozen(state)
-        Fn, _, yn = rotation_rates(_frozen(scene), frozen.rods, frozen.t)
         need = carry.need
-        y, F0 = _chebyshev(F, y0, h, s, self.damping, None, bound)
-        v = _power(Fn, yn, jax.lax.stop_gradient(F0), carry.v)
+        # F(Y₀), the stages and the power iteration in one loop: one instance of the rates
+        y, _, v = _chebyshev(F, y0, h, s, self.damping, None, bound, v=carry.v)
         rho = _norm(v)
         step_need = jnp.asarray(s, jnp.int32)
         # β(s) of the stages taken (2/3)(s² − 1)(1 − 2ε/15): the first step beyond it is the onset.
