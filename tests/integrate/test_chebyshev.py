@@ -129,3 +129,44 @@ def test_rkc_refuses_navier_stokes_and_too_many_stages():
     new, _, _, need = ch.rkc_step(sc, st, 1.0, ch.initial_vector(st), max_stages=4)
     assert int(need) > 4
     assert not np.any(np.isfinite(np.asarray(new.rod.X)))
+
+
+def _ffts(jaxpr) -> int:
+    """The `fft` equations of a jaxpr, its sub-jaxprs (loop and branch bodies) included, each counted
+    once: how many instances of the Stokes rates a compiled program holds (each evaluation of the rates
+    is two FFTs, forward and back)."""
+    n = 0
+    for eqn in jaxpr.eqns:
+        n += eqn.primitive.name == "fft"
+        for sub in jax.extend.core.jaxprs_in_params(eqn.params):
+            n += _ffts(sub)
+    return n
+
+
+def test_a_step_holds_one_instance_of_the_rates():
+    """Compile time (issues 28, 31): a step's F(Y₀), its stages and its power iteration share one loop
+    body, so the step's program holds the rates once (the FFTs of its jaxpr are those of one rates
+    evaluation): `RKC()` (stages chosen per step, its start-up the same loop) and a fixed stage count
+    without a start-up; with a start-up twice, the start-up's substeps and the plain step being the two
+    branches of a `lax.cond`. `init` holds none with stages chosen per step, one (its power iterations)
+    with a fixed count."""
+    import jax.extend
+
+    from jaxrod.integrate.adaptive import rotation_rates
+
+    rod = jaxrod.ring(16, 1.0, 0, perturbation=(2, 0.05))
+    scene = jaxrod.Scene(
+        centered(rod, 4.0), jaxrod.Moduli([0.3, 0.3, 0.2], 54.0), jaxrod.Stokes(jaxrod.Grid(8, 4.0), 0.1)
+    )
+    state = jaxrod.State(scene.rod)
+    F, _, y0 = rotation_rates(scene, state.rods, state.t)
+    one = _ffts(jax.make_jaxpr(F)(y0).jaxpr)
+    assert one == 2  # forward and back
+    for stepper, in_step, in_init in [
+        (jaxrod.RKC(), 1, 0),
+        (jaxrod.RKC(stages=6, startup=0), 1, 1),
+        (jaxrod.RKC(stages=6), 2, 1),
+    ]:
+        init, carry = jax.make_jaxpr(lambda s: stepper.init(scene, s, 0.1), return_shape=True)(state)
+        step = jax.make_jaxpr(lambda s, c: stepper.step(scene, s, 0.1, c))(state, carry)
+        assert (_ffts(step.jaxpr), _ffts(init.jaxpr)) == (in_step * one, in_init * one), stepper
