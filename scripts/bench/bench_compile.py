@@ -19,8 +19,8 @@ Measured in each process with `jax.monitoring` listeners: `compile_s`, the sum o
 `/jax/core/compile/backend_compile_duration` events of the first call (every XLA compilation, or load from
 the persistent cache, records one), their count, the programs above 0.1 s, the tracing
 (`jaxpr_trace_duration`) and lowering (`jaxpr_to_mlir_module_duration`) time, and the cache hits and
-misses (`uncached`: compilations that were neither, i.e. programs JAX does not look up because they
-call back to the host; `retrieval_s`, the time of the loads,
+misses (`uncached`: compilations that were neither: programs JAX does not look up because they call
+back to the host, or compiled before the command line opened the cache; `retrieval_s`, the time of the loads,
 `/jax/compilation_cache/cache_retrieval_time_sec`); `first_call_cpu_s`, the process's CPU time in the
 first call (less sensitive to other work on the VM than the wall times); the size of each cache entry
 (`cache_files`: name and bytes, what a second process reads and deserializes); `first_call_s` and
