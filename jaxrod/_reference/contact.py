@@ -1,12 +1,16 @@
 """Scenes and measurements of the contact study (`scripts/validation/validate_contact.py`, whose
 docstring states it), shared with `tests/loads/test_contact_dynamics.py`: the 10-turn ring and the Hopf
 link of two twisted rings in Stokes, with or without `jaxrod.Contact`, and the series of linking numbers,
-writhe, distances, link angles and energy along a trajectory.
+writhe, distances, link angles and energy along a trajectory. And an independent NumPy evaluation of the
+contact energy (`gauss_nodes`, `numpy_contact_energy`), for `tests/loads/test_contact.py` and
+`tests/loads/test_contact_smooth.py`.
 
 Internal (`jaxrod._reference`): not exported from `jaxrod`, and the library never imports it.
 """
 
 from __future__ import annotations
+
+import math
 
 import jax.numpy as jnp
 import numpy as np
@@ -93,3 +97,51 @@ def hopf_series(tr):
         )
         out["energy"].append(float(tr.energy[i]))
     return out
+
+
+# --------------------------------------------------------------------------------------------------
+# The contact energy, independently (NumPy, loops)
+# --------------------------------------------------------------------------------------------------
+
+
+def gauss_nodes(n: int):
+    """The n-point Gauss–Legendre rule on [0, 1], nodes and weights summing to 1, by Golub & Welsch
+    (Math. Comp. 23 (1969) 221): the nodes are the eigenvalues of the Jacobi matrix of the Legendre
+    polynomials (off-diagonal k/√(4k² − 1)), the weights the squared first components of its
+    eigenvectors (not NumPy's `leggauss`, which the library uses)."""
+    k = np.arange(1, n)
+    J = np.diag(k / np.sqrt(4.0 * k * k - 1), 1)
+    x, V = np.linalg.eigh(J + J.T)
+    return 0.5 * (x + 1), V[0] ** 2
+
+
+def numpy_contact_energy(rods, d, k, beta, exclude, quadrature, eps=float(np.finfo(np.float64).eps)):
+    """E = k Σ over pairs of segments (a, b), a before b, not neighbours within `exclude` on one rod, of
+    Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|), φ(ρ) = softplus(β(d − ρ))²/β², point pairs at ρ ≥ r =
+    d + ln(1/(√ε β d))/β dropped (`jaxrod.loads.contact`, The energy): plain loops over segments and
+    points."""
+    segs = []
+    for ir, rod in enumerate(rods):
+        X = np.asarray(rod.X)
+        M = rod.D.shape[0]
+        for kk in range(M):
+            a, b = (X[kk - 1], X[kk]) if rod.closed else (X[kk], X[kk + 1])
+            segs.append((ir, kk, M, rod.closed, a, b))
+    r = d + max(0.0, math.log(1 / (math.sqrt(eps) * beta * d))) / beta
+    s, w = gauss_nodes(quadrature)
+    E = 0.0
+    for p in range(len(segs)):
+        for q in range(p + 1, len(segs)):
+            ra, ka, Ma, ca, a0, a1 = segs[p]
+            rb, kb, _, _, b0, b1 = segs[q]
+            if ra == rb:
+                dk = abs(ka - kb)
+                dk = min(dk, Ma - dk) if ca else dk
+                if dk <= exclude:
+                    continue
+            for sp, wp in zip(s, w):
+                for sq, wq in zip(s, w):
+                    rho = np.linalg.norm(a0 + sp * (a1 - a0) - b0 - sq * (b1 - b0))
+                    if rho < r:
+                        E += k * wp * wq * (np.logaddexp(0.0, beta * (d - rho)) / beta) ** 2
+    return E

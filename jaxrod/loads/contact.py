@@ -65,6 +65,7 @@ the all-pairs evaluation is kept below 128 segments, the search above; the dense
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import equinox as eqx
@@ -94,6 +95,13 @@ segments in all (`dense_candidates`), of those in neighbouring cells from it on 
 
 MIN_CAPACITY = 32
 """The smallest default `capacity` (`Contact.prepare`): room for the contacts that arise later."""
+
+QUADRATURE = 2
+"""The default number of Gauss–Legendre points per segment of the pair energy (module docstring,
+The energy): `Contact(quadrature=...)`."""
+
+MAX_QUADRATURE = 16
+"""The largest `quadrature` accepted: the pair's cost grows as its square."""
 
 CURVATURE_MAX = 1.0453
 """sup over Δ of φ''(Δ)/(2k) (module docstring), for `Contact.springs`."""
@@ -342,15 +350,110 @@ def _overflow_messages(capacity: int, S: int):
     ], np.array([up for _, up in bounds])
 
 
-def symmetric_pair_sum(P0, P1, j, keep, d, b, r) -> Float[Array, ""]:
-    """½ Σ_a Σ_c keep[a, c] φ(Δ(a, j[a, c])) over symmetric partner lists (`Contact.partners`): each
-    unordered pair counted from both of its rows, so the sum is the energy per unit stiffness, Σ over
-    unordered pairs of φ(Δ_ab) (module docstring), with pairs at Δ ≥ r dropped. `P0`, `P1` `(S, 3)` the
-    segments' end points, `j`, `keep` `(S, C)`."""
+# --------------------------------------------------------------------------------------------------
+# The pair energy: the barrier integrated along both segments
+# --------------------------------------------------------------------------------------------------
+
+
+def gauss_legendre(quadrature: int):
+    """The `quadrature` Gauss–Legendre nodes `s` on [0, 1] and their weights `w` (NumPy, each
+    `(quadrature,)`), the weights summing to 1: Σ_p w_p f(s_p) = ∫₀¹ f(s) ds for every polynomial f of
+    degree ≤ 2 `quadrature` − 1."""
+    x, w = np.polynomial.legendre.leggauss(quadrature)
+    return 0.5 * (x + 1), 0.5 * w
+
+
+def pair_energy(A0, A1, B0, B1, d, b, r, quadrature: int = QUADRATURE):
+    """ψ/k for the segments [A0, A1] and [B0, B1] (each a tuple of 3 component arrays, broadcast; returns
+    their broadcast shape): Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|) over the `quadrature` Gauss–Legendre
+    points of each segment (`gauss_legendre`, A(s) = A0 + s(A1 − A0)), point pairs at a distance ≥ r
+    dropped (module docstring, The energy). Symmetric, ψ(A, B) = ψ(B, A), and C^∞ in the points wherever
+    no two quadrature points coincide (the norm is guarded there: finite derivatives of every order).
+    Elementwise: XLA fuses it into one loop over the pairs."""
+    s, w = gauss_legendre(quadrature)
+    dA = tuple(a1 - a0 for a0, a1 in zip(A0, A1))
+    dB = tuple(b1 - b0 for b0, b1 in zip(B0, B1))
+    B = [tuple(b0 + float(sq) * db for b0, db in zip(B0, dB)) for sq in s]
+    r2 = r * r
+    total = 0.0
+    for sp, wp in zip(s, w):
+        A = tuple(a0 + float(sp) * da for a0, da in zip(A0, dA))
+        for Bq, wq in zip(B, w):
+            u = tuple(a - bq for a, bq in zip(A, Bq))
+            q = _dot(u, u)
+            pos = q > 0
+            dist = jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1)), 0)
+            phi = (jax.nn.softplus(b * (d - dist)) / b) ** 2
+            total = total + float(wp * wq) * jnp.where(q < r2, phi, 0)
+    return total
+
+
+def _rows(A0, A1, B0, B1, keep, d, b, r, quadrature: int):
+    """Σ_a Σ_c keep[a, c] ψ(a, c)/k: `A0`, `A1` `(3, S)` the segments' own end points (components first),
+    `B0`, `B1` `(3, S, C)` their partners', `keep` `(S, C)`."""
+    psi = pair_energy(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(B0), tuple(B1), d, b, r, quadrature)
+    return jnp.sum(jnp.where(keep, psi, 0))
+
+
+def plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:
+    """`symmetric_pair_sum` without its derivative rule: the same sum, differentiated by plain automatic
+    differentiation (whose reverse mode scatters the partners' cotangents back to their segments). The
+    independent path against which the tests check the rule."""
     A0, A1 = P0.T, P1.T  # components first, (3, S): the pair evaluation is elementwise (module docstring)
-    delta = _distance(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(A0[:, j]), tuple(A1[:, j]))
-    phi = (jax.nn.softplus(b * (d - delta)) / b) ** 2
-    return 0.5 * jnp.sum(jnp.where(keep & (delta < r), phi, 0))
+    return 0.5 * _rows(A0, A1, A0[:, j], A1[:, j], keep, d, b, r, quadrature)
+
+
+def row_gradients(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE):
+    """The sum of rows and its gradients with each segment's partners held fixed:
+    `(Σ, g0, g1, g_d, g_β)`, Σ = Σ_a Σ_c keep[a, c] ψ(a, j[a, c])/k, g0[a] and g1[a] `(S, 3)` its
+    derivatives in segment a's own end points P0[a], P1[a] only (row a: Σ_c keep[a, c] ∂ψ(a, j[a, c])/∂a,
+    a reduction over the row), g_d and g_β in d and β. An ordinary differentiable function of all the
+    points (the partners enter through the gather), so that the derivatives of `symmetric_pair_sum`'s rule
+    are exact to every order."""
+    A0, A1 = P0.T, P1.T
+    B0, B1 = A0[:, j], A1[:, j]  # gathered once, held fixed in the row derivative
+
+    def rows(A0, A1, d, b):
+        return _rows(A0, A1, B0, B1, keep, d, b, r, quadrature)
+
+    total, (g0, g1, gd, gb) = jax.value_and_grad(rows, argnums=(0, 1, 2, 3))(A0, A1, d, b)
+    return total, g0.T, g1.T, gd, gb
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(7,))
+def _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature):
+    return plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
+
+
+@_symmetric_pair_sum.defjvp
+def _symmetric_pair_sum_jvp(quadrature, primals, tangents):
+    P0, P1, j, keep, d, b, r = primals
+    dP0, dP1, _, _, dd, db, _ = tangents  # j, keep: integers (float0); r: the mask only, derivative 0
+    total, g0, g1, gd, gb = row_gradients(P0, P1, j, keep, d, b, r, quadrature)
+    tangent = jnp.sum(g0 * dP0) + jnp.sum(g1 * dP1) + 0.5 * (gd * dd + gb * db)
+    return 0.5 * total, tangent
+
+
+def symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:
+    """E/k = ½ Σ_a Σ_c keep[a, c] ψ(a, j[a, c]) over symmetric partner lists (`Contact.partners`): each
+    unordered pair counted from both of its rows, so the sum is Σ over unordered pairs of ψ_ab/k (module
+    docstring; `pair_energy`). `P0`, `P1` `(S, 3)` the segments' end points, `j` `(S, C)` partner
+    indices, `keep` `(S, C)` which slots to count, d, β the distance and sharpness, r the range, and
+    `quadrature` (static) the points per segment.
+
+    **Derivative (no scatter in reverse mode).** A `jax.custom_jvp` whose tangent is
+    Σ_a g_a · dseg_a + ½(∂Σ/∂d dd + ∂Σ/∂β dβ), g_a the derivative of row a in segment a's own end points
+    (`row_gradients`). It is the derivative of the sum **provided the list is symmetric**: for every kept
+    slot (a, c) with j[a, c] = b there is a kept slot of row b with partner a (as many of them), and ψ is
+    symmetric. Then the terms of the partners' derivatives, ½ Σ_a Σ_c ∂ψ(a, b)/∂b · dseg_b, are, re-indexed
+    by the mirrored slots, ½ Σ_b g_b · dseg_b again, so dE/k = Σ_a g_a · dseg_a. Reverse mode transposes
+    only the product with g (a multiplication), never the gather of the partners: no scatter-add. g is
+    computed by plain automatic differentiation of the rows, with the partners gathered, so it is itself a
+    differentiable function of all the points, and second derivatives (`jax.jvp` of `jax.grad`, or
+    reverse over reverse) are exact. `j`, `keep` take no tangent; r enters only through the mask of the
+    point pairs dropped, a derivative of 0 (as plain AD gives). A non-symmetric list gives the wrong
+    gradient (`plain_pair_sum` is the un-customized sum)."""
+    return _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -396,6 +499,7 @@ class Contact(AbstractTerm):
     capacity: int | None = eqx.field(static=True)
     method: str = eqx.field(static=True)
     rods: tuple[int, ...] | None = eqx.field(static=True)
+    quadrature: int = eqx.field(static=True)
 
     # E is proportional to k; d and β are lengths (β: per length), not scales of the energy.
     parameters = (
@@ -414,6 +518,7 @@ class Contact(AbstractTerm):
         capacity: int | None = None,
         method: str = "auto",
         rods=None,
+        quadrature: int = QUADRATURE,
     ):
         w = "Contact"
         self.distance = _checks.float_array(w, "distance", distance)
@@ -424,6 +529,7 @@ class Contact(AbstractTerm):
         self.capacity = None if capacity is None else _checks.integer(w, "capacity", capacity, 1)
         self.method = _checks.choice(w, "method", method, _METHODS)
         self.rods = None if rods is None else _indices(w, "rods", rods)
+        self.quadrature = _checks.integer(w, "quadrature", quadrature, 1, MAX_QUADRATURE)
 
     # --- parameters --------------------------------------------------------------------------------
 
@@ -546,7 +652,7 @@ class Contact(AbstractTerm):
         d, k, b = (jnp.asarray(v, dtype) for v in (self.distance, self.stiffness, self.beta()))
         r = self.cutoff(dtype).astype(dtype)
         j, keep = self.partners(P0, P1, labels, r)
-        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r)
+        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, self.quadrature)
 
     def partners(self, P0, P1, labels, r):
         """The symmetric partner lists `(j, keep)`, `j` `(S, C)` segment indices and `keep` `(S, C)` which
@@ -608,4 +714,5 @@ class Contact(AbstractTerm):
             "capacity": -1 if self.capacity is None else self.capacity,
             "method": self.method,
             "rods": [] if self.rods is None else list(self.rods),
+            "quadrature": self.quadrature,
         }

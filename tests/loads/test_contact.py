@@ -1,7 +1,7 @@
 """`jaxrod.loads.contact`: the segment–segment distance against an independent exact evaluation, the
-contact energy against an independent NumPy sum, its gradient against finite differences, the
-invariances a correct pair potential has (zero net force and torque), the two search methods against
-each other, the overflow error, and the exclusion of neighbours.
+contact energy against an independent NumPy sum (`jaxrod._reference.contact`), its gradient against
+finite differences, the invariances a correct pair potential has (zero net force and torque), the two
+search methods against each other, the overflow error, and the exclusion of neighbours.
 
 All in float64 (`tests/conftest.py`); every tolerance is justified where it is used.
 """
@@ -17,8 +17,9 @@ import numpy as np
 import pytest
 
 import jaxrod
+from jaxrod._reference.contact import gauss_nodes, numpy_contact_energy
 from jaxrod.loads import contact
-from jaxrod.loads.contact import SHARPNESS, Contact, segment_distance
+from jaxrod.loads.contact import QUADRATURE, SHARPNESS, Contact, segment_distance
 
 EPS = float(np.finfo(np.float64).eps)
 D_CONTACT = 0.1  # d of most tests
@@ -52,33 +53,6 @@ def brute_distance(P0, P1, Q0, Q1):
         s = np.clip((Q0 + t * d2 - P0) @ d1 / (d1 @ d1), 0, 1) if d1 @ d1 > 0 else 0.0
         cands.append(dist(s, t))
     return min(cands)
-
-
-def numpy_energy(rods, d, k, beta, exclude):
-    """E = k Σ softplus(β(d − Δ))²/β² over the pairs with Δ < r, r = d + ln(1/(√ε β d))/β, and not
-    neighbours within `exclude` on one rod; plain loops."""
-    segs = []
-    for ir, rod in enumerate(rods):
-        X = np.asarray(rod.X)
-        M = rod.D.shape[0]
-        for kk in range(M):
-            a, b = (X[kk - 1], X[kk]) if rod.closed else (X[kk], X[kk + 1])
-            segs.append((ir, kk, M, rod.closed, a, b))
-    r = d + math.log(1 / (math.sqrt(EPS) * beta * d)) / beta
-    E = 0.0
-    for p in range(len(segs)):
-        for q in range(p + 1, len(segs)):
-            ra, ka, Ma, ca, a0, a1 = segs[p]
-            rb, kb, _, _, b0, b1 = segs[q]
-            if ra == rb:
-                dk = abs(ka - kb)
-                dk = min(dk, Ma - dk) if ca else dk
-                if dk <= exclude:
-                    continue
-            delta = brute_distance(a0, a1, b0, b1)
-            if delta < r:
-                E += k * (np.logaddexp(0.0, beta * (d - delta)) / beta) ** 2
-    return E
 
 
 # --------------------------------------------------------------------------------------------------
@@ -254,23 +228,41 @@ def test_segment_distance_derivatives_finite_at_degenerate(P):
 # --------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("method", ["all_pairs", "cells"])
-def test_energy_against_numpy(method):
+@pytest.mark.parametrize(
+    "method, quadrature", [("all_pairs", QUADRATURE), ("cells", QUADRATURE), ("all_pairs", 3)]
+)
+def test_energy_against_numpy(method, quadrature):
     rods = tangle()
-    term = Contact(D_CONTACT, 2.5, method=method).prepare(rods)
+    term = Contact(D_CONTACT, 2.5, method=method, quadrature=quadrature).prepare(rods)
     E = float(jax.jit(lambda r: term.energy(r, 0.0))(rods))
     beta = SHARPNESS / D_CONTACT
-    want = numpy_energy(rods, D_CONTACT, 2.5, beta, term.exclude)
-    # The configuration is not trivial: pairs overlap by a good fraction of d.
+    want = numpy_contact_energy(rods, D_CONTACT, 2.5, beta, term.exclude, quadrature)
+    # The configuration is not trivial: point pairs overlap by a good fraction of d.
     assert want > 2.5 * (0.02**2) * 5
-    # Same sum of O(100) terms of O(1e-3), each with ~50 flops: round-off ~1e-14 relative; 1e-12.
+    # Same sum of O(1000) terms of O(1e-4), each with ~30 flops, the nodes computed two ways (to ~1e-16):
+    # round-off ~1e-14 relative; 1e-12.
     assert E == pytest.approx(want, rel=1e-12)
+
+
+def test_quadrature_rule():
+    """The library's Gauss–Legendre rule (NumPy's `leggauss`) against Golub–Welsch (the reference), and
+    its defining property: exact for the monomials of degree ≤ 2n − 1 (∫₀¹ sᵐ ds = 1/(m + 1)), not 2n."""
+    for n in (1, 2, 3, 5):
+        s, w = contact.gauss_legendre(n)
+        s_ref, w_ref = gauss_nodes(n)
+        # Both to a few ε (eigenvalues of an O(1) symmetric matrix, or Newton on the polynomial).
+        np.testing.assert_allclose(s, s_ref, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(w, w_ref, rtol=0, atol=1e-14)
+        for m in range(2 * n):
+            assert float(w @ s**m) == pytest.approx(1 / (m + 1), abs=1e-14)
+        assert abs(float(w @ s ** (2 * n)) - 1 / (2 * n + 1)) > 1e-6
 
 
 def test_energy_drops_pairs_beyond_cutoff_only_below_round_off():
     """Two parallel segments: just inside the cutoff r the pair's energy is ≤ ε k d² (what is dropped
     beyond r is below the round-off of one pair in full contact), beyond r it is exactly 0, and at
-    Δ = d/2 it is the spring value k(d/2)² to within the softplus correction (ln(1+e^(−βd/2))/β)."""
+    Δ = d/2 it is the quadrature of the spring value k(d/2)² to within the softplus correction
+    (ln(1+e^(−βd/2))/β)."""
     k = 3.0
     term = Contact(D_CONTACT, k, exclude=1)
     r = float(term.cutoff())
@@ -283,9 +275,12 @@ def test_energy_drops_pairs_beyond_cutoff_only_below_round_off():
     E = jax.jit(lambda rods: term.energy(rods, 0.0))
     assert 0 < float(E(pair(r * (1 - 1e-9)))) <= k * EPS * D_CONTACT**2
     assert float(E(pair(r * (1 + 1e-9)))) == 0.0
-    exact = k * (np.logaddexp(0, beta * D_CONTACT / 2) / beta) ** 2
+    # The segments (length 1 ≫ r) are 1/√3 apart between their different Gauss points (QUADRATURE = 2):
+    # only the point pairs facing each other count, Σ_p w_p² φ(d/2) = φ(d/2)/2.
+    assert QUADRATURE == 2
+    exact = k * (np.logaddexp(0, beta * D_CONTACT / 2) / beta) ** 2 / 2
     assert float(E(pair(D_CONTACT / 2))) == pytest.approx(exact, rel=1e-14)
-    assert exact == pytest.approx(k * (D_CONTACT / 2) ** 2, rel=1e-3)  # e^(−10)/10·2 ≈ 1e-5
+    assert exact == pytest.approx(k * (D_CONTACT / 2) ** 2 / 2, rel=1e-3)  # e^(−10)/10·2 ≈ 1e-5
 
 
 def tangle_gradient(method="all_pairs"):
@@ -443,6 +438,7 @@ def test_springs_bound_the_point_hessian():
         (dict(distance=0.1, exclude=0), "exclude must be an integer ≥ 1; got 0"),
         (dict(distance=0.1, capacity=0), "capacity must be an integer ≥ 1; got 0"),
         (dict(distance=0.1, method="grid"), "method must be one of 'auto', 'all_pairs', 'cells'; got 'grid'"),
+        (dict(distance=0.1, quadrature=0), "quadrature must be an integer"),
     ],
 )
 def test_bad_parameters(kwargs, match):
@@ -461,4 +457,5 @@ def test_attributes_are_flat():
         "capacity": -1,
         "method": "auto",
         "rods": [],
+        "quadrature": QUADRATURE,
     }
