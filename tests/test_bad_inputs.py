@@ -751,6 +751,10 @@ API += API_30 + API_30_DIAG
 
 # issue 31: performance at scale (contact lists, devices, adaptive)
 API_31 = [
+    ("Contact quadrature zero", lambda: jaxrod.Contact(0.3, quadrature=0), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 0"),
+    ("Contact quadrature beyond the largest", lambda: jaxrod.Contact(0.3, quadrature=17), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 17"),
+    ("Contact quadrature fractional", lambda: jaxrod.Contact(0.3, quadrature=2.5), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 2\.5"),
+    ("Contact quadrature a string", lambda: jaxrod.Contact(0.3, quadrature="2"), TypeError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got '2'"),
 ]  # fmt: skip
 
 API += API_31

@@ -5,35 +5,76 @@ differentiation like every other load).
 **The energy.** For every pair of segments (a, b) of the rods (edges X[k−1]→X[k] of a closed rod,
 X[k]→X[k+1] of an open one, `jaxrod.Rod`), within one rod or across rods, that is not excluded,
 
-    E = k Σ_(a,b) φ(Δ_ab),    φ(Δ) = [ (1/β) log(1 + exp(β (d − Δ))) ]²,
+    E = k Σ_(a,b) ψ_ab,    ψ_ab = Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|),
+    φ(ρ) = [ (1/β) log(1 + exp(β (d − ρ))) ]²,
 
-with Δ_ab the segment–segment distance (`segment_distance`), d the contact distance, k the stiffness and
-β the sharpness. This is the IMC penalty of Tong, Choi & Jawed, "A fully implicit method for robust
-frictional contact handling in elastic rods", Extreme Mech. Lett. 58 (2023) 101924: the square of a
-softplus, i.e. of a smoothed ramp max(d − Δ, 0).
+the barrier φ of the distance between points of the two segments, A(s) = A0 + s(A1 − A0), integrated
+along both by the Gauss–Legendre rule of `quadrature` points (s_p, w_p) on [0, 1] (`gauss_legendre`,
+default `QUADRATURE` = 2; the weights sum to 1, so a pair's ψ is a mean of φ over the two segments and
+k keeps its meaning), d the contact distance, k the stiffness and β the sharpness. φ is the IMC penalty
+of Tong, Choi & Jawed, "A fully implicit method for robust frictional contact handling in elastic
+rods", Extreme Mech. Lett. 58 (2023) 101924: the square of a softplus, i.e. of a smoothed ramp
+max(d − ρ, 0). Its integration along both segments is the section-to-section interaction potential
+(SSIP) of Grill, Wall & Meier, "A computational model for molecular interactions between curved slender
+fibers undergoing large 3D deformations with a focus on electrostatic, van der Waals and repulsive
+steric forces", arXiv:1907.12997 (2019; Int. J. Numer. Methods Eng. 2020): a pair potential of the
+distance between cross-sections, integrated by Gauss quadrature along both fibres' centerlines (two
+nested 1-D integrals), with a steep repulsive law for steric contact. Such a potential depends on the
+points, not on a closest-point projection, so it has no singularity where the curves are parallel.
 
-- φ is C^∞, and so is the energy wherever the closest points of the pairs are unique.
-- For Δ ≪ d − 1/β, φ ≈ (d − Δ)²: a linear spring of constant φ'' = 2k on the overlap d − Δ, no
+- Why not the segment–segment distance Δ_ab (`segment_distance`, the energy until issue 31)? Its
+  minimum is not smooth where segments are parallel, which is where plectonemes, bundles and linked
+  rings touch: between two parallel strands the closest point jumps from one end of a segment to the
+  other under a tilt of ±1e-6 rad, moving a force of 4.0 (of 15.3) between the end nodes, and gradients
+  through a run with such contacts missed central differences by 0.4 %. ψ has no minimum: it is C^∞ in
+  the points wherever no two quadrature points of a pair coincide (strands apart), and forces are
+  continuous under tilting and sliding and mirror-symmetric for symmetric configurations
+  (`tests/loads/test_contact_smooth.py`).
+- The quadrature count: sliding one straight strand past another (parallel or crossing), ψ summed over
+  the strand's segments is not exactly invariant; the corrugation (max − min)/mean of a segment's energy
+  over one spacing, measured (`scripts/bench/bench_contact_pairs.py --parts corrugation`, gaps 0.5 …
+  0.95 d), is with Q = 2 at most 9e-3 parallel and 5e-2 crossing for Δs = d/2 (6e-5 and 3e-4 for
+  Δs = d/4), below the segment-distance energy's (5e-2 and 7e-2 at Δs = d/2) for every Δs ≤ d; Q = 1
+  (midpoints) is worse than that everywhere, Q = 3 gains a factor 4–30 at 9/4 of the cost. Beyond
+  Δs = d, Q = 2 corrugates more (up to 2.3 at Δs = 2d): rods coarser than d need `quadrature` 3–4, or
+  better a finer rod.
+- The effective contact distance. As Δs/d → 0 both energies tend to the same double integral
+  (1/Δs²) ∫∫ φ over the two strands, so k and d mean what they did. For Δs ~ d a pair's ψ is the mean
+  of φ over its points rather than φ at its closest points: a lighter contact at the same separation, so a
+  pair pressed by a given load settles closer than before, and the largest force a pair law resists
+  before the strands pass is smaller. Measured (`--parts distance`, the energy averaged over the
+  sliding): at the load the segment-distance energy balanced at 0.9 d, the new settles at 0.845 /
+  0.844 d (parallel / crossing strands) for Δs = d/4, 0.80 / 0.79 d for d/2 and 0.71 / 0.66 d for d;
+  the largest force is 0.60, 0.40 and 0.20–0.25 of the old. The old energy's extra weight was an
+  error of first order in Δs (the closest points of two segments are nearer than their points on
+  average); for the same protection take k larger by the inverse ratio (docs/terms.md, Contact).
+- For ρ ≪ d − 1/β, φ ≈ (d − ρ)²: a linear spring of constant φ'' = 2k on the overlap d − ρ, no
   singular barrier that can overflow when a large step overshoots. Its curvature is bounded for every
-  β: φ''/k = 2[σ² + softplus·σ(1 − σ)] (σ the logistic of β(d − Δ)) has the supremum 2 × 1.0453 (at
-  β(d − Δ) = 3.1), so the sharpness does not stiffen the explicit stability limit (`springs`).
-- Beyond d the force decays as exp(−2β(Δ − d)): smoothly, without a kink at the onset of contact.
+  β: φ''/k = 2[σ² + softplus·σ(1 − σ)] (σ the logistic of β(d − ρ)) has the supremum 2 × 1.0453 (at
+  β(d − ρ) = 3.1), so the sharpness does not stiffen the explicit stability limit (`springs`).
+- Beyond d the force decays as exp(−2β(ρ − d)): smoothly, without a kink at the onset of contact.
+- The gradient is computed row by row over symmetric partner lists without a scatter in reverse mode
+  (`symmetric_pair_sum`, a `jax.custom_jvp`), and second derivatives are exact.
 
-**Units.** Δ, d and 1/β are lengths and φ is a length², so k is an energy per length², i.e. a force per
+**Units.** ρ, d and 1/β are lengths and φ is a length², so k is an energy per length², i.e. a force per
 length, the unit of `Tether`'s stiffness: 2k is the spring constant of one pair in full contact.
 
-**Choosing k and β.** A pair pressed together by a force F settles at the overlap d − Δ ≈ F/(2k): to keep
-the overlap below a fraction p of d, take k ≳ F/(2pd) (F the largest contact force expected, for instance
-a bending load a/ℓ² over a contact length ℓ). The default β = 20/d (`SHARPNESS`) makes the softplus
-differ from the ramp max(d − Δ, 0) by at most ln 2/β = 3.5 % of d; a larger β is closer to a hard
-contact distance and shortens the range (below) but makes the energy's curvature change over a
-shorter length 1/β, which an implicit or Newton solver must resolve (IMC's K₁ = 15/δ for a tolerance δ is
-the same scale).
+**Choosing k and β.** A pair of segments in full contact (ρ < d − 1/β at all its point pairs) pressed
+together by a force F settles at the mean overlap d − ρ ≈ F/(2k): to keep the overlap below a fraction
+p of d, take k ≳ F/(2pd) (F the largest contact force expected, for instance a bending load a/ℓ² over
+a contact length ℓ; over a contact length ℓ ≫ Δs it is shared by the (ℓ/Δs)·(d/Δs) pairs in range).
+The default β = 20/d (`SHARPNESS`) makes the softplus differ from the ramp max(d − ρ, 0) by at most
+ln 2/β = 3.5 % of d; a larger β is closer to a hard contact distance and shortens the range (below) but
+makes the energy's curvature change over a shorter length 1/β, which an implicit or Newton solver must
+resolve (IMC's K₁ = 15/δ for a tolerance δ is the same scale).
 
-**Range.** φ is never exactly zero; pairs farther apart than the range r = d + τ/β,
-τ = ln(1/(√ε β d)) (ε the machine epsilon of the rods' dtype) are dropped: there φ(r) ≤ ε d², so what is
-dropped is below the round-off of one pair in full contact (k d²), and both search methods give the same
-energy to round-off. In float64 with the default β, r ≈ 1.75 d.
+**Range.** φ is never exactly zero; point pairs farther apart than the range r = d + τ/β,
+τ = ln(1/(√ε β d)) (ε the machine epsilon of the rods' dtype) are dropped: there φ(r) ≤ ε d², and the
+weights of a pair sum to 1, so what is dropped of a pair is below ε d², the round-off of one pair in
+full contact (k d²). A pair of segments whose distance Δ_ab (or, a weaker test, whose bounding spheres'
+gap) is ≥ r has all its point pairs ≥ r apart (a point distance is ≥ the segments' minimum): so the
+search may drop it, and both search methods give the same energy to round-off. In float64 with the
+default β, r ≈ 1.75 d.
 
 **Exclusion.** Two segments of one rod whose index distance along the rod (periodic for a closed rod)
 is ≤ `exclude` are never paired: neighbours along a rod are within d of each other in space at rest
@@ -104,7 +145,7 @@ MAX_QUADRATURE = 16
 """The largest `quadrature` accepted: the pair's cost grows as its square."""
 
 CURVATURE_MAX = 1.0453
-"""sup over Δ of φ''(Δ)/(2k) (module docstring), for `Contact.springs`."""
+"""sup over ρ of φ''(ρ)/(2k) (module docstring), for `Contact.springs`."""
 
 _METHODS = ("auto", "all_pairs", "cells")
 _OFFSETS = np.array([(i, j, k) for k in (-1, 0, 1) for j in (-1, 0, 1) for i in (-1, 0, 1)], np.int32)
@@ -465,7 +506,10 @@ class Contact(AbstractTerm):
     """A smooth repulsion between non-neighbouring segments of the scene's rods, within a rod and across
     rods (module docstring):
 
-        E = k Σ_(a,b) [ (1/β) log(1 + exp(β (d − Δ_ab))) ]²    (pairs with Δ_ab < r, not excluded)
+        E = k Σ_(a,b) Σ_p Σ_q w_p w_q [ (1/β) log(1 + exp(β (d − |A(s_p) − B(s_q)|))) ]²
+
+    over the pairs of segments not excluded, (s_p, w_p) the Gauss–Legendre points of each segment, point
+    pairs at distances ≥ r dropped.
 
     **Arguments:**
 
@@ -481,10 +525,14 @@ class Contact(AbstractTerm):
     - `method`: `"auto"` (all pairs below `ALL_PAIRS_UP_TO` segments in all, else cells), `"all_pairs"` or
       `"cells"` (static).
     - `rods`: which rods of the scene take part (static; default all).
+    - `quadrature`: the Gauss–Legendre points per segment of the pair energy (static int in [1, 16];
+      default `QUADRATURE` = 2: corrugation ≤ 5e-2 for Δs ≤ d/2, module docstring; the cost grows as its
+      square).
 
     `prepare(rods)` returns the term with `exclude` and `capacity` fixed from concrete rods; the `Scene`
     calls it with its initial rods. **Raises:** `ValueError` naming the parameter for a non-positive or
-    non-finite d, k or β, `exclude < 1`, `capacity < 1` or an unknown method; at `prepare` (the `Scene`),
+    non-finite d, k or β, `exclude < 1`, `capacity < 1`, a `quadrature` outside [1, 16] or an unknown
+    method; at `prepare` (the `Scene`),
     naming the distance and `exclude`, for an `exclude` (given, or the default for the distance) that
     leaves no pair at all (one rod, every index distance within it: the term would add no force yet
     lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's neighbours would repel at
@@ -633,7 +681,7 @@ class Contact(AbstractTerm):
         return cand, valid, needed
 
     def energy(self, rods, t=None) -> Float[Array, ""]:
-        """E = k Σ φ(Δ_ab) over the non-excluded pairs within the range (class docstring). Needs `exclude`
+        """E = k Σ ψ_ab over the non-excluded pairs within the range (class docstring). Needs `exclude`
         (and `capacity` for the cell list) fixed, by the constructor or `prepare`; on concrete rods it
         prepares itself."""
         chosen = self._chosen(rods)
@@ -692,14 +740,19 @@ class Contact(AbstractTerm):
     def springs(self, rods):
         """`(k_eff, 0)`, k_eff = 2 × 1.0453 k × 4 × (2⌈d/Δs⌉ + 1), Δs the smallest spacing of the rods.
 
-        A pair's Hessian in one of its end points X is w² [φ''(Δ) n nᵀ + φ'(Δ)/Δ (I − n nᵀ)] with w ≤ 1
-        the weight (1 − s, s, …) of X at the closest point (`segment_distance`): along n at most
-        2 k × `CURVATURE_MAX` (module docstring); across n φ'/Δ ≤ 2k(d − Δ + ln 2/β)/Δ, which is below that
-        while the overlap d − Δ stays under d/2 (beyond it no bound holds, φ'/Δ grows as 1/Δ: k is then
-        too small for the load). A point belongs to two segments, each near at most 2⌈d/Δs⌉ + 1 segments
-        of a rod that crosses it within d, and such a rod may press from either side (the neighbouring
-        turns of a coil): 4 (2⌈d/Δs⌉ + 1) pairs at most, unless more than two stretches of rod crowd
-        within d of one point. Concrete values."""
+        A pair's Hessian in one of its end points X, say A0 of segment a, is
+        Σ_p Σ_q w_p w_q (1 − s_p)² [φ''(ρ) n nᵀ + φ'(ρ)/ρ (I − n nᵀ)], ρ = |A(s_p) − B(s_q)|, n the unit
+        vector between the two points (`pair_energy`). The bracket is at most 2k × `CURVATURE_MAX` along n
+        (module docstring) and φ'/ρ ≤ 2k(d − ρ + ln 2/β)/ρ across it, below that bound (to 2.3 %) while the
+        point overlaps d − ρ stay under d/2; they do where the segments' overlap d − Δ_ab does (ρ ≥ Δ_ab).
+        Beyond it no bound holds (φ'/ρ grows as 1/ρ: k is then too small for the load). The weights give
+        Σ_p w_p (1 − s_p)² = ∫₀¹ (1 − s)² ds = 1/3 (exact for `quadrature` ≥ 2; 1/4 for 1) times
+        Σ_q w_q = 1: a pair's block is at most 1/3 of the bound, which is kept as it was for the
+        segment-distance energy (weight w ≤ 1 at the closest point), a margin of 3 on the point block for
+        what the block bound leaves out (the coupling of a point to its neighbours). A point belongs to
+        two segments, each near at most 2⌈d/Δs⌉ + 1 segments of a rod that crosses it within d, and such
+        a rod may press from either side (the neighbouring turns of a coil): 4 (2⌈d/Δs⌉ + 1) pairs at
+        most, unless more than two stretches of rod crowd within d of one point. Concrete values."""
         chosen = self._chosen(rods)
         ds = min(float(np.min(np.asarray(rods[i].ds))) for i in chosen)
         d = float(np.max(np.asarray(self.distance)))
