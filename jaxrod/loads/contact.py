@@ -113,6 +113,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 from jaxtyping import Array, Float
 
 from .. import _checks
@@ -404,6 +405,33 @@ def gauss_legendre(quadrature: int):
     return 0.5 * (x + 1), 0.5 * w
 
 
+def _softplus_parts(x):
+    """softplus(x) = log(1 + eˣ) and its derivative, the logistic σ(x) (`jax.nn`'s: stable for every x,
+    and their derivatives are right at x = 0 too, unlike a split max(x, 0) + log1p(e^(−|x|)), whose
+    automatic second derivative misses σ'(0) = 1/4 there)."""
+    return jax.nn.softplus(x), jax.nn.sigmoid(x)
+
+
+def _point_pairs(A0, A1, B0, B1, r, quadrature: int):
+    """The point pairs of two segments (each a tuple of 3 component arrays, broadcast):
+    `(w_p w_q, s_p, u, q, ρ, 1/ρ)` for p, q over the `quadrature` Gauss–Legendre points, u = A(s_p) −
+    B(s_q), q = |u|², ρ = |u|; ρ and 1/ρ guarded (0 at u = 0, finite derivatives of every order there)
+    and weights 0 for pairs at ρ ≥ r (dropped)."""
+    s, w = gauss_legendre(quadrature)
+    dA = tuple(a1 - a0 for a0, a1 in zip(A0, A1))
+    dB = tuple(b1 - b0 for b0, b1 in zip(B0, B1))
+    B = [tuple(b0 + float(sq) * db for b0, db in zip(B0, dB)) for sq in s]
+    for sp, wp in zip(s, w):
+        A = tuple(a0 + float(sp) * da for a0, da in zip(A0, dA))
+        for Bq, wq in zip(B, w):
+            u = tuple(a - bq for a, bq in zip(A, Bq))
+            q = _dot(u, u)
+            pos = q > 0
+            rho = jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1)), 0)
+            inv = jnp.where(pos, 1 / jnp.where(pos, rho, 1), 0)
+            yield jnp.where(q < r * r, float(wp * wq), 0.0), float(sp), u, rho, inv
+
+
 def pair_energy(A0, A1, B0, B1, d, b, r, quadrature: int = QUADRATURE):
     """ψ/k for the segments [A0, A1] and [B0, B1] (each a tuple of 3 component arrays, broadcast; returns
     their broadcast shape): Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|) over the `quadrature` Gauss–Legendre
@@ -411,22 +439,33 @@ def pair_energy(A0, A1, B0, B1, d, b, r, quadrature: int = QUADRATURE):
     dropped (module docstring, The energy). Symmetric, ψ(A, B) = ψ(B, A), and C^∞ in the points wherever
     no two quadrature points coincide (the norm is guarded there: finite derivatives of every order).
     Elementwise: XLA fuses it into one loop over the pairs."""
-    s, w = gauss_legendre(quadrature)
-    dA = tuple(a1 - a0 for a0, a1 in zip(A0, A1))
-    dB = tuple(b1 - b0 for b0, b1 in zip(B0, B1))
-    B = [tuple(b0 + float(sq) * db for b0, db in zip(B0, dB)) for sq in s]
-    r2 = r * r
     total = 0.0
-    for sp, wp in zip(s, w):
-        A = tuple(a0 + float(sp) * da for a0, da in zip(A0, dA))
-        for Bq, wq in zip(B, w):
-            u = tuple(a - bq for a, bq in zip(A, Bq))
-            q = _dot(u, u)
-            pos = q > 0
-            dist = jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1)), 0)
-            phi = (jax.nn.softplus(b * (d - dist)) / b) ** 2
-            total = total + float(wp * wq) * jnp.where(q < r2, phi, 0)
+    for ww, _, _, rho, _ in _point_pairs(A0, A1, B0, B1, r, quadrature):
+        sp, _ = _softplus_parts(b * (d - rho))
+        total = total + ww * (sp / b) ** 2
     return total
+
+
+def _pair_gradients(A0, A1, B0, B1, d, b, r, quadrature: int, parameters: bool):
+    """ψ/k (`pair_energy`) and its derivatives in the first segment's end points (two tuples of 3
+    components), and, if `parameters`, in d and β (else `None`), in closed form: with x = β(d − ρ),
+    φ = (softplus(x)/β)², ∂φ/∂u = −2 softplus(x) σ(x)/β · u/ρ, ∂φ/∂d = 2 softplus σ/β and ∂φ/∂β =
+    2 softplus σ (d − ρ)/β² − 2 softplus²/β³; the end points take the weights 1 − s_p and s_p. A few
+    transcendentals and one square root per point pair, an elementwise loop that XLA fuses.
+    Ordinary JAX operations: differentiable again (second derivatives by AD of these formulas)."""
+    psi, gd, gb = 0.0, 0.0, 0.0
+    g0, g1 = [0.0] * 3, [0.0] * 3
+    for ww, sp, u, rho, inv in _point_pairs(A0, A1, B0, B1, r, quadrature):
+        f, sig = _softplus_parts(b * (d - rho))
+        psi = psi + ww * (f / b) ** 2
+        c = -2 * ww * f * sig / b * inv  # w_p w_q φ'(ρ)/ρ
+        for k in range(3):
+            g0[k] = g0[k] + (1 - sp) * c * u[k]
+            g1[k] = g1[k] + sp * c * u[k]
+        if parameters:
+            gd = gd + ww * 2 * f * sig / b
+            gb = gb + ww * (2 * f * sig * (d - rho) / b**2 - 2 * f * f / b**3)
+    return psi, tuple(g0), tuple(g1), (gd, gb) if parameters else None
 
 
 def _rows(A0, A1, B0, B1, keep, d, b, r, quadrature: int):
@@ -444,21 +483,26 @@ def plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Fl
     return 0.5 * _rows(A0, A1, A0[:, j], A1[:, j], keep, d, b, r, quadrature)
 
 
-def row_gradients(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE):
+def row_gradients(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE, parameters: bool = True):
     """The sum of rows and its gradients with each segment's partners held fixed:
     `(Σ, g0, g1, g_d, g_β)`, Σ = Σ_a Σ_c keep[a, c] ψ(a, j[a, c])/k, g0[a] and g1[a] `(S, 3)` its
     derivatives in segment a's own end points P0[a], P1[a] only (row a: Σ_c keep[a, c] ∂ψ(a, j[a, c])/∂a,
-    a reduction over the row), g_d and g_β in d and β. An ordinary differentiable function of all the
-    points (the partners enter through the gather), so that the derivatives of `symmetric_pair_sum`'s rule
-    are exact to every order."""
+    a reduction over the row), g_d and g_β in d and β (`None` unless `parameters`). In closed form
+    (`_pair_gradients`), an ordinary differentiable function of all the points (the partners enter
+    through the gather), so that the derivatives of `symmetric_pair_sum`'s rule are exact to every
+    order."""
     A0, A1 = P0.T, P1.T
-    B0, B1 = A0[:, j], A1[:, j]  # gathered once, held fixed in the row derivative
+    own = (tuple(A0[:, :, None]), tuple(A1[:, :, None]))
+    psi, g0, g1, gp = _pair_gradients(*own, tuple(A0[:, j]), tuple(A1[:, j]), d, b, r, quadrature, parameters)
 
-    def rows(A0, A1, d, b):
-        return _rows(A0, A1, B0, B1, keep, d, b, r, quadrature)
+    def row(x):
+        return jnp.sum(jnp.where(keep, x, 0), axis=-1)
 
-    total, (g0, g1, gd, gb) = jax.value_and_grad(rows, argnums=(0, 1, 2, 3))(A0, A1, d, b)
-    return total, g0.T, g1.T, gd, gb
+    g0, g1 = (jnp.stack([row(g) for g in gs], axis=-1) for gs in (g0, g1))
+    total = jnp.sum(row(psi))
+    if not parameters:
+        return total, g0, g1, None, None
+    return total, g0, g1, jnp.sum(row(gp[0])), jnp.sum(row(gp[1]))
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(7,))
@@ -466,13 +510,19 @@ def _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature):
     return plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
 
 
-@_symmetric_pair_sum.defjvp
 def _symmetric_pair_sum_jvp(quadrature, primals, tangents):
     P0, P1, j, keep, d, b, r = primals
     dP0, dP1, _, _, dd, db, _ = tangents  # j, keep: integers (float0); r: the mask only, derivative 0
-    total, g0, g1, gd, gb = row_gradients(P0, P1, j, keep, d, b, r, quadrature)
-    tangent = jnp.sum(g0 * dP0) + jnp.sum(g1 * dP1) + 0.5 * (gd * dd + gb * db)
+    parameters = not (isinstance(dd, SymbolicZero) and isinstance(db, SymbolicZero))
+    total, g0, g1, gd, gb = row_gradients(P0, P1, j, keep, d, b, r, quadrature, parameters)
+    tangent = jnp.zeros_like(total)
+    for g, t in ((g0, dP0), (g1, dP1), (gd, dd), (gb, db)):
+        if g is not None and not isinstance(t, SymbolicZero):
+            tangent = tangent + (1 if g is g0 or g is g1 else 0.5) * jnp.sum(g * t)
     return 0.5 * total, tangent
+
+
+_symmetric_pair_sum.defjvp(_symmetric_pair_sum_jvp, symbolic_zeros=True)
 
 
 def symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:

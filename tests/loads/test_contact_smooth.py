@@ -111,7 +111,10 @@ def test_hvp_equals_central_differences():
     difference's truncation error is h²/6 |∂⁴E[V, V, V]| ≲ h²/6 · k β² · (a few) ~ 1e-8·1600/6·(a few) ≈
     1e-5 here (β = 20/d = 40 the sharpness, the scale of φ's third and fourth derivatives); its round-off
     ε|∇E|/h ~ 1e-12. The check: the error is below 1e-4 of |HVP| and falls as h² (¼ at h/2, to within a
-    band for the higher terms), which a wrong second derivative (an O(1) error) cannot do."""
+    band for the higher terms), which a wrong second derivative (an O(1) error) cannot do. The exactly
+    parallel strands have point pairs at exactly ρ = d (a 0.3–0.4–0.5 triangle), where the softplus's
+    argument is 0: a softplus split as max(x, 0) + log1p(e^(−|x|)) has a wrong automatic second
+    derivative there (σ'(0) = 1/4 lost), caught here at 2 %."""
     rng = np.random.default_rng(1)
     for rods in configurations():
         Xs = tuple(jnp.asarray(r.X) for r in rods)
@@ -239,23 +242,26 @@ def two_rings(nodes=24):
     terms = (
         jaxrod.Motor(0, rate=1.0, stiffness=5.0, rod_at=A, axis=[0.0, 0.0, 1.0]),
         jaxrod.BodyForce([-0.5, 0.0, 0.0], rods=(1,)),
-        Contact(RING_D, 20.0),
+        Contact(RING_D, 2.0),
     )
     return jaxrod.Scene((A, B), jaxrod.Moduli([1.0, 1.0, 0.8], 10.0), jaxrod.Dry(1.0, 1.0), terms=terms)
 
 
-@pytest.mark.slow  # its compilation (reverse mode of a run with contact) is ~30 s quiet, ~90 s loaded
+@pytest.mark.slow  # its compilation (reverse mode of a run with contact) is ~60 s quiet, ~290 s loaded
 def test_gradient_through_contact_run_equals_richardson_differences():
     """d(loss)/d(contact stiffness, motor rate, force) through `solve`, loss a fixed random weighting of
     the final displacements, against central differences at h and h/2 extrapolated, R = (4 D(h/2) −
-    D(h))/3, h = 1e-3 |p|: R's truncation is O(h⁴) ~ 1e-12 relative for a smooth loss (the C^∞ energy;
-    measured |D(h) − D(h/2)| ≤ 3e-7 relative, so the h⁴ term is ≲ 1e-13), its round-off ~ε|loss|/(h|g|)
-    ~ 1e-12. 1e-5 is the issue's bound; the segment-distance energy missed it by 0.4% in the issue's
-    scene."""
+    D(h))/3, h = 1e-3 |p|: R's truncation is O(h⁴) ~ 1e-13 relative for a smooth loss (the C^∞ energy;
+    measured |D(h) − D(h/2)| ≤ 3.3e-7 relative, so the h⁴ term is ≲ 1e-13), its round-off
+    ~ε|loss|/(h|g|) ~ 1e-12. Measured: agreement to 1e-10. 1e-5 is the issue's bound. Over these 1000
+    steps (t = 1.09) the facing edges turn through parallel; with the segment-distance energy the same
+    check gave AD gradients of 1e8–4e9 against differences of −0.08, 0.89 and 10.3 (the second derivative
+    of the clamped closest points grows as 1/(ac − b²) near parallel segments), and |D(h) − D(h/2)| of
+    0.5–12 % (a kinked loss)."""
     scene = two_rings()
     assert float(scene.terms[2].energy(scene.rods)) > 0  # contact from the start
     dt = 0.5 * jaxrod.stable_dt(scene)
-    steps = 40
+    steps = 1000
     W = jax.random.normal(jax.random.PRNGKey(0), (2,) + scene.rods[0].X.shape)
 
     def loss(theta):
@@ -266,7 +272,7 @@ def test_gradient_through_contact_run_equals_richardson_differences():
         # Displacements, not positions: the positions' size would only add round-off to the differences.
         return sum(jnp.sum(W[i] * (tr.X[i][-1] - tr.X[i][0])) for i in range(2))
 
-    theta0 = jnp.asarray([20.0, 1.0, 0.5])
+    theta0 = jnp.asarray([2.0, 1.0, 0.5])
     vg = jax.jit(jax.value_and_grad(loss))  # one compilation, also for the differences
     _, g = vg(theta0)
     for k in range(3):
