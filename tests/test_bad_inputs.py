@@ -762,6 +762,10 @@ API_31 = [
     ("Contact skin nan", lambda: jaxrod.Contact(0.3, skin=nan), ValueError, "skin", r"Contact: skin must be a finite length ≥ 0; got nan"),
     ("Contact skin str", lambda: jaxrod.Contact(0.3, skin="0.1"), TypeError, "skin", r"Contact: skin must be an array of real numbers; got '0\.1'"),
     ("Contact skin vector", lambda: jaxrod.Contact(0.3, skin=[0.1, 0.2]), ValueError, "skin", r"Contact: skin must be a scalar length ≥ 0; got shape \(2,\)"),
+    ("Contact quadrature zero", lambda: jaxrod.Contact(0.3, quadrature=0), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 0"),
+    ("Contact quadrature beyond the largest", lambda: jaxrod.Contact(0.3, quadrature=17), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 17"),
+    ("Contact quadrature fractional", lambda: jaxrod.Contact(0.3, quadrature=2.5), ValueError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got 2\.5"),
+    ("Contact quadrature a string", lambda: jaxrod.Contact(0.3, quadrature="2"), TypeError, "quadrature", r"Contact: quadrature must be an integer in \[1, 16\]; got '2'"),
 ]  # fmt: skip
 
 API += API_31

@@ -5,35 +5,76 @@ differentiation like every other load).
 **The energy.** For every pair of segments (a, b) of the rods (edges X[k−1]→X[k] of a closed rod,
 X[k]→X[k+1] of an open one, `jaxrod.Rod`), within one rod or across rods, that is not excluded,
 
-    E = k Σ_(a,b) φ(Δ_ab),    φ(Δ) = [ (1/β) log(1 + exp(β (d − Δ))) ]²,
+    E = k Σ_(a,b) ψ_ab,    ψ_ab = Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|),
+    φ(ρ) = [ (1/β) log(1 + exp(β (d − ρ))) ]²,
 
-with Δ_ab the segment–segment distance (`segment_distance`), d the contact distance, k the stiffness and
-β the sharpness. This is the IMC penalty of Tong, Choi & Jawed, "A fully implicit method for robust
-frictional contact handling in elastic rods", Extreme Mech. Lett. 58 (2023) 101924: the square of a
-softplus, i.e. of a smoothed ramp max(d − Δ, 0).
+the barrier φ of the distance between points of the two segments, A(s) = A0 + s(A1 − A0), integrated
+along both by the Gauss–Legendre rule of `quadrature` points (s_p, w_p) on [0, 1] (`gauss_legendre`,
+default `QUADRATURE` = 2; the weights sum to 1, so a pair's ψ is a mean of φ over the two segments and
+k keeps its meaning), d the contact distance, k the stiffness and β the sharpness. φ is the IMC penalty
+of Tong, Choi & Jawed, "A fully implicit method for robust frictional contact handling in elastic
+rods", Extreme Mech. Lett. 58 (2023) 101924: the square of a softplus, i.e. of a smoothed ramp
+max(d − ρ, 0). Its integration along both segments is the section-to-section interaction potential
+(SSIP) of Grill, Wall & Meier, "A computational model for molecular interactions between curved slender
+fibers undergoing large 3D deformations with a focus on electrostatic, van der Waals and repulsive
+steric forces", arXiv:1907.12997 (2019; Int. J. Numer. Methods Eng. 2020): a pair potential of the
+distance between cross-sections, integrated by Gauss quadrature along both fibres' centerlines (two
+nested 1-D integrals), with a steep repulsive law for steric contact. Such a potential depends on the
+points, not on a closest-point projection, so it has no singularity where the curves are parallel.
 
-- φ is C^∞, and so is the energy wherever the closest points of the pairs are unique.
-- For Δ ≪ d − 1/β, φ ≈ (d − Δ)²: a linear spring of constant φ'' = 2k on the overlap d − Δ, no
+- Why not the segment–segment distance Δ_ab (`segment_distance`, the energy until issue 31)? Its
+  minimum is not smooth where segments are parallel, which is where plectonemes, bundles and linked
+  rings touch: between two parallel strands the closest point jumps from one end of a segment to the
+  other under a tilt of ±1e-6 rad, moving a force of 4.0 (of 15.3) between the end nodes, and gradients
+  through a run with such contacts missed central differences by 0.4 %. ψ has no minimum: it is C^∞ in
+  the points wherever no two quadrature points of a pair coincide (strands apart), and forces are
+  continuous under tilting and sliding and mirror-symmetric for symmetric configurations
+  (`tests/loads/test_contact_smooth.py`).
+- The quadrature count: sliding one straight strand past another (parallel or crossing), ψ summed over
+  the strand's segments is not exactly invariant; the corrugation (max − min)/mean of a segment's energy
+  over one spacing, measured (`scripts/bench/bench_contact_pairs.py --parts corrugation`, gaps 0.5 …
+  0.95 d), is with Q = 2 at most 9e-3 parallel and 5e-2 crossing for Δs = d/2 (6e-5 and 3e-4 for
+  Δs = d/4), below the segment-distance energy's (5e-2 and 7e-2 at Δs = d/2) for every Δs ≤ d; Q = 1
+  (midpoints) is worse than that everywhere, Q = 3 gains a factor 4–30 at 9/4 of the cost. Beyond
+  Δs = d, Q = 2 corrugates more (up to 2.3 at Δs = 2d): rods coarser than d need `quadrature` 3–4, or
+  better a finer rod.
+- The effective contact distance. As Δs/d → 0 both energies tend to the same double integral
+  (1/Δs²) ∫∫ φ over the two strands, so k and d mean what they did. For Δs ~ d a pair's ψ is the mean
+  of φ over its points rather than φ at its closest points: a lighter contact at the same separation, so a
+  pair pressed by a given load settles closer than before, and the largest force a pair law resists
+  before the strands pass is smaller. Measured (`--parts distance`, the energy averaged over the
+  sliding): at the load the segment-distance energy balanced at 0.9 d, the new settles at 0.845 /
+  0.844 d (parallel / crossing strands) for Δs = d/4, 0.80 / 0.79 d for d/2 and 0.71 / 0.66 d for d;
+  the largest force is 0.60, 0.40 and 0.20–0.25 of the old. The old energy's extra weight was an
+  error of first order in Δs (the closest points of two segments are nearer than their points on
+  average); for the same protection take k larger by the inverse ratio (docs/terms.md, Contact).
+- For ρ ≪ d − 1/β, φ ≈ (d − ρ)²: a linear spring of constant φ'' = 2k on the overlap d − ρ, no
   singular barrier that can overflow when a large step overshoots. Its curvature is bounded for every
-  β: φ''/k = 2[σ² + softplus·σ(1 − σ)] (σ the logistic of β(d − Δ)) has the supremum 2 × 1.0453 (at
-  β(d − Δ) = 3.1), so the sharpness does not stiffen the explicit stability limit (`springs`).
-- Beyond d the force decays as exp(−2β(Δ − d)): smoothly, without a kink at the onset of contact.
+  β: φ''/k = 2[σ² + softplus·σ(1 − σ)] (σ the logistic of β(d − ρ)) has the supremum 2 × 1.0453 (at
+  β(d − ρ) = 3.1), so the sharpness does not stiffen the explicit stability limit (`springs`).
+- Beyond d the force decays as exp(−2β(ρ − d)): smoothly, without a kink at the onset of contact.
+- The gradient is computed row by row over symmetric partner lists without a scatter in reverse mode
+  (`symmetric_pair_sum`, a `jax.custom_jvp`), and second derivatives are exact.
 
-**Units.** Δ, d and 1/β are lengths and φ is a length², so k is an energy per length², i.e. a force per
+**Units.** ρ, d and 1/β are lengths and φ is a length², so k is an energy per length², i.e. a force per
 length, the unit of `Tether`'s stiffness: 2k is the spring constant of one pair in full contact.
 
-**Choosing k and β.** A pair pressed together by a force F settles at the overlap d − Δ ≈ F/(2k): to keep
-the overlap below a fraction p of d, take k ≳ F/(2pd) (F the largest contact force expected, for instance
-a bending load a/ℓ² over a contact length ℓ). The default β = 20/d (`SHARPNESS`) makes the softplus
-differ from the ramp max(d − Δ, 0) by at most ln 2/β = 3.5 % of d; a larger β is closer to a hard
-contact distance and shortens the range (below) but makes the energy's curvature change over a
-shorter length 1/β, which an implicit or Newton solver must resolve (IMC's K₁ = 15/δ for a tolerance δ is
-the same scale).
+**Choosing k and β.** A pair of segments in full contact (ρ < d − 1/β at all its point pairs) pressed
+together by a force F settles at the mean overlap d − ρ ≈ F/(2k): to keep the overlap below a fraction
+p of d, take k ≳ F/(2pd) (F the largest contact force expected, for instance a bending load a/ℓ² over
+a contact length ℓ; over a contact length ℓ ≫ Δs it is shared by the (ℓ/Δs)·(d/Δs) pairs in range).
+The default β = 20/d (`SHARPNESS`) makes the softplus differ from the ramp max(d − ρ, 0) by at most
+ln 2/β = 3.5 % of d; a larger β is closer to a hard contact distance and shortens the range (below) but
+makes the energy's curvature change over a shorter length 1/β, which an implicit or Newton solver must
+resolve (IMC's K₁ = 15/δ for a tolerance δ is the same scale).
 
-**Range.** φ is never exactly zero; pairs farther apart than the range r = d + τ/β,
-τ = ln(1/(√ε β d)) (ε the machine epsilon of the rods' dtype) are dropped: there φ(r) ≤ ε d², so what is
-dropped is below the round-off of one pair in full contact (k d²), and both search methods give the same
-energy to round-off. In float64 with the default β, r ≈ 1.75 d.
+**Range.** φ is never exactly zero; point pairs farther apart than the range r = d + τ/β,
+τ = ln(1/(√ε β d)) (ε the machine epsilon of the rods' dtype) are dropped: there φ(r) ≤ ε d², and the
+weights of a pair sum to 1, so what is dropped of a pair is below ε d², the round-off of one pair in
+full contact (k d²). A pair of segments whose distance Δ_ab (or, a weaker test, whose bounding spheres'
+gap) is ≥ r has all its point pairs ≥ r apart (a point distance is ≥ the segments' minimum): so the
+search may drop it, and both search methods give the same energy to round-off. In float64 with the
+default β, r ≈ 1.75 d.
 
 **Exclusion.** Two segments of one rod whose index distance along the rod (periodic for a closed rod)
 is ≤ `exclude` are never paired: neighbours along a rod are within d of each other in space at rest
@@ -92,12 +133,14 @@ times the initial need, is wider than JAX MD's 1.25 times, which is what costs).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 from jaxtyping import Array, Float
 
 from .. import _checks
@@ -132,8 +175,15 @@ in runs that move faster (thermal ones)."""
 MIN_CAPACITY = 32
 """The smallest default `capacity` (`Contact.prepare`): room for the contacts that arise later."""
 
+QUADRATURE = 2
+"""The default number of Gauss–Legendre points per segment of the pair energy (module docstring,
+The energy): `Contact(quadrature=...)`."""
+
+MAX_QUADRATURE = 16
+"""The largest `quadrature` accepted: the pair's cost grows as its square."""
+
 CURVATURE_MAX = 1.0453
-"""sup over Δ of φ''(Δ)/(2k) (module docstring), for `Contact.springs`."""
+"""sup over ρ of φ''(ρ)/(2k) (module docstring), for `Contact.springs`."""
 
 _METHODS = ("auto", "all_pairs", "cells")
 _OFFSETS = np.array([(i, j, k) for k in (-1, 0, 1) for j in (-1, 0, 1) for i in (-1, 0, 1)], np.int32)
@@ -379,15 +429,159 @@ def _overflow_messages(capacity: int, S: int):
     ], np.array([up for _, up in bounds])
 
 
-def symmetric_pair_sum(P0, P1, j, keep, d, b, r) -> Float[Array, ""]:
-    """½ Σ_a Σ_c keep[a, c] φ(Δ(a, j[a, c])) over symmetric partner lists (`Contact.partners`): each
-    unordered pair counted from both of its rows, so the sum is the energy per unit stiffness, Σ over
-    unordered pairs of φ(Δ_ab) (module docstring), with pairs at Δ ≥ r dropped. `P0`, `P1` `(S, 3)` the
-    segments' end points, `j`, `keep` `(S, C)`."""
+# --------------------------------------------------------------------------------------------------
+# The pair energy: the barrier integrated along both segments
+# --------------------------------------------------------------------------------------------------
+
+
+def gauss_legendre(quadrature: int):
+    """The `quadrature` Gauss–Legendre nodes `s` on [0, 1] and their weights `w` (NumPy, each
+    `(quadrature,)`), the weights summing to 1: Σ_p w_p f(s_p) = ∫₀¹ f(s) ds for every polynomial f of
+    degree ≤ 2 `quadrature` − 1."""
+    x, w = np.polynomial.legendre.leggauss(quadrature)
+    return 0.5 * (x + 1), 0.5 * w
+
+
+def _softplus_parts(x):
+    """softplus(x) = log(1 + eˣ) and its derivative, the logistic σ(x) (`jax.nn`'s: stable for every x,
+    and their derivatives are right at x = 0 too, unlike a split max(x, 0) + log1p(e^(−|x|)), whose
+    automatic second derivative misses σ'(0) = 1/4 there)."""
+    return jax.nn.softplus(x), jax.nn.sigmoid(x)
+
+
+def _point_pairs(A0, A1, B0, B1, r, quadrature: int):
+    """The point pairs of two segments (each a tuple of 3 component arrays, broadcast):
+    `(w_p w_q, s_p, u, q, ρ, 1/ρ)` for p, q over the `quadrature` Gauss–Legendre points, u = A(s_p) −
+    B(s_q), q = |u|², ρ = |u|; ρ and 1/ρ guarded (0 at u = 0, finite derivatives of every order there)
+    and weights 0 for pairs at ρ ≥ r (dropped)."""
+    s, w = gauss_legendre(quadrature)
+    dA = tuple(a1 - a0 for a0, a1 in zip(A0, A1))
+    dB = tuple(b1 - b0 for b0, b1 in zip(B0, B1))
+    B = [tuple(b0 + float(sq) * db for b0, db in zip(B0, dB)) for sq in s]
+    for sp, wp in zip(s, w):
+        A = tuple(a0 + float(sp) * da for a0, da in zip(A0, dA))
+        for Bq, wq in zip(B, w):
+            u = tuple(a - bq for a, bq in zip(A, Bq))
+            q = _dot(u, u)
+            pos = q > 0
+            rho = jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1)), 0)
+            inv = jnp.where(pos, 1 / jnp.where(pos, rho, 1), 0)
+            yield jnp.where(q < r * r, float(wp * wq), 0.0), float(sp), u, rho, inv
+
+
+def pair_energy(A0, A1, B0, B1, d, b, r, quadrature: int = QUADRATURE):
+    """ψ/k for the segments [A0, A1] and [B0, B1] (each a tuple of 3 component arrays, broadcast; returns
+    their broadcast shape): Σ_p Σ_q w_p w_q φ(|A(s_p) − B(s_q)|) over the `quadrature` Gauss–Legendre
+    points of each segment (`gauss_legendre`, A(s) = A0 + s(A1 − A0)), point pairs at a distance ≥ r
+    dropped (module docstring, The energy). Symmetric, ψ(A, B) = ψ(B, A), and C^∞ in the points wherever
+    no two quadrature points coincide (the norm is guarded there: finite derivatives of every order).
+    Elementwise: XLA fuses it into one loop over the pairs."""
+    total = 0.0
+    for ww, _, _, rho, _ in _point_pairs(A0, A1, B0, B1, r, quadrature):
+        sp, _ = _softplus_parts(b * (d - rho))
+        total = total + ww * (sp / b) ** 2
+    return total
+
+
+def _pair_gradients(A0, A1, B0, B1, d, b, r, quadrature: int, parameters: bool):
+    """ψ/k (`pair_energy`) and its derivatives in the first segment's end points (two tuples of 3
+    components), and, if `parameters`, in d and β (else `None`), in closed form: with x = β(d − ρ),
+    φ = (softplus(x)/β)², ∂φ/∂u = −2 softplus(x) σ(x)/β · u/ρ, ∂φ/∂d = 2 softplus σ/β and ∂φ/∂β =
+    2 softplus σ (d − ρ)/β² − 2 softplus²/β³; the end points take the weights 1 − s_p and s_p. A few
+    transcendentals and one square root per point pair, an elementwise loop that XLA fuses.
+    Ordinary JAX operations: differentiable again (second derivatives by AD of these formulas)."""
+    psi, gd, gb = 0.0, 0.0, 0.0
+    g0, g1 = [0.0] * 3, [0.0] * 3
+    for ww, sp, u, rho, inv in _point_pairs(A0, A1, B0, B1, r, quadrature):
+        f, sig = _softplus_parts(b * (d - rho))
+        psi = psi + ww * (f / b) ** 2
+        c = -2 * ww * f * sig / b * inv  # w_p w_q φ'(ρ)/ρ
+        for k in range(3):
+            g0[k] = g0[k] + (1 - sp) * c * u[k]
+            g1[k] = g1[k] + sp * c * u[k]
+        if parameters:
+            gd = gd + ww * 2 * f * sig / b
+            gb = gb + ww * (2 * f * sig * (d - rho) / b**2 - 2 * f * f / b**3)
+    return psi, tuple(g0), tuple(g1), (gd, gb) if parameters else None
+
+
+def _rows(A0, A1, B0, B1, keep, d, b, r, quadrature: int):
+    """Σ_a Σ_c keep[a, c] ψ(a, c)/k: `A0`, `A1` `(3, S)` the segments' own end points (components first),
+    `B0`, `B1` `(3, S, C)` their partners', `keep` `(S, C)`."""
+    psi = pair_energy(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(B0), tuple(B1), d, b, r, quadrature)
+    return jnp.sum(jnp.where(keep, psi, 0))
+
+
+def plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:
+    """`symmetric_pair_sum` without its derivative rule: the same sum, differentiated by plain automatic
+    differentiation (whose reverse mode scatters the partners' cotangents back to their segments). The
+    independent path against which the tests check the rule."""
     A0, A1 = P0.T, P1.T  # components first, (3, S): the pair evaluation is elementwise (module docstring)
-    delta = _distance(tuple(A0[:, :, None]), tuple(A1[:, :, None]), tuple(A0[:, j]), tuple(A1[:, j]))
-    phi = (jax.nn.softplus(b * (d - delta)) / b) ** 2
-    return 0.5 * jnp.sum(jnp.where(keep & (delta < r), phi, 0))
+    return 0.5 * _rows(A0, A1, A0[:, j], A1[:, j], keep, d, b, r, quadrature)
+
+
+def row_gradients(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE, parameters: bool = True):
+    """The sum of rows and its gradients with each segment's partners held fixed:
+    `(Σ, g0, g1, g_d, g_β)`, Σ = Σ_a Σ_c keep[a, c] ψ(a, j[a, c])/k, g0[a] and g1[a] `(S, 3)` its
+    derivatives in segment a's own end points P0[a], P1[a] only (row a: Σ_c keep[a, c] ∂ψ(a, j[a, c])/∂a,
+    a reduction over the row), g_d and g_β in d and β (`None` unless `parameters`). In closed form
+    (`_pair_gradients`), an ordinary differentiable function of all the points (the partners enter
+    through the gather), so that the derivatives of `symmetric_pair_sum`'s rule are exact to every
+    order."""
+    A0, A1 = P0.T, P1.T
+    own = (tuple(A0[:, :, None]), tuple(A1[:, :, None]))
+    psi, g0, g1, gp = _pair_gradients(*own, tuple(A0[:, j]), tuple(A1[:, j]), d, b, r, quadrature, parameters)
+
+    def row(x):
+        return jnp.sum(jnp.where(keep, x, 0), axis=-1)
+
+    g0, g1 = (jnp.stack([row(g) for g in gs], axis=-1) for gs in (g0, g1))
+    total = jnp.sum(row(psi))
+    if not parameters:
+        return total, g0, g1, None, None
+    return total, g0, g1, jnp.sum(row(gp[0])), jnp.sum(row(gp[1]))
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(7,))
+def _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature):
+    return plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
+
+
+def _symmetric_pair_sum_jvp(quadrature, primals, tangents):
+    P0, P1, j, keep, d, b, r = primals
+    dP0, dP1, _, _, dd, db, _ = tangents  # j, keep: integers (float0); r: the mask only, derivative 0
+    parameters = not (isinstance(dd, SymbolicZero) and isinstance(db, SymbolicZero))
+    total, g0, g1, gd, gb = row_gradients(P0, P1, j, keep, d, b, r, quadrature, parameters)
+    tangent = jnp.zeros_like(total)
+    for g, t in ((g0, dP0), (g1, dP1), (gd, dd), (gb, db)):
+        if g is not None and not isinstance(t, SymbolicZero):
+            tangent = tangent + (1 if g is g0 or g is g1 else 0.5) * jnp.sum(g * t)
+    return 0.5 * total, tangent
+
+
+_symmetric_pair_sum.defjvp(_symmetric_pair_sum_jvp, symbolic_zeros=True)
+
+
+def symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:
+    """E/k = ½ Σ_a Σ_c keep[a, c] ψ(a, j[a, c]) over symmetric partner lists (`Contact.partners`): each
+    unordered pair counted from both of its rows, so the sum is Σ over unordered pairs of ψ_ab/k (module
+    docstring; `pair_energy`). `P0`, `P1` `(S, 3)` the segments' end points, `j` `(S, C)` partner
+    indices, `keep` `(S, C)` which slots to count, d, β the distance and sharpness, r the range, and
+    `quadrature` (static) the points per segment.
+
+    **Derivative (no scatter in reverse mode).** A `jax.custom_jvp` whose tangent is
+    Σ_a g_a · dseg_a + ½(∂Σ/∂d dd + ∂Σ/∂β dβ), g_a the derivative of row a in segment a's own end points
+    (`row_gradients`). It is the derivative of the sum **provided the list is symmetric**: for every kept
+    slot (a, c) with j[a, c] = b there is a kept slot of row b with partner a (as many of them), and ψ is
+    symmetric. Then the terms of the partners' derivatives, ½ Σ_a Σ_c ∂ψ(a, b)/∂b · dseg_b, are, re-indexed
+    by the mirrored slots, ½ Σ_b g_b · dseg_b again, so dE/k = Σ_a g_a · dseg_a. Reverse mode transposes
+    only the product with g (a multiplication), never the gather of the partners: no scatter-add. g is
+    computed by plain automatic differentiation of the rows, with the partners gathered, so it is itself a
+    differentiable function of all the points, and second derivatives (`jax.jvp` of `jax.grad`, or
+    reverse over reverse) are exact. `j`, `keep` take no tangent; r enters only through the mask of the
+    point pairs dropped, a derivative of 0 (as plain AD gives). A non-symmetric list gives the wrong
+    gradient (`plain_pair_sum` is the un-customized sum)."""
+    return _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -446,7 +640,10 @@ class Contact(AbstractTerm):
     """A smooth repulsion between non-neighbouring segments of the scene's rods, within a rod and across
     rods (module docstring):
 
-        E = k Σ_(a,b) [ (1/β) log(1 + exp(β (d − Δ_ab))) ]²    (pairs with Δ_ab < r, not excluded)
+        E = k Σ_(a,b) Σ_p Σ_q w_p w_q [ (1/β) log(1 + exp(β (d − |A(s_p) − B(s_q)|))) ]²
+
+    over the pairs of segments not excluded, (s_p, w_p) the Gauss–Legendre points of each segment, point
+    pairs at distances ≥ r dropped.
 
     **Arguments:**
 
@@ -466,17 +663,20 @@ class Contact(AbstractTerm):
     - `skin`: the neighbour list's skin (a length ≥ 0; an array leaf; default `None`: `SKIN` × d): a
       run's list holds the pairs within r + skin and is rebuilt once a point has moved more than
       skin/2 (module docstring, Search). A larger skin rebuilds less often but holds more pairs.
+    - `quadrature`: the Gauss–Legendre points per segment of the pair energy (static int in [1, 16];
+      default `QUADRATURE` = 2: corrugation ≤ 5e-2 for Δs ≤ d/2, module docstring; the cost grows as its
+      square).
 
     `prepare(rods)` returns the term with `exclude` and `capacity` fixed from concrete rods; the `Scene`
     calls it with its initial rods. In a run the term carries its neighbour list (`neighbours`, a
     `NeighbourList` set by `with_cache`; `None` otherwise). **Raises:** `ValueError` naming the parameter
-    for a non-positive or non-finite d, k or β, `exclude < 1`, `capacity < 1`, a negative, non-finite or
-    non-scalar `skin` or an unknown method (`TypeError` for a skin that is not a real number); at
-    `prepare` (the `Scene`), naming the distance and `exclude`, for an `exclude` (given, or the default
-    for the distance) that leaves no pair at all (one rod, every index distance within it: the term
-    would add no force yet lower `jaxrod.stable_dt`) or one that does not exceed d/Δs (the rod's
-    neighbours would repel at rest); `energy` and a run's list build raise (through `eqx.error_if`,
-    inside `jit`) when a segment has more candidates than `capacity`.
+    for a non-positive or non-finite d, k or β, `exclude < 1`, `capacity < 1`, a `quadrature` outside [1,
+    16], a negative, non-finite or non-scalar `skin` or an unknown method (`TypeError` for a skin that is
+    not a real number); at `prepare` (the `Scene`), naming the distance and `exclude`, for an `exclude`
+    (given, or the default for the distance) that leaves no pair at all (one rod, every index distance
+    within it: the term would add no force yet lower `jaxrod.stable_dt`) or one that does not exceed d/Δs
+    (the rod's neighbours would repel at rest); `energy` and a run's list build raise (through
+    `eqx.error_if`, inside `jit`) when a segment has more candidates than `capacity`.
     """
 
     distance: Float[Array, ""]
@@ -486,6 +686,7 @@ class Contact(AbstractTerm):
     capacity: int | None = eqx.field(static=True)
     method: str = eqx.field(static=True)
     rods: tuple[int, ...] | None = eqx.field(static=True)
+    quadrature: int = eqx.field(static=True)
     skin: Float[Array, ""] | None
     neighbours: NeighbourList | None = eqx.field(default=None, init=False)
 
@@ -507,6 +708,7 @@ class Contact(AbstractTerm):
         method: str = "auto",
         rods=None,
         skin=None,
+        quadrature: int = QUADRATURE,
     ):
         w = "Contact"
         self.distance = _checks.float_array(w, "distance", distance)
@@ -519,6 +721,7 @@ class Contact(AbstractTerm):
         self.rods = None if rods is None else _indices(w, "rods", rods)
         self.skin = None if skin is None else _skin(w, skin, dtype)
         self.neighbours = None
+        self.quadrature = _checks.integer(w, "quadrature", quadrature, 1, MAX_QUADRATURE)
 
     # --- parameters --------------------------------------------------------------------------------
 
@@ -628,7 +831,7 @@ class Contact(AbstractTerm):
         return cand, valid, needed
 
     def energy(self, rods, t=None) -> Float[Array, ""]:
-        """E = k Σ φ(Δ_ab) over the non-excluded pairs within the range (class docstring). Needs `exclude`
+        """E = k Σ ψ_ab over the non-excluded pairs within the range (class docstring). Needs `exclude`
         (and `capacity` for the cell list) fixed, by the constructor or `prepare`; on concrete rods it
         prepares itself."""
         chosen = self._chosen(rods)
@@ -647,7 +850,7 @@ class Contact(AbstractTerm):
         d, k, b = (jnp.asarray(v, dtype) for v in (self.distance, self.stiffness, self.beta()))
         r = self.cutoff(dtype).astype(dtype)
         j, keep = self.partners(P0, P1, labels, r)
-        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r)
+        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, self.quadrature)
 
     def partners(self, P0, P1, labels, r):
         """The symmetric partner lists `(j, keep)`, `j` `(S, C)` segment indices and `keep` `(S, C)` which
@@ -739,14 +942,19 @@ class Contact(AbstractTerm):
     def springs(self, rods):
         """`(k_eff, 0)`, k_eff = 2 × 1.0453 k × 4 × (2⌈d/Δs⌉ + 1), Δs the smallest spacing of the rods.
 
-        A pair's Hessian in one of its end points X is w² [φ''(Δ) n nᵀ + φ'(Δ)/Δ (I − n nᵀ)] with w ≤ 1
-        the weight (1 − s, s, …) of X at the closest point (`segment_distance`): along n at most
-        2 k × `CURVATURE_MAX` (module docstring); across n φ'/Δ ≤ 2k(d − Δ + ln 2/β)/Δ, which is below that
-        while the overlap d − Δ stays under d/2 (beyond it no bound holds, φ'/Δ grows as 1/Δ: k is then
-        too small for the load). A point belongs to two segments, each near at most 2⌈d/Δs⌉ + 1 segments
-        of a rod that crosses it within d, and such a rod may press from either side (the neighbouring
-        turns of a coil): 4 (2⌈d/Δs⌉ + 1) pairs at most, unless more than two stretches of rod crowd
-        within d of one point. Concrete values."""
+        A pair's Hessian in one of its end points X, say A0 of segment a, is
+        Σ_p Σ_q w_p w_q (1 − s_p)² [φ''(ρ) n nᵀ + φ'(ρ)/ρ (I − n nᵀ)], ρ = |A(s_p) − B(s_q)|, n the unit
+        vector between the two points (`pair_energy`). The bracket is at most 2k × `CURVATURE_MAX` along n
+        (module docstring) and φ'/ρ ≤ 2k(d − ρ + ln 2/β)/ρ across it, below that bound (to 2.3 %) while the
+        point overlaps d − ρ stay under d/2; they do where the segments' overlap d − Δ_ab does (ρ ≥ Δ_ab).
+        Beyond it no bound holds (φ'/ρ grows as 1/ρ: k is then too small for the load). The weights give
+        Σ_p w_p (1 − s_p)² = ∫₀¹ (1 − s)² ds = 1/3 (exact for `quadrature` ≥ 2; 1/4 for 1) times
+        Σ_q w_q = 1: a pair's block is at most 1/3 of the bound, which is kept as it was for the
+        segment-distance energy (weight w ≤ 1 at the closest point), a margin of 3 on the point block for
+        what the block bound leaves out (the coupling of a point to its neighbours). A point belongs to
+        two segments, each near at most 2⌈d/Δs⌉ + 1 segments of a rod that crosses it within d, and such
+        a rod may press from either side (the neighbouring turns of a coil): 4 (2⌈d/Δs⌉ + 1) pairs at
+        most, unless more than two stretches of rod crowd within d of one point. Concrete values."""
         chosen = self._chosen(rods)
         ds = min(float(np.min(np.asarray(rods[i].ds))) for i in chosen)
         d = float(np.max(np.asarray(self.distance)))
@@ -761,4 +969,5 @@ class Contact(AbstractTerm):
             "capacity": -1 if self.capacity is None else self.capacity,
             "method": self.method,
             "rods": [] if self.rods is None else list(self.rods),
+            "quadrature": self.quadrature,
         }
