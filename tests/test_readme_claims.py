@@ -219,20 +219,21 @@ def test_contact_keeps_the_linking_number_of_a_hopf_link():
     every frame; rings ≥ 0.63 apart for d = 0.6), small: two linked 24-node rings pulled against each
     other for t = 0.8 (Dry, where nothing but contact keeps rods apart).
 
-    - With `jaxrod.Contact` (d = 0.3, k = 10) the mutual linking number stays −1 to 1e-10 at every
+    - With `jaxrod.Contact` (d = 0.3, k = 40: the barrier integrated along the segments needs ~4× the
+      stiffness of the segment-distance one at Δs ≈ d, docs/terms.md) the mutual linking number stays −1 to 1e-10 at every
       frame (Gauss's integral of two closed polygons, computed exactly: an integer to round-off unless
       one ring passes through the other), each ring's own Lk stays 2 to 1e-9, the rings stay at least
-      0.85 d apart (measured 0.98 d; the margin is the overlap of a pair pressed by the pull), and the
+      0.85 d apart (measured 1.00 d; the margin is the overlap of a pair pressed by the pull), and the
       energy, contact and body forces included, never rises above round-off (a gradient flow).
     - Without contact the same pull takes one ring through the other: the mutual linking number
       changes, which shows that the test can fail."""
-    dt = 0.5 * jaxrod.stable_dt(_hopf_link(10.0))  # the limit includes the contact spring
+    dt = 0.5 * jaxrod.stable_dt(_hopf_link(40.0))  # the limit includes the contact spring
     steps = round(0.8 / dt / 10) * 10
     # The control without contact is the same scene with a vanishing stiffness (k = 1e-12: forces ≤ 1e-12),
     # so that both runs are one compiled program.
     runs = {
         contact: jaxrod.simulate(_hopf_link(k), steps * dt, dt, save_every=steps // 10, progress=False)
-        for contact, k in ((True, 10.0), (False, 1e-12))
+        for contact, k in ((True, 40.0), (False, 1e-12))
     }
     mutual, own, gap = _hopf_series(runs[True])
     print(f"contact: mutual Lk {mutual.min():.12f}…{mutual.max():.12f}, smallest gap {gap.min():.4f}")
