@@ -142,8 +142,6 @@ def measure(steps, K, repeats, variant=False):
     sc = eqx.filter(full, eqx.is_array)
     fwd, grad = make(full, steps, K)
     fns = {"f": fwd, "g": grad}
-    if variant:
-        fns["b"] = make(full, steps, K, variant=True)[1]
     first, outs = {}, {}
     for k, fn in fns.items():  # compile and warm up
         outs[k], first[k] = _first(fn, sc)
@@ -153,11 +151,13 @@ def measure(steps, K, repeats, variant=False):
         "first_call_forward_s": first["f"],
         "first_call_gradient_s": first["g"],
         "peak_forward_bytes": peak_during(fwd, sc),
-        "peak_gradient_bytes": peak_during(grad, sc),
+        "peak_gradient_bytes": peak_during(grad, sc),  # before the variant has run
         "xla_forward_bytes": xla_bytes(fwd, sc),
         "xla_gradient_bytes": xla_bytes(grad, sc),
     }
     if variant:
+        fns["b"] = make(full, steps, K, variant=True)[1]
+        outs["b"], first["b"] = _first(fns["b"], sc)
         g, b = jax.tree.leaves(outs["g"]), jax.tree.leaves(outs["b"])
         row |= {
             "variant_first_call_gradient_s": first["b"],
