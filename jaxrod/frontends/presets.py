@@ -371,8 +371,12 @@ def terms(cfg: dict, rods) -> tuple:
         # Every pair up to CONTACT_ALL_PAIRS segments: the cell list's capacity is fixed from the initial
         # rods (`Contact.prepare`), and rods that buckle into each other crowd more segments into a cell
         # than at the start (linked-rings overflowed it); S²/2 distances cost less than the Stokes solves.
+        # Below ALL_PAIRS_UP_TO segments "auto" is that too, with a run's list of every partner (it
+        # cannot overflow), whose pair evaluation is skipped while no pair is in range.
+        from ..loads.contact import ALL_PAIRS_UP_TO
+
         S = sum(r.D.shape[-3] for r in rods)
-        method = "all_pairs" if S <= CONTACT_ALL_PAIRS else "auto"
+        method = "all_pairs" if ALL_PAIRS_UP_TO <= S <= CONTACT_ALL_PAIRS else "auto"
         out.append(Contact(contact_distance(cfg), cfg["contact_stiffness"], method=method))
     if cfg.get("clamp_stiffness", 0.0) > 0:
         out.append(Tether((0,), stiffness=cfg["clamp_stiffness"], rod_at=rods[0]))

@@ -330,7 +330,9 @@ def frame_checks(scene: Scene, scale, e_before, k_before, X_last, out, ratio=Non
 
 def frame_out(scene: Scene, state: State):
     """What a saved frame holds: the rods' X and D (tuples, one entry per rod), the elastic and the
-    fluid energy."""
+    fluid energy (the terms' energies with the state's caches, `jaxrod.Scene.cached`: a run's
+    contact list, not a fresh search at every frame)."""
+    scene = scene.cached(state.caches)
     return {
         "X": tuple(r.X for r in state.rods),
         "D": tuple(r.D for r in state.rods),

@@ -542,16 +542,24 @@ def row_gradients(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE, parame
     return total, g0, g1, jnp.sum(row(gp[0])), jnp.sum(row(gp[1]))
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(7,))
-def _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature):
-    return plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
+@functools.partial(jax.custom_jvp, nondiff_argnums=(8,))
+def _symmetric_pair_sum(P0, P1, j, keep, d, b, r, active, quadrature):
+    f = lambda: plain_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
+    if active is None:
+        return f()
+    return jax.lax.cond(active, f, lambda: jnp.zeros((), jnp.result_type(P0, d, b)))
 
 
 def _symmetric_pair_sum_jvp(quadrature, primals, tangents):
-    P0, P1, j, keep, d, b, r = primals
-    dP0, dP1, _, _, dd, db, _ = tangents  # j, keep: integers (float0); r: the mask only, derivative 0
+    P0, P1, j, keep, d, b, r, active = primals
+    dP0, dP1, _, _, dd, db, _, _ = tangents  # j, keep: integers (float0); r: the mask only, derivative 0
     parameters = not (isinstance(dd, SymbolicZero) and isinstance(db, SymbolicZero))
-    total, g0, g1, gd, gb = row_gradients(P0, P1, j, keep, d, b, r, quadrature, parameters)
+    f = lambda: row_gradients(P0, P1, j, keep, d, b, r, quadrature, parameters)
+    if active is None:
+        total, g0, g1, gd, gb = f()
+    else:  # skipped while the list holds no pair: only the row gradients g (S, 3) are residuals
+        zero = lambda: jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(f))
+        total, g0, g1, gd, gb = jax.lax.cond(active, f, zero)
     tangent = jnp.zeros_like(total)
     for g, t in ((g0, dP0), (g1, dP1), (gd, dd), (gb, db)):
         if g is not None and not isinstance(t, SymbolicZero):
@@ -562,7 +570,9 @@ def _symmetric_pair_sum_jvp(quadrature, primals, tangents):
 _symmetric_pair_sum.defjvp(_symmetric_pair_sum_jvp, symbolic_zeros=True)
 
 
-def symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -> Float[Array, ""]:
+def symmetric_pair_sum(
+    P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE, active=None
+) -> Float[Array, ""]:
     """E/k = ½ Σ_a Σ_c keep[a, c] ψ(a, j[a, c]) over symmetric partner lists (`Contact.partners`): each
     unordered pair counted from both of its rows, so the sum is Σ over unordered pairs of ψ_ab/k (module
     docstring; `pair_energy`). `P0`, `P1` `(S, 3)` the segments' end points, `j` `(S, C)` partner
@@ -580,8 +590,13 @@ def symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature: int = QUADRATURE) -
     differentiable function of all the points, and second derivatives (`jax.jvp` of `jax.grad`, or
     reverse over reverse) are exact. `j`, `keep` take no tangent; r enters only through the mask of the
     point pairs dropped, a derivative of 0 (as plain AD gives). A non-symmetric list gives the wrong
-    gradient (`plain_pair_sum` is the un-customized sum)."""
-    return _symmetric_pair_sum(P0, P1, j, keep, d, b, r, quadrature)
+    gradient (`plain_pair_sum` is the un-customized sum).
+
+    `active` (a traced boolean, or `None`: always): where false the sum is 0 and neither it nor the row
+    gradients are evaluated (`lax.cond` inside the value and inside the rule, so that reverse mode keeps
+    only g, not the pairs' intermediates, as residuals); `Contact.energy` passes whether its run's list
+    holds a pair."""
+    return _symmetric_pair_sum(P0, P1, j, keep, d, b, r, active, quadrature)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -602,6 +617,9 @@ class NeighbourList(eqx.Module):
     P0: Array
     P1: Array
     builds: Array
+    active: Array | None = None
+    """Whether any slot holds a pair (a traced boolean): while it is false and no point has moved more
+    than skin/2, no pair is within r and `Contact.energy` skips the pair evaluation (`lax.cond`)."""
 
 
 def _when(pred, f, x, *args):
@@ -849,8 +867,24 @@ class Contact(AbstractTerm):
         dtype = P0.dtype
         d, k, b = (jnp.asarray(v, dtype) for v in (self.distance, self.stiffness, self.beta()))
         r = self.cutoff(dtype).astype(dtype)
-        j, keep = self.partners(P0, P1, labels, r)
-        return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, self.quadrature)
+
+        q, nl = self.quadrature, self.neighbours
+        if nl is None:
+            j, keep = self.partners(P0, P1, labels, r)
+            return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, q)
+        # A run's list (`refresh`): valid while no end point has moved more than skin/2 since its build;
+        # an evaluation beyond (a stage of a step that crosses it) searches afresh. The two are branches
+        # of one `lax.cond` that return the energy, so the list's arrays are read, never copied out of
+        # the branch. A list with no pair (a ring before it writhes) skips the evaluation (`active`).
+        skin = self.list_skin(dtype)
+        stale = _moved(*jax.lax.stop_gradient((P0, P1)), nl) > (0.5 * skin) ** 2
+
+        def fresh():
+            j, keep = self._checked_search(*jax.lax.stop_gradient((P0, P1)), labels, r + skin)
+            return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, q)
+
+        listed = lambda: k * symmetric_pair_sum(P0, P1, nl.j, nl.keep, d, b, r, q, nl.active)
+        return jax.lax.cond(stale, fresh, listed)
 
     def partners(self, P0, P1, labels, r):
         """The symmetric partner lists `(j, keep)`, `j` `(S, C)` segment indices and `keep` `(S, C)` which
@@ -872,14 +906,25 @@ class Contact(AbstractTerm):
         fresh = lambda _, P0, P1, radius: self._checked_search(P0, P1, labels, radius)
         return _when(stale, fresh, (nl.j, nl.keep), P0, P1, r + skin)
 
+    def _capacity(self, S: int) -> int:
+        """The width of the candidate search and of a run's list: `capacity` for the cell list; S − 1 (every
+        partner: it cannot overflow) for a run's list below `ALL_PAIRS_UP_TO` segments (`_listed`)."""
+        return self.capacity if self._method(S) == "cells" else S - 1
+
     def _checked_search(self, P0, P1, labels, radius):
         """`(j, keep)` of the candidate search within `radius`, `eqx.error_if` (inside `jit`) when a segment
-        has more candidates than `capacity`: the message names the capacity to pass."""
+        has more candidates than `capacity`: the message names the capacity to pass. A width that holds
+        every candidate (S − 1 partners below `CELLS_FROM` segments, S in the 27 cells from it on) cannot
+        overflow and has no check (a program with the check is not kept in the persistent compilation
+        cache, `jaxrod.integrate.compilation`)."""
         S = P0.shape[0]
-        j, keep, needed = self._search(P0, P1, labels, radius, self.capacity)
-        msgs, ups = _overflow_messages(self.capacity, S)
+        capacity = self._capacity(S)
+        j, keep, needed = self._search(P0, P1, labels, radius, capacity)
+        if capacity >= (S - 1 if S < CELLS_FROM else S):
+            return j, keep
+        msgs, ups = _overflow_messages(capacity, S)
         branch = jnp.minimum(jnp.searchsorted(jnp.asarray(ups), needed), len(msgs) - 1)
-        j = eqx.branched_error_if(j, needed > self.capacity, branch, msgs)
+        j = eqx.branched_error_if(j, needed > capacity, branch, msgs)
         return j, keep
 
     # --- the neighbour list of a run (`jaxrod.AbstractTerm.refresh`) --------------------------------
@@ -888,7 +933,11 @@ class Contact(AbstractTerm):
         """Whether a run keeps a neighbour list: where the candidate search is used (`method="cells"`, or
         `"auto"` from `ALL_PAIRS_UP_TO` segments on), once `exclude` and `capacity` are fixed (`prepare`).
         Below it `"auto"` evaluates all pairs, which cannot overflow a capacity."""
-        return self._method(S) == "cells" and self.exclude is not None and self.capacity is not None
+        if self.exclude is None:
+            return False
+        if self._method(S) == "cells":
+            return self.capacity is not None
+        return self.method == "auto"
 
     def refresh(self, rods, cache=None) -> NeighbourList | None:
         """The neighbour list at `rods` after a step: `cache` itself while no end point of a segment has
@@ -906,10 +955,10 @@ class Contact(AbstractTerm):
 
         def build(c, P0, P1, radius):
             j, keep = self._checked_search(P0, P1, labels, radius)
-            return NeighbourList(j, keep, P0, P1, c.builds + 1)
+            return NeighbourList(j, keep, P0, P1, c.builds + 1, jnp.any(keep))
 
         if cache is None:
-            zero = NeighbourList(None, None, None, None, jnp.zeros((), jnp.int32))
+            zero = NeighbourList(None, None, None, None, jnp.zeros((), jnp.int32), None)
             return build(zero, *jax.lax.stop_gradient((P0, P1, radius)))
         return _when(_moved(P0, P1, cache) > (0.5 * skin) ** 2, build, cache, P0, P1, radius)
 

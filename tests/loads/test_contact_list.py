@@ -138,12 +138,16 @@ def test_overflow_names_the_capacity_to_pass():
 
 
 def test_no_list_without_a_search_nor_for_terms_without_a_cache():
-    """All pairs (`method="all_pairs"`, or `"auto"` below `ALL_PAIRS_UP_TO` segments) keep no list, nor
-    do terms without a cache (`AbstractTerm.refresh`'s default): the scene's caches are then `None` and
-    the run is the one it was before lists."""
+    """All pairs (`method="all_pairs"`) keep no list, nor do terms without a cache
+    (`AbstractTerm.refresh`'s default): the scene's caches are then `None` and the run is the one it was
+    before lists. `"auto"` below `ALL_PAIRS_UP_TO` segments keeps a list of every partner (S − 1 wide:
+    it cannot overflow)."""
     rod, d = squashed()
     tether = jaxrod.Tether(0, stiffness=1.0, rod_at=rod)
-    for terms in ((Contact(d, 1.0, method="all_pairs"), tether), (Contact(d, 1.0),), (tether,), ()):
+    S = rod.D.shape[0]
+    auto = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=(Contact(d, 1.0),)).refresh((rod,))[0]
+    assert isinstance(auto, NeighbourList) and auto.j.shape == (S, S - 1)
+    for terms in ((Contact(d, 1.0, method="all_pairs"), tether), (tether,), ()):
         scene = jaxrod.Scene(rod, MODULI, jaxrod.Dry(), terms=terms)
         assert scene.refresh(scene.rods) is None
         assert scene.cached(None) is scene
