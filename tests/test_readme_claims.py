@@ -220,11 +220,12 @@ def test_contact_keeps_the_linking_number_of_a_hopf_link():
     other for t = 0.8 (Dry, where nothing but contact keeps rods apart).
 
     - With `jaxrod.Contact` (d = 0.3, k = 40: the barrier integrated along the segments needs ~4× the
-      stiffness of the segment-distance one at Δs ≈ d, docs/terms.md) the mutual linking number
-      stays −1 to 1e-10 at every frame (Gauss's integral of two closed polygons, computed exactly: an integer to round-off unless
-      one ring passes through the other), each ring's own Lk stays 2 to 1e-9, the rings stay at least
-      0.85 d apart (measured 1.00 d; the margin is the overlap of a pair pressed by the pull), and the
-      energy, contact and body forces included, never rises above round-off (a gradient flow).
+      stiffness of the segment-distance one at Δs ≈ d, docs/terms.md) the mutual linking number stays −1
+      to 1e-10 at every frame (Gauss's integral of two closed polygons, computed exactly: an integer to
+      round-off unless one ring passes through the other), each ring's own Lk stays 2 to 1e-9, the rings
+      stay at least 0.85 d apart (measured 1.00 d; the margin is the overlap of a pair pressed by the
+      pull), and the energy, contact and body forces included, never rises above round-off (a gradient
+      flow).
     - Without contact the same pull takes one ring through the other: the mutual linking number
       changes, which shows that the test can fail."""
     dt = 0.5 * jaxrod.stable_dt(_hopf_link(40.0))  # the limit includes the contact spring
