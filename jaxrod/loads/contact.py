@@ -108,10 +108,14 @@ of both its segments, `(S, C)` segment indices and which slots to keep), found i
   member needs it, each member keeping its own list where it does not (a `cond` would become a select
   that searches at every step). An evaluation inside a step whose stage points have already moved
   beyond skin/2 (a step that crosses the threshold) searches afresh for itself, the same condition, so
-  no evaluation ever misses a pair in range. The list is kept where the candidate search is used
-  (`method="cells"`, or `"auto"` from `ALL_PAIRS_UP_TO` segments on); below it `"auto"` evaluates all
-  pairs, which no crowding can overflow (`method="cells"` gives a small scene the list, `capacity`
-  partners per segment instead of S − 1, at the risk of an overflow). The list holds integers and
+  no evaluation ever misses a pair in range. The list is kept for `method="auto"` and `"cells"`
+  (`"all_pairs"` keeps none): below `ALL_PAIRS_UP_TO` segments `"auto"`'s list holds every partner
+  (S − 1 slots: no crowding can overflow it, and its program has no check), from it on (and for
+  `"cells"`) `capacity` partners per segment. While the list holds no pair (`NeighbourList.active`
+  false: the rods apart) and no point has moved beyond skin/2, the pair sum and its row gradients are
+  skipped (`symmetric_pair_sum(..., active=)`: a `lax.cond` in the value and in the custom rule, so
+  reverse mode keeps only g as a residual); the list and a fresh search are the two branches of one
+  `lax.cond` that return the energy, so the list's arrays are read in place. The list holds integers and
   reference points cut from the gradient: `jax.grad` through a run does not differentiate it. It is
   not saved with the frames: a resumed run builds it afresh, and since pairs beyond r contribute
   nothing, the run is the same to round-off (the order of a row's pairs) wherever it was split; chunks
