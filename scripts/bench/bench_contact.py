@@ -29,8 +29,11 @@ keeps the other rows in the JSON, each with its own load figures):
    repeat: median, min–max and quartiles over `--repeats`. This is the measurement of the issue's 42×
    (a jitted loop of Dry steps).
 2. `solve`: the same pairs through the driver, `jaxrod.solve(scene, N Δt, Δt, save_every=N)` after a
-   first (compiling) call, interleaved and paired as above: a neighbour list that persists over the
-   steps lives only inside the drivers' loops, so this table shows it where `steps` cannot.
+   first (compiling) call, interleaved and paired as above (N from the driver's own cost: a plain call
+   ≥ 4 `--min-s`, a contact call ≤ `--max-s`, at least the loop's N): a neighbour list that persists
+   over the steps lives only inside the drivers' loops, so this table shows it where `steps` cannot.
+   `marginal`: the cost of one more step, from calls of N and 2N steps ((T_c(2N) − T_c(N)) ÷ (T_p(2N) −
+   T_p(N)) within each repeat), without what a run pays once (its start and the list's first build).
 3. `gradient` (JSON key `results`, the table before issue 31, kept): `jaxrod.energy_gradient(rod,
    moduli)` (`elastic`) against it plus `jax.grad` of `Contact.energy` with respect to the rod (X and D)
    with the search forced to `all_pairs` or `cells`, on circular rings of 200 and 2 000 triads with
@@ -362,22 +365,46 @@ def bench_steps(kind, M, repeats, min_s, max_s):
     return _pair_row(times, n, extra), n, dt
 
 
-def bench_solve(kind, M, repeats, n, dt):
+def bench_solve(kind, M, repeats, n, dt, min_s=0.05, max_s=2.0):
+    """The `solve` row: N steps per call chosen from the driver's own cost (a plain call ≥ 4 `min_s`, a
+    contact call ≤ `max_s`; the loop's N is a floor), and the marginal cost of a step, from calls of N
+    and 2N steps: (T_contact(2N) − T_contact(N)) / (T_plain(2N) − T_plain(N)) within each repeat, which
+    leaves out what a run pays once (its start, the list's first build, the frames)."""
     with_c, without, d = make_pair(kind, M)
-    t1 = n * dt
-    calls = {
-        "contact": lambda: jaxrod.solve(with_c, t1, dt, save_every=n).X,
-        "plain": lambda: jaxrod.solve(without, t1, dt, save_every=n).X,
-    }
+    run = lambda scene, m: lambda: jaxrod.solve(scene, m * dt, dt, save_every=m).X
     first = {}
-    for k, f in calls.items():
+    for k, scene in (("contact", with_c), ("plain", without)):
         t0 = time.perf_counter()
-        jax.block_until_ready(f())
+        jax.block_until_ready(run(scene, n)())
         first[k] = time.perf_counter() - t0
+    probe = {
+        k: per_call_time(run(sc, n), (), 0.02, 1) / n for k, sc in (("contact", with_c), ("plain", without))
+    }
+    n = max(n, min(math.ceil(4 * min_s / probe["plain"]), math.floor(max_s / probe["contact"])))
+    calls = {"contact": run(with_c, n), "plain": run(without, n)}
+    for f in calls.values():  # the new N's programs
+        jax.block_until_ready(f())
     times = _interleave(calls, repeats)
-    return _pair_row(
-        times, n, {"scene": kind, "M": M, "distance": d, "dt": dt, "t1": t1, "first_call_s": first}
+    row = _pair_row(
+        times, n, {"scene": kind, "M": M, "distance": d, "dt": dt, "t1": n * dt, "first_call_s": first}
     )
+    twice = {"contact": run(with_c, 2 * n), "plain": run(without, 2 * n)}
+    for f in twice.values():
+        jax.block_until_ready(f())
+    both = _interleave(
+        {**{k + "1": f for k, f in calls.items()}, **{k + "2": f for k, f in twice.items()}}, repeats
+    )
+    marginal = [
+        (c2 - c1) / (p2 - p1)
+        for c1, c2, p1, p2 in zip(both["contact1"], both["contact2"], both["plain1"], both["plain2"])
+        if p2 > p1
+    ]
+    row["marginal"] = {
+        **(_stats(marginal) if marginal else {}),
+        "contact_step_s": (statistics.median(both["contact2"]) - statistics.median(both["contact1"])) / n,
+        "plain_step_s": (statistics.median(both["plain2"]) - statistics.median(both["plain1"])) / n,
+    }
+    return row
 
 
 def print_pair(r, what):
@@ -388,6 +415,9 @@ def print_pair(r, what):
         f"×{q['median']:.2f} [{q['min']:.2f}–{q['max']:.2f}]",
         flush=True,
     )
+    m = r.get("marginal")
+    if m and "median" in m:
+        print(f"  {'':<7} {'':<8} marginal step (N → 2N): ×{m['median']:.2f} [{m['min']:.2f}–{m['max']:.2f}]")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -580,7 +610,7 @@ def main(argv=None):
                     data["steps"]["rows"].append(row)
                     print_pair(row, "loop")
                 if "solve" in args.tables:
-                    row = bench_solve(kind, M, args.repeats, n, dt)
+                    row = bench_solve(kind, M, args.repeats, n, dt, args.min_s, args.max_s)
                     row["load_after"] = load()
                     data["solve"]["rows"].append(row)
                     print_pair(row, "solve")

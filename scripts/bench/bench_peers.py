@@ -34,11 +34,13 @@ PyElastica installed this part is skipped (and recorded as "skipped").
 
 **3. PyElastica with self-contact** (issue 31). The same two rings and steppers, jaxrod's `Dry` scene with
 `Contact(d, 10)` and PyElastica's rod with `RodSelfContact(k=20, nu=0)` on itself
-(`simulator.detect_contact_between(rod, rod).using(RodSelfContact, k=..., nu=...)`, the simulator
-class with the `Contact` mixin), each at the Δt of part 2 (jaxrod 0.2 Δs²/b, below the contact scene's
-`stable_dt`; PyElastica 0.01 Δs), `--contact-steps` steps per call, each call from the initial ring (as
-jaxrod's runner always does; PyElastica's 2 000-node ring otherwise turns non-finite, see
-`pyelastica_runner`). The contact sizes agree:
+(`simulator.detect_contact_between(rod, rod).using(RodSelfContact, k=..., nu=...)`, the simulator class with
+the `Contact` mixin), each at the Δt of part 2 (jaxrod 0.2 Δs²/b, below the contact scene's `stable_dt`;
+PyElastica 0.01 Δs), `--contact-steps` steps per call (jaxrod through `jaxrod.solve`, the driver, which
+keeps the run's contact neighbour list, as a user runs it; each call pays the run's start and the list's
+first build once), each call from the initial ring (as jaxrod's runner always does; PyElastica's 2 000-node
+ring otherwise turns non-finite, see `pyelastica_runner`).
+The contact sizes agree:
 PyElastica's contact distance is the sum of the two elements' radii, 2r = 2√(4a/b) = 0.298, and jaxrod's
 d is set to it (at both sizes: the same rod). The stiffnesses agree in full contact: PyElastica's force
 on a pair is k(2r − Δ), jaxrod's 2k(d − Δ) (φ ≈ (d − Δ)², `jaxrod/loads/contact.py`), hence k = 20
@@ -61,7 +63,7 @@ interleaved repeat by repeat (`bench_fluid.timeit_many`) and the median per step
 paired ratio (median over repeats of the ratio within a repeat). Writes `scripts/results/bench_peers.json`.
 
 Usage: `python scripts/bench/bench_peers.py [--parts numpy dry contact] [--n 32 64] [--steps 10]
-[--nodes 200 2000] [--dry-steps 500] [--repeats 15] [--contact-nodes 200 2000] [--contact-steps 20]
+[--nodes 200 2000] [--dry-steps 500] [--repeats 15] [--contact-nodes 200 2000] [--contact-steps 100]
 [--contact-repeats 7]`; a run of some parts keeps the others' results in the JSON. The contact part
 alone: `python scripts/bench/bench_peers.py --parts contact`.
 """
@@ -97,9 +99,11 @@ L, MU = 10.0, 0.01
 A, B = [0.3, 0.3, 0.2], 54.0
 K_CONTACT = 10.0  # jaxrod's contact stiffness k (2k: a pair's spring constant in full contact)
 CONTACT_MODELS_DIFFER = (
-    "Contact: jaxrod's Contact is an energy, the IMC softplus-squared barrier on the segment-segment "
-    "distance (smooth, range about 1.75 d, forces by automatic differentiation), over all pairs below 512 "
-    "segments and over the candidates of a cell list above; PyElastica's RodSelfContact is a force, a "
+    "Contact: jaxrod's Contact is an energy, the IMC softplus-squared barrier integrated along both "
+    "segments (2 Gauss-Legendre points on each; smooth, range about 1.75 d, forces by automatic "
+    "differentiation), over a run's neighbour list (every partner below 512 segments, the candidates of "
+    "a cell list above), the evaluation skipped while the list holds no pair; PyElastica's "
+    "RodSelfContact is a force, a "
     "linear spring k (2r - distance) on the overlap of two elements (onset exactly at 2r, plus a damping "
     "nu on the approach velocity, 0 here), put equally on the two nodes of each element, found by a "
     "double loop over all element pairs (numba) with a bounding-sphere test. PyElastica skips 1 + "
@@ -134,6 +138,13 @@ def runner(scene, steps, dt):
         return jax.lax.fori_loop(0, steps, lambda i, s: step(scene, s, dt), state)
 
     return lambda: run(scene, State(scene.rod, scene.u))
+
+
+def driver_runner(scene, steps, dt):
+    """`jaxrod.solve` of `steps` steps (one frame at the end): the driver's loop, which keeps a run's
+    contact neighbour list (`jaxrod.Contact.refresh`) where a bare loop of `jaxrod.step` searches
+    afresh at every evaluation. Returns the final positions."""
+    return lambda: jaxrod.solve(scene, steps * dt, dt, save_every=steps).X[-1]
 
 
 def first_call(fn):
@@ -291,8 +302,12 @@ def bench_dry(nodes, steps, repeats, with_pyelastica, contact=False):
     terms = (jaxrod.Contact(d, K_CONTACT),) if contact else ()
     scene = jaxrod.Scene(rod, jaxrod.Moduli(A, B), jaxrod.Dry(1.0, 1.0), terms=terms)
     dt = 0.2 * float(rod.ds) ** 2 / B  # explicit midpoint: stable below 0.5 ζ Δs²/b
-    fns = {"jaxrod_dry": runner(scene, steps, dt)}
+    # with contact through the driver (`jaxrod.solve`), which keeps the run's neighbour list, as a user
+    # runs it; the rod alone as before (a bare loop of `jaxrod.step`, which the driver matches)
+    fns = {"jaxrod_dry": (driver_runner if contact else runner)(scene, steps, dt)}
     row = {"nodes": nodes, "steps_per_call": steps, "jaxrod_dry_dt": dt}
+    if contact:
+        row["jaxrod_driver"] = "jaxrod.solve(scene, steps dt, dt, save_every=steps)"
     if contact:
         term = scene.terms[0]
         row["jaxrod_contact"] = {
@@ -317,7 +332,8 @@ def bench_dry(nodes, steps, repeats, with_pyelastica, contact=False):
     row["first_call_s"] = {k: first_call(f) for k, f in fns.items()}
     med, samples, _ = timeit_many(list(fns.values()), [()] * len(fns), repeats)  # (medians, samples, faults)
     S = dict(zip(fns, samples))
-    final = fns["jaxrod_dry"]().rod.X
+    final = fns["jaxrod_dry"]()
+    final = final if contact else final.rod.X
     row["jaxrod_dry_finite"] = bool(jnp.all(jnp.isfinite(final)))
     row["jaxrod_dry_step_s"] = med[0] / steps
     row["jaxrod_dry_step_per_node_s"] = med[0] / steps / nodes
@@ -363,7 +379,7 @@ def main():
     p.add_argument("--dry-steps", type=int, default=500, help="rod-only steps per timed call")
     p.add_argument("--repeats", type=int, default=15)
     p.add_argument("--contact-nodes", type=int, nargs="+", default=[200, 2000], help="ring sizes, contact")
-    p.add_argument("--contact-steps", type=int, default=20, help="steps per timed call, with contact")
+    p.add_argument("--contact-steps", type=int, default=100, help="steps per timed call, with contact")
     p.add_argument("--contact-repeats", type=int, default=7)
     p.add_argument("--out", type=Path, default=ROOT / "scripts" / "results" / "bench_peers.json")
     args = p.parse_args()
