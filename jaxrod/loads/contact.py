@@ -873,7 +873,7 @@ class Contact(AbstractTerm):
         r = self.cutoff(dtype).astype(dtype)
 
         q, nl = self.quadrature, self.neighbours
-        if nl is None:
+        if not isinstance(nl, NeighbourList):
             j, keep = self.partners(P0, P1, labels, r)
             return k * symmetric_pair_sum(P0, P1, j, keep, d, b, r, q)
         # A run's list (`refresh`): valid while no end point has moved more than skin/2 since its build;
@@ -894,21 +894,14 @@ class Contact(AbstractTerm):
         """The symmetric partner lists `(j, keep)`, `j` `(S, C)` segment indices and `keep` `(S, C)` which
         slots hold a pair to evaluate: every unordered pair {a, b} that is evaluated appears in both rows,
         (a, b) in row a and (b, a) in row b, so that the energy is ½ Σ over all rows and the gradient of a
-        segment is a reduction over its own row (`symmetric_pair_sum`: no scatter in reverse mode)."""
+        segment is a reduction over its own row (`symmetric_pair_sum`: no scatter in reverse mode). These
+        are the lists of a fresh search; a run's `NeighbourList` is read by `energy` itself (a subclass
+        that attaches a cache of another kind through `with_cache` gives its lists here)."""
         S = P0.shape[0]
-        nl = self.neighbours
-        if nl is None and self._method(S) == "all_pairs":
+        if self._method(S) == "all_pairs":
             i, j, keep = _ordered_pairs(S)  # static: the exclusion is a NumPy mask fixed at trace time
             return j, keep & ~_excluded(labels, i, j, self.exclude)
-        if nl is None:
-            return self._checked_search(P0, P1, labels, r)
-        # The list of the run (`refresh`): valid while no end point has moved more than skin/2 since its
-        # build; an evaluation beyond (a stage of a step that crosses it) searches afresh.
-        skin = self.list_skin(P0.dtype)
-        P0, P1 = jax.lax.stop_gradient((P0, P1))
-        stale = _moved(P0, P1, nl) > (0.5 * skin) ** 2
-        fresh = lambda _, P0, P1, radius: self._checked_search(P0, P1, labels, radius)
-        return _when(stale, fresh, (nl.j, nl.keep), P0, P1, r + skin)
+        return self._checked_search(P0, P1, labels, r)
 
     def _capacity(self, S: int) -> int:
         """The width of the candidate search and of a run's list: `capacity` for the cell list; S − 1 (every

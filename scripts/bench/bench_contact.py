@@ -86,7 +86,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
-from benchmarking import machine_info, per_call_time, time_repeat, write_json  # noqa: E402
+from benchmarking import interleave, machine_info, per_call_time, time_repeat, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod.integrate.step import initial_state  # noqa: E402
@@ -299,19 +299,6 @@ def _stats(ratios):
     }
 
 
-def _interleave(calls, repeats):
-    """Wall times of each call of `calls` (a dict of no-argument functions), `repeats` times, the order
-    alternating from repeat to repeat."""
-    names = list(calls)
-    times = {k: [] for k in names}
-    for r in range(repeats):
-        for k in names if r % 2 == 0 else names[::-1]:
-            t0 = time.perf_counter()
-            jax.block_until_ready(calls[k]())
-            times[k].append(time.perf_counter() - t0)
-    return times
-
-
 def _pair_row(times, n, extra):
     ratios = [c / p for c, p in zip(times["contact"], times["plain"])]
     return {
@@ -344,7 +331,7 @@ def bench_steps(kind, M, repeats, min_s, max_s):
     n = max(1, min(math.ceil(min_s / per_step["plain"]), math.floor(max_s / per_step["contact"])))
     n_a = jnp.asarray(n)
     calls = {k: (lambda s=s, k=k: _loop(s, states[k], n_a, dt_a)) for k, s in scenes.items()}
-    times = _interleave(calls, repeats)
+    times = interleave(calls, repeats)
     finite = {k: bool(jnp.all(jnp.isfinite(calls[k]().rod.X))) for k in scenes}
     extra = {
         "scene": kind,
@@ -384,14 +371,14 @@ def bench_solve(kind, M, repeats, n, dt, min_s=0.05, max_s=2.0):
     calls = {"contact": run(with_c, n), "plain": run(without, n)}
     for f in calls.values():  # the new N's programs
         jax.block_until_ready(f())
-    times = _interleave(calls, repeats)
+    times = interleave(calls, repeats)
     row = _pair_row(
         times, n, {"scene": kind, "M": M, "distance": d, "dt": dt, "t1": n * dt, "first_call_s": first}
     )
     twice = {"contact": run(with_c, 2 * n), "plain": run(without, 2 * n)}
     for f in twice.values():
         jax.block_until_ready(f())
-    both = _interleave(
+    both = interleave(
         {**{k + "1": f for k, f in calls.items()}, **{k + "2": f for k, f in twice.items()}}, repeats
     )
     marginal = [

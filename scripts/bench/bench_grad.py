@@ -47,7 +47,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-from benchmarking import machine_info, write_json  # noqa: E402
+from benchmarking import interleave, machine_info, write_json  # noqa: E402
 
 from jaxrod import Midpoint, presets  # noqa: E402
 from jaxrod.fluid.stokes import stokes_solve  # noqa: E402
@@ -168,13 +168,7 @@ def measure(steps, K, repeats, variant=False):
                 for x, y in zip(g, b)
             ),
         }
-    t = {k: [] for k in fns}
-    order = list(fns)
-    for r in range(repeats):
-        for k in order if r % 2 == 0 else order[::-1]:
-            t0 = time.perf_counter()
-            jax.block_until_ready(fns[k](sc))
-            t[k].append(time.perf_counter() - t0)
+    t = interleave({k: (lambda f=f: f(sc)) for k, f in fns.items()}, repeats)
     ratio = [g / f for g, f in zip(t["g"], t["f"])]
     row |= {
         "forward_s": statistics.median(t["f"]),

@@ -56,7 +56,8 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
-from benchmarking import machine_info, write_json  # noqa: E402
+from bench_contact import make_rod  # noqa: E402  (the ring and the squashed ring, d = 1.5 Δs)
+from benchmarking import interleave, machine_info, write_json  # noqa: E402
 
 import jaxrod  # noqa: E402
 from jaxrod.integrate import engine  # noqa: E402
@@ -71,17 +72,6 @@ try:  # JAX MD, measured only where it imports with this JAX
 except Exception as e:  # noqa: BLE001  (record why, whatever it is)
     partition = space = None
     JAX_MD = f"{type(e).__name__}: {e}"
-
-
-def make_rod(M, shape):
-    """The ring of the module docstring and its contact distance d = 1.5 Δs."""
-    rod = jaxrod.ring(M, 1.0, 2)
-    d = 1.5 * float(rod.ds)
-    if shape == "ring":
-        return rod, d
-    X = np.array(rod.X)
-    X[:, 1] *= 0.35 * d  # the sides at y = ±0.35 d
-    return jaxrod.Rod(X, rod.D, rod.ds, closed=True), d
 
 
 class JaxMDContact(Contact):
@@ -213,13 +203,7 @@ def bench(M, shape, steps, repeats, skin_frac, lists_only=False):
         compile_s[name] = time.perf_counter() - t0
     ref = outs["list" if lists_only else "fresh"][0]
     diffs = {name: float(jnp.max(jnp.abs(o[0] - ref))) for name, o in outs.items() if name != "plain"}
-    samples = {name: [] for name in variants}
-    order = list(variants)
-    for r in range(repeats):
-        for name in order if r % 2 == 0 else order[::-1]:
-            t0 = time.perf_counter()
-            jax.block_until_ready(variants[name](rod))
-            samples[name].append(time.perf_counter() - t0)
+    samples = interleave({name: (lambda f=f: f(rod)) for name, f in variants.items()}, repeats)
     ratios = {
         name: [t / p for t, p in zip(v, samples["plain"])] for name, v in samples.items() if name != "plain"
     }

@@ -44,3 +44,16 @@ def per_call_time(fn, args: tuple, min_s: float, warm: int) -> float:
     while (t := time_repeat(fn, args, n)) < min_s:
         n *= 2
     return t / n
+
+
+def interleave(calls: dict, repeats: int) -> dict:
+    """Wall times of each call of `calls` (a dict of no-argument functions, each blocked on), `repeats`
+    times, the order alternating from repeat to repeat: `{name: [seconds, ...]}`, for paired ratios."""
+    names = list(calls)
+    times = {k: [] for k in names}
+    for r in range(repeats):
+        for k in names if r % 2 == 0 else names[::-1]:
+            t0 = time.perf_counter()
+            jax.block_until_ready(calls[k]())
+            times[k].append(time.perf_counter() - t0)
+    return times
