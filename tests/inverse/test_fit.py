@@ -79,10 +79,10 @@ def test_fit_bad_input(observed):
 
 
 def _compiled(fn):
-    """(fn(), the names of the XLA programs compiled while it ran): a program read back from the test
-    run's persistent compilation cache (which the other xdist worker may have filled first, when the
-    module's tests are split between them) counts as `"(read from the persistent cache)"`, since JAX
-    reports such a read without the program's name."""
+    """(fn(), the names of the XLA programs compiled while it ran). JAX records a program read back from
+    the test run's persistent compilation cache (which the other xdist worker may have filled first, when
+    the module's tests are split between them) as a cache retrieval followed by the compile event with
+    its name: such a program is listed as `CACHED` and then its name."""
     from jax import monitoring
 
     names = []
@@ -102,16 +102,27 @@ def _compiled(fn):
 
 CACHED = "(read from the persistent cache)"
 
+_SHORT_FIT = []
+"""The first `short_fit` of this process. Under `--dist worksteal` a worker may run this module's tests
+apart, with another module's between them, and pytest then makes the module fixture again; the second
+time every program is already in memory and nothing would be counted. So the fits run once per process."""
+
 
 @pytest.fixture(scope="module")
 def short_fit(observed):
     """A 3-step fit from 50% off to the first 26 frames (t ≤ 0.25: a program no other test compiles, so
     its compilations are counted) and the same fit again, without uncertainties."""
-    start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
-    data = {"t": observed.t[:26], "X": observed.X[:26], "step": observed.step[:26]}
-    first = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3))
-    again = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3, uncertainty=False))
-    return first, again
+    if not _SHORT_FIT:
+        start = scene(1.5 * A, 0.5 * A3, 0.5 * B)
+        data = {"t": observed.t[:26], "X": observed.X[:26], "step": observed.step[:26]}
+        # optax's `init` runs eagerly, outside jaxrod's program, and its primitives (one small program
+        # each, once per process) are compiled by whichever fit of the process comes first: they are
+        # made here, so that what is counted is the fit's own program whatever ran before.
+        optax.adam(0.05).init({"a12": jnp.zeros(()), "a3": jnp.zeros(()), "b": jnp.zeros(3)})
+        first = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3))
+        again = _compiled(lambda: jaxrod.fit(start, data, ("a12", "a3", "b"), steps=3, uncertainty=False))
+        _SHORT_FIT.append((first, again))
+    return _SHORT_FIT[0]
 
 
 def test_a_fit_compiles_one_program_and_a_second_fit_none(short_fit):
@@ -119,7 +130,7 @@ def test_a_fit_compiles_one_program_and_a_second_fit_none(short_fit):
     # are one compiled program; no eager operation compiles its own; the same fit again (here without
     # uncertainties, which the same program serves) compiles nothing.
     (_, first), (_, again) = short_fit
-    assert first in (["jit(_forward_update)"], [CACHED]), first
+    assert first in (["jit(_forward_update)"], [CACHED, "jit(_forward_update)"]), first
     assert again == [], again
 
 
