@@ -82,6 +82,8 @@ _NAMES = dict(
     # Inverse problems: named parameters, fitting, ensembles.
     ensemble=".inverse.ensemble",
     stack=".inverse.ensemble",
+    Observations=".inverse.experiment",
+    observe=".inverse.experiment",
     FitResult=".inverse.fit",
     fit=".inverse.fit",
     get_parameter=".inverse.parameters",
@@ -212,6 +214,8 @@ if TYPE_CHECKING:  # the same names for type checkers, editors and the API refer
     from .inverse.ensemble import ensemble as ensemble
     from .inverse.ensemble import stack as stack
     from .inverse.fit import FitResult as FitResult
+    from .inverse.experiment import Observations as Observations
+    from .inverse.experiment import observe as observe
     from .inverse.fit import fit as fit
     from .inverse.parameters import get_parameter as get_parameter
     from .inverse.parameters import set_parameter as set_parameter

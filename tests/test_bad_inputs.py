@@ -770,6 +770,10 @@ API_31 = [
 
 API += API_31
 
+API_32 = [
+]  # fmt: skip
+API += API_32
+
 
 def _named(param: str, msg: str) -> bool:
     """Whether `param` occurs in `msg` as a whole name (not inside a longer identifier)."""
@@ -899,6 +903,10 @@ CLI_31 = [
 ]  # fmt: skip
 
 CLI += CLI_31
+
+CLI_32 = [
+]  # fmt: skip
+CLI += CLI_32
 
 
 @pytest.fixture(scope="module")
