@@ -213,9 +213,9 @@ if TYPE_CHECKING:  # the same names for type checkers, editors and the API refer
     # Inverse problems: named parameters, fitting, ensembles.
     from .inverse.ensemble import ensemble as ensemble
     from .inverse.ensemble import stack as stack
-    from .inverse.fit import FitResult as FitResult
     from .inverse.experiment import Observations as Observations
     from .inverse.experiment import observe as observe
+    from .inverse.fit import FitResult as FitResult
     from .inverse.fit import fit as fit
     from .inverse.parameters import get_parameter as get_parameter
     from .inverse.parameters import set_parameter as set_parameter

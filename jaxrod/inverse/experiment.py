@@ -43,8 +43,8 @@ def projection_matrix(project, where: str = "Observations") -> np.ndarray | None
     P = np.asarray(_checks.float_array(where, "project", project, np.float64))
     if P.shape != (2, 3) or not np.all(np.isfinite(P)) or np.linalg.matrix_rank(P) < 2:
         raise ValueError(
-            f"{where}: project must be None, 'xy' or a (2, 3) projection matrix of rank 2 (its rows the image "
-            f"axes in lab coordinates); got {_checks.show(project)}."
+            f"{where}: project must be None, 'xy' or a (2, 3) projection matrix of rank 2 (its rows the "
+            f"image axes in lab coordinates); got {_checks.show(project)}."
         )
     return P
 
@@ -106,7 +106,11 @@ class Observations(eqx.Module):
             name = "X" if one else f"X[{j}]"
             x = np.asarray(_checks.float_array(w, name, x, np.float64))
             if x.ndim != 3 or x.shape[0] != t.size or x.shape[2] != dim:
-                what = "3-D points (T, Mo, 3)" if P is None else f"projected points (T, Mo, 2) (project={project!r})"
+                what = (
+                    "3-D points (T, Mo, 3)"
+                    if P is None
+                    else f"projected points (T, Mo, 2) (project={project!r})"
+                )
                 raise ValueError(f"{w}: {name} must hold {what} for T = {t.size} times; got shape {x.shape}.")
             if not np.all(np.isfinite(x)):
                 f, k = (int(v) for v in np.argwhere(~np.isfinite(x))[0][:2])
@@ -228,9 +232,7 @@ def observe(
         import jax
         import jax.numpy as jnp
 
-        X = np.asarray(
-            jax.jit(jax.vmap(lambda x: resample(x, jnp.asarray(sigma), closed)))(jnp.asarray(X))
-        )
+        X = np.asarray(jax.jit(jax.vmap(lambda x: resample(x, jnp.asarray(sigma), closed)))(jnp.asarray(X)))
         del M
     R = np.eye(3)
     if rotation is not None:
