@@ -82,6 +82,7 @@ _NAMES = dict(
     # Inverse problems: named parameters, fitting, ensembles.
     ensemble=".inverse.ensemble",
     stack=".inverse.ensemble",
+    InitialState=".inverse.experiment",
     Observations=".inverse.experiment",
     observe=".inverse.experiment",
     FitResult=".inverse.fit",
@@ -213,6 +214,7 @@ if TYPE_CHECKING:  # the same names for type checkers, editors and the API refer
     # Inverse problems: named parameters, fitting, ensembles.
     from .inverse.ensemble import ensemble as ensemble
     from .inverse.ensemble import stack as stack
+    from .inverse.experiment import InitialState as InitialState
     from .inverse.experiment import Observations as Observations
     from .inverse.experiment import observe as observe
     from .inverse.fit import FitResult as FitResult

@@ -16,6 +16,7 @@ R = I, T = 0: the points are in the scene's frame.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import equinox as eqx
 import numpy as np
@@ -248,3 +249,265 @@ def observe(
         X = X + noise * np.random.default_rng(seed).standard_normal(X.shape)
     lab = rotation is not None or translation is not None
     return Observations(t + t0, X, project=project, frame="rigid" if lab else "box", t0=t0)
+
+
+# ------------------------------------------------------------------------------------------------------
+# The initial state as unknowns
+
+LK_MODES = ("scan", "fit")
+
+
+class InitialState(eqx.Module):
+    """The initial rod of a `fit`, built from the first observed frame and fitted coefficients
+    (`fit(..., initial=InitialState(...))`), for data that do not show the initial state in full.
+
+    **The centerline** is a smooth curve through the first frame's points (a least-squares Fourier series
+    in arclength for a closed rod, Chebyshev for an open one, `modes` terms; `jaxrod.inverse.initial`),
+    resampled at the scene rod's number of points evenly in 3-D arclength. For projected data it is
+    lifted out of the imaging plane by a depth z(σ) along the optical axis with `depth` fitted
+    coefficients (`"initial.depth"`, length units; no constant term, a translation along the axis).
+
+    **The triads** are the centerline's parallel-transport (Bishop) frame rotated about the tangent by a
+    twist angle φ(s): for a closed rod φ_k = 2π(Lk − Wr)·k/M plus `twist` periodic Fourier coefficients
+    (`"initial.twist"`, radians), Wr the writhe of the centerline, so that the rod's linking number is
+    Lk; for an open rod `twist` Chebyshev coefficients.
+
+    **The linking number** of a closed rod (`lk`): an integer, known; `"fit"`: its continuous relaxation
+    is fitted (`"initial.lk"`, from `lk_start`; only an integer closes the frame without a seam, so read
+    the result as the nearest integer and check its standard error); `"scan"` (default): each integer of
+    `lk_candidates` is fitted for `scan_steps` iterations and the one of least loss is fitted to the
+    end; the result says which (`FitResult.initial`), and its standard error is that of the continuous
+    relaxation at the chosen integer.
+
+    The rod is placed in the scene where the scene's rod is (its centroid at the scene rod's centroid):
+    the lab frame is then the scene's frame moved by that translation, and the frame's rotation is not
+    fitted (`frame="rigid"` with an initial state fits nothing more: the models are invariant under
+    rigid motions, up to the periodic images or a wall).
+
+    **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `lk`, `lk_start`,
+    `lk_candidates` (a sequence of integers; default 0 to 10), `scan_steps` (≥ 1), `modes` (default:
+    chosen from the number of observed points).
+    """
+
+    depth: int = eqx.field(static=True, default=0)
+    twist: int = eqx.field(static=True, default=0)
+    lk: object = eqx.field(static=True, default="scan")
+    lk_start: float = eqx.field(static=True, default=0.0)
+    lk_candidates: tuple = eqx.field(static=True, default=tuple(range(11)))
+    scan_steps: int = eqx.field(static=True, default=10)
+    modes: int | None = eqx.field(static=True, default=None)
+
+    def __check_init__(self):
+        w = "InitialState"
+        _checks.integer(w, "depth", self.depth, 0)
+        _checks.integer(w, "twist", self.twist, 0)
+        if isinstance(self.lk, str):
+            _checks.choice(w, "lk", self.lk, LK_MODES)
+        else:
+            _checks.integer(w, "lk", self.lk, hint=" (or 'scan' or 'fit')")
+        _checks.real(w, "lk_start", self.lk_start)
+        if not isinstance(self.lk_candidates, (tuple, list, range)) or len(self.lk_candidates) < 1:
+            raise ValueError(
+                f"{w}: lk_candidates must be a non-empty sequence of integers; got "
+                f"{_checks.show(self.lk_candidates)}."
+            )
+        for i, c in enumerate(self.lk_candidates):
+            _checks.integer(w, f"lk_candidates[{i}]", c)
+        _checks.integer(w, "scan_steps", self.scan_steps, 1)
+        if self.modes is not None:
+            _checks.integer(w, "modes", self.modes, 1)
+
+    def names(self, closed: bool, projected: bool) -> tuple:
+        """The fitted numbers of this builder (`"initial.depth"`, `"initial.twist"`, `"initial.lk"`)."""
+        out = []
+        if self.depth:
+            out.append("initial.depth")
+        if self.twist:
+            out.append("initial.twist")
+        if closed and self.lk == "fit":
+            out.append("initial.lk")
+        return tuple(out)
+
+    def rod(self, theta, extra, lab):
+        """The initial rod at θ (traced): built from the first frame `extra["dense0"]` in the lab frame and
+        moved into the scene by `extra["shift"]`."""
+        from ..rod.rod import Rod
+        from . import initial as _initial
+
+        closed, nodes = lab.layout
+        lk = theta["initial.lk"] if "initial.lk" in theta else extra.get("lk")
+        rod = _initial.build_rod(
+            extra["dense0"],
+            closed,
+            nodes,
+            P=None if lab.projection is None else np.asarray(lab.projection),
+            depth=theta.get("initial.depth"),
+            twist=theta.get("initial.twist"),
+            lk=lk if closed else None,
+        )
+        return Rod(rod.X - extra["shift"], rod.D, rod.ds, closed=closed)
+
+
+# ------------------------------------------------------------------------------------------------------
+# From the observations to the fit's problem
+
+
+def _resample_host(X, sigma, closed):
+    """NumPy `resample` (the starting guesses, on the host)."""
+    Y = np.concatenate([X, X[:1]]) if closed else X
+    c = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Y, axis=0), axis=1))])
+    return np.stack([np.interp(sigma * c[-1], c, Y[:, i]) for i in range(X.shape[1])], axis=1)
+
+
+def _rotvec(R) -> np.ndarray:
+    """The rotation vector of a rotation matrix (|θ| ≤ π)."""
+    c = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
+    angle = float(np.arccos(c))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-8:
+        return 0.5 * v
+    if np.pi - angle < 1e-6:  # near π: the axis from R + I
+        w, V = np.linalg.eigh((R + R.T) / 2)
+        return angle * V[:, -1]
+    return angle * v / (2 * np.sin(angle))
+
+
+def rigid_start(X, closed, x, P):
+    """A starting guess (rotation vector `(3,)`, translation) of the lab frame: the rotation and
+    translation that best align the scene's initial rod points `X` `(M, 3)`, resampled at the observed
+    points' arclength positions, with the first observed frame `x` `(Mo, d)`: Kabsch's SVD solution in
+    3-D; for projected data the rotation about the optical axis and the in-plane translation `(2,)`
+    (2-D Procrustes), the other rotations 0."""
+    from .observations import arclength_positions
+
+    sigma = arclength_positions(x, closed) if x.shape[0] != X.shape[0] else None
+    Y = X if sigma is None else _resample_host(X, sigma, closed)
+    if P is None:
+        a, b = Y - Y.mean(0), x - x.mean(0)
+        U, _, Vt = np.linalg.svd(b.T @ a)
+        d = np.sign(np.linalg.det(U @ Vt))
+        R = U @ np.diag([1.0, 1.0, d]) @ Vt
+        return _rotvec(R), x.mean(0) - R @ Y.mean(0)
+    n = np.cross(P[0], P[1])
+    n /= np.linalg.norm(n)
+    y2 = Y @ P.T
+    a, b = y2 - y2.mean(0), x - x.mean(0)
+    # the angle ψ about n that best turns a onto b (in image coordinates, with P's orientation)
+    psi = float(np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.sum(a * b)))
+    e1, e2 = P[0] / np.linalg.norm(P[0]), P[1] / np.linalg.norm(P[1])
+    orient = np.sign(np.dot(np.cross(e1, e2), n))
+    theta = orient * psi * n
+    from ..rod.rotation import expmap
+
+    R = np.asarray(expmap(theta))
+    tau = x.mean(0) - (Y @ R.T @ P.T).mean(0)
+    return theta, tau
+
+
+class Prepared(NamedTuple):
+    """What `prepare` gives `fit`: the observed data in the mapping form `observations` reads (box-frame
+    times), the points' dimension, whether the times are whole steps, the `Lab`, the fitted names (the
+    experiment's added), their starting values and the lab's data."""
+
+    observed: object
+    dim: int
+    steps: bool
+    lab: object
+    params: tuple
+    start: dict
+    extra: dict
+
+
+def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prepared:
+    """The experiment's side of a fit: `Observations` (or the plain forms) and an `InitialState` turned
+    into the problem's pieces (module docstring; `InitialState`)."""
+    from .problem import Lab
+
+    exp = as_observations(observed, where)
+    if exp is None and initial is None:
+        return Prepared(observed, 3, True, Lab(huber=huber), tuple(params), {}, {})
+    if initial is not None:
+        _checks.instance(where, "initial", initial, InitialState, "jaxrod.InitialState")
+    if exp is None:  # a Trajectory or a plain mapping: 3-D, box frame, from t = 0
+        get = observed.get if isinstance(observed, Mapping) else (lambda k: getattr(observed, k, None))
+        exp = Observations(get("t"), get("X"), D=get("D"), step=get("step"))
+    P = exp.projection
+    dim = 3 if P is None else 2
+    params = list(params)
+    rod = scene.rods[0]
+    closed = bool(rod.closed)
+    start, extra = {}, {}
+    if initial is not None:
+        if len(scene.rods) > 1:
+            raise ValueError(f"{where}: initial= builds one rod; the scene has {len(scene.rods)}.")
+        if "t0" in params:
+            raise ValueError(
+                f"{where}: params must not hold 't0' with initial=: the first observed frame is the initial "
+                "state, at the simulation's t = 0."
+            )
+        if exp.t.size < 2:
+            raise ValueError(
+                f"{where}: initial= builds the initial rod from the first observed frame, so observed needs "
+                f"at least 2 frames; got {exp.t.size}."
+            )
+        if initial.depth and P is None:
+            raise ValueError(
+                f"{where}: InitialState(depth={initial.depth}) lifts projected data out of the imaging "
+                "plane; the observed points are 3-D (project=None): use depth=0."
+            )
+        from . import initial as _initial
+
+        x0 = exp.rods[0][0]
+        dense0 = _initial.smooth_frame(x0, closed, initial.modes)
+        length = float(np.asarray(rod.length))
+        depth0 = (
+            _initial.depth_guess(dense0, P, closed, length, initial.depth) if initial.depth else np.zeros(0)
+        )
+        lifted = _initial.lift_host(dense0, P, depth0, closed) if P is not None else dense0
+        extra["dense0"] = dense0
+        extra["shift"] = np.mean(lifted, axis=0) - np.mean(np.asarray(rod.X, np.float64), axis=0)
+        if initial.depth:
+            start["initial.depth"] = depth0
+        if initial.twist:
+            start["initial.twist"] = np.zeros(initial.twist)
+        if closed:
+            if initial.lk == "fit":
+                start["initial.lk"] = np.asarray(initial.lk_start)
+            else:
+                extra["lk"] = np.asarray(
+                    float(initial.lk_candidates[0] if initial.lk == "scan" else initial.lk)
+                )
+        for n in initial.names(closed, P is not None):
+            if n not in params:
+                params.append(n)
+        mapping = {"t": exp.t[1:] - exp.t[0], "X": tuple(x[1:] for x in exp.rods)}
+        lab = Lab(P and exp.project, False, None, huber, initial, (closed, int(rod.n_triads)))
+        return Prepared(mapping, dim, True, lab, tuple(params), start, extra)
+    for n in ("initial.depth", "initial.twist", "initial.lk"):
+        if n in params:
+            raise ValueError(f"{where}: params names {n!r}, which needs initial=jaxrod.InitialState(...).")
+    rigid = exp.frame == "rigid"
+    if rigid:
+        for n in ("frame.rotation", "frame.translation"):
+            if n not in params:
+                params.append(n)
+        start["frame.rotation"], start["frame.translation"] = rigid_start(
+            np.asarray(rod.X, np.float64), closed, exp.rods[0][0], P
+        )
+    elif any(n in params for n in ("frame.rotation", "frame.translation")):
+        raise ValueError(f"{where}: params names the lab frame, which needs observed frame='rigid'.")
+    bounds = None
+    if "t0" in params:
+        bounds = exp.bounds_t0()
+        start["t0"] = np.asarray(exp.t0)
+        extra["t_lab"] = exp.t
+        t = exp.t - bounds[0]
+    else:
+        t = exp.t - exp.t0
+    mapping = {"t": t, "X": exp.X}
+    if exp.D is not None:
+        mapping["D"] = exp.D
+    if exp.step is not None:
+        mapping["step"] = exp.step
+    lab = Lab(exp.project, rigid, bounds, huber)
+    return Prepared(mapping, dim, bounds is None, lab, tuple(params), start, extra)

@@ -93,11 +93,13 @@ from ..integrate.drivers import stepper_for
 from ..integrate.steppers import AbstractStepper
 from ..output.trajectory import Trajectory
 from ..scene import Scene
+from . import experiment as _experiment
 from . import observations as _observations
 from . import optimize as _optimize
 from . import problem as _problem
 
 # Names that the tests and older code import from here.
+from .experiment import InitialState
 from .observations import _observed as _observed
 from .observations import arclength_positions as arclength_positions
 from .observations import resample as resample
@@ -123,6 +125,11 @@ class FitResult(eqx.Module):
     - `covariance`: `(P, P)` the covariance of the fitted values flattened in `params` order (vectors
       flattened), in natural units (not logarithms); `nan` rows and columns for undetermined values.
     - `noise`: the σ used for the covariance: `()` for the centerline, `(2,)` (σ_X, σ_D) with triads.
+    - `initial`: with `initial=` (`jaxrod.InitialState`), a dict: `"rod"` the fitted initial rod; for a
+      closed rod `"lk"` its linking number, `"lk_mode"` how it was found (`"scan"`, `"fit"`: the
+      continuous relaxation, `"given"`), `"lk_scan"` (a scan) candidate → loss after its short fit,
+      `"writhe"` its Wr; with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
+      τ = 2π(Lk − Wr)/L, `"moment_stderr"` and `"correlation_a3_lk"`. `None` otherwise.
 
     `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
     (`summary`) shows the estimates with their standard errors, e.g. after 30 Adam steps of the
@@ -145,6 +152,7 @@ class FitResult(eqx.Module):
     stderr: dict | None = None
     covariance: Float[Array, "P P"] | None = None
     noise: Float[Array, "*two"] | None = None
+    initial: dict | None = None
 
     @property
     def correlation(self) -> Float[Array, "P P"] | None:
@@ -217,6 +225,9 @@ def fit(
     match: str | None = None,
     noise=None,
     uncertainty: bool = True,
+    loss: str = "squares",
+    huber_scale: float | None = None,
+    initial: InitialState | None = None,
 ) -> FitResult:
     """Fit parameters of `scene` to an `observed` trajectory (see the module docstring for the loss,
     the resampling rule, the uncertainty formula and the identifiability rule).
@@ -298,14 +309,230 @@ def fit(
         noise,
         uncertainty,
     )
-    obs = _observations.observations(scene, observed, dt, s.match, s.triads)
+    huber = _loss(loss, huber_scale)
+    prep = _experiment.prepare(scene, observed, s.params, initial, huber)
+    obs = _observations.observations(
+        scene, prep.observed, dt, s.match, s.triads, dim=prep.dim, steps=prep.steps
+    )
     stepper = _problem.check_stepper(scene, s.stepper, obs.dt)
     least_squares = _optimize.is_least_squares(optimizer)
     problem, theta0, data = _problem.set_up(
-        scene, s.params, obs, stepper, checkpoint_every, s.triads, s.triad_weight, least_squares
+        scene,
+        prep.params,
+        obs,
+        stepper,
+        checkpoint_every,
+        s.triads,
+        s.triad_weight,
+        least_squares,
+        lab=prep.lab,
+        start=prep.start,
+        extra=prep.extra,
     )
+    scan = None
+    if initial is not None and initial.lk == "scan" and "lk" in data[4]:
+        theta0, data, scan = _scan_lk(problem, scene, theta0, data, optimizer, initial)
+    if prep.lab.projection is not None or prep.lab.initial is not None or prep.lab.rigid:
+        _check_start(problem, scene, theta0, data)
     path = _optimize.minimize(problem, scene, theta0, data, optimizer, s.steps, s.progress)
-    return _result(problem, scene, data, path, s.uncertainty, s.noise)
+    result = _result(problem, scene, data, path, s.uncertainty, s.noise)
+    if initial is not None:
+        result = _initial_report(problem, scene, data, result, initial, scan, s.uncertainty, s.noise)
+    return result
+
+
+def _loss(loss, huber_scale) -> float | None:
+    """The Huber scale δ of `loss="huber"` (`None` for least squares); `ValueError` naming the argument."""
+    loss = _checks.choice("fit", "loss", loss, ("squares", "huber"))
+    if loss == "squares":
+        if huber_scale is not None:
+            raise ValueError(
+                "fit: huber_scale is the scale of loss='huber'; got huber_scale = "
+                f"{_checks.show(huber_scale)} with loss='squares'."
+            )
+        return None
+    if huber_scale is None:
+        raise ValueError(
+            "fit: loss='huber' needs huber_scale, the distance (length units) beyond which a point's "
+            "residual counts linearly, e.g. 2–3 times the tracking noise; got None."
+        )
+    return float(_checks.real("fit", "huber_scale", huber_scale, positive=True))
+
+
+def _a3_name(problem) -> str | None:
+    """The fitted name that sets the first rod's twist modulus a₃ alone or with the others (`a3`, `a`,
+    `moduli[0].a3`, ...), or `None`."""
+    from .parameters import _component, _parse
+
+    for n in problem.params:
+        if n in _problem.EXPERIMENT:
+            continue
+        comp = _component(n)
+        if comp is not None and comp[0] == "a" and (comp[1] is None or comp[1] == 2):
+            if _parse(n).index in (None, 0):
+                return n
+    return None
+
+
+# |ρ(a₃, Lk)| at or above this: the two are reported as not separately identifiable (their product, the
+# twisting moment, is what the centerlines determine).
+MOMENT_CORRELATION = 0.9
+
+
+def _initial_report(problem, scene, data, result, initial, scan, uncertainty, noise) -> FitResult:
+    """`FitResult.initial` for a fit with an `InitialState`: the fitted initial rod, its linking number
+    (and how it was found), its writhe; with uncertainties, the standard error of Lk's continuous
+    relaxation at the result (for a scanned Lk a Jacobian with Lk as one more fitted number), its
+    correlation with a₃ and the twisting moment a₃τ, τ = 2π(Lk − Wr)/L, with its standard error; a
+    `RuntimeWarning` when a₃ and Lk are not separately identifiable."""
+    import dataclasses
+    import warnings
+
+    from ..analysis.topology import writhe
+
+    rod0 = result.scene.rods[0]
+    info = {"rod": rod0}
+    if not rod0.closed:
+        return dataclasses.replace(result, initial=info)
+    Wr = float(writhe(rod0.X))
+    L = float(np.asarray(rod0.length))
+    if "initial.lk" in problem.params:
+        lk, mode = float(result.params["initial.lk"]), "fit"
+    elif scan is not None:
+        lk, mode = int(scan["lk"]), "scan"
+        info["lk_scan"] = scan["candidates"]
+    else:
+        lk, mode = float(np.asarray(data[4]["lk"])), "given"
+    info.update(lk=lk, lk_mode=mode, writhe=Wr)
+    if mode == "scan" and uncertainty:
+        # The covariance with Lk's continuous relaxation as one more fitted number, at the chosen integer.
+        relaxed = dataclasses.replace(initial, lk="fit")
+        problem2 = dataclasses.replace(
+            problem, params=problem.params + ("initial.lk",), lab=problem.lab._replace(initial=relaxed)
+        )
+        theta2 = {
+            n: _problem.to_device(_problem._to_theta(scene, n, np.asarray(result.params[n])))
+            for n in problem.params
+        }
+        theta2["initial.lk"] = _problem.to_device(np.asarray(float(lk), np.asarray(data[2]).dtype))
+        jac, (r, _, _) = _problem.jacobian(problem2, scene, theta2, data)
+        stderr, cov, sig = _problem.covariance(problem2, scene, theta2, r, jac, data, noise)
+        params = dict(result.params)
+        params["initial.lk"] = theta2["initial.lk"]
+        result = dataclasses.replace(result, params=params, stderr=stderr, covariance=cov, noise=sig)
+        problem = problem2
+    a3 = _a3_name(problem)
+    if result.covariance is not None and a3 is not None and "initial.lk" in problem.params:
+        index, k = {}, 0
+        for n in problem.params:
+            index[n] = k
+            k += int(np.prod(np.shape(result.params[n])))
+        C = np.asarray(result.covariance, np.float64)
+        i, j = index[a3], index["initial.lk"]
+        a3v = float(np.asarray(result.params[a3]))
+        tau = 2 * np.pi * (lk - Wr) / L
+        g = np.array([tau, a3v * 2 * np.pi / L])
+        sub = C[np.ix_([i, j], [i, j])]
+        rho = float(sub[0, 1] / np.sqrt(sub[0, 0] * sub[1, 1])) if np.all(np.isfinite(sub)) else float("nan")
+        info.update(
+            moment=a3v * tau,
+            moment_stderr=float(np.sqrt(max(g @ sub @ g, 0.0))) if np.all(np.isfinite(sub)) else float("inf"),
+            correlation_a3_lk=rho,
+        )
+        if not np.isfinite(rho) or abs(rho) >= MOMENT_CORRELATION:
+            warnings.warn(
+                f"fit: {a3} and the initial twist (Lk) are not separately identifiable from these "
+                f"centerlines (correlation ρ({a3}, Lk) = {rho:+.3f}): the centerline sees the twisting "
+                f"moment a₃τ = {info['moment']:.4g} ± {info['moment_stderr']:.2g} (τ = 2π(Lk − Wr)/L the "
+                "twist density), not a₃ and Lk apart. Observe the rod through buckling (writhe of order 1), "
+                "or fix one of them.",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+    return dataclasses.replace(result, initial=info)
+
+
+def _final_loss(problem, scene, path, data) -> float:
+    """The loss at a loop's last θ."""
+    if path.last is not None:
+        return float(path.last[0])
+    if path.least_squares:
+        return float(path.loss[-1])
+    return float(_problem.loss_at(problem, scene, path.theta, data))
+
+
+def _with_lk(data, lk):
+    extra = dict(data[4])
+    extra["lk"] = _problem.to_device(np.asarray(lk, np.asarray(extra["lk"]).dtype))
+    return (*data[:4], extra)
+
+
+def _scan_lk(problem, scene, theta0, data, optimizer, initial):
+    """The linking-number scan of `InitialState(lk="scan")`: `scan_steps` iterations from θ0 at each
+    candidate integer (the same compiled program: Lk is data), then θ and the data at the candidate of
+    least loss, and the scan's record (candidate → loss)."""
+    losses, paths = {}, {}
+    for c in initial.lk_candidates:
+        d = _with_lk(data, c)
+        try:
+            path = _optimize.minimize(problem, scene, theta0, d, optimizer, initial.scan_steps, False)
+            losses[int(c)] = _final_loss(problem, scene, path, d)
+        except FloatingPointError:
+            losses[int(c)] = float("inf")
+            continue
+        paths[int(c)] = path
+    finite = {c: v for c, v in losses.items() if np.isfinite(v)}
+    if not finite:
+        raise FloatingPointError(
+            f"fit: every candidate linking number {tuple(losses)} made the simulation non-finite or "
+            "unstable in the scan; reduce dt or start closer."
+        )
+    best = min(finite, key=finite.get)
+    return paths[best].theta, _with_lk(data, best), {"candidates": losses, "lk": best}
+
+
+# Relative column norm of the weighted Jacobian at the start below which a fitted number counts as one
+# the data do not depend on: exact symmetries (a planar motion and an out-of-plane modulus, zero depth)
+# give ~1e-16; a weak but real dependence is many orders above.
+_START_RTOL = 1e-9
+
+
+def _check_start(problem, scene, theta0, data) -> None:
+    """`ValueError` naming the fitted numbers on which the observed points do not depend at all at the
+    start (a zero column of the Jacobian there), with the likely reason: projected data of a motion in
+    the imaging plane (out-of-plane bending, depth), a twist modulus of an untwisted rod, a lab frame
+    whose motion along the optical axis is invisible."""
+    jac, (r, J, _) = _problem.jacobian(problem, scene, theta0, data)
+    N = int(np.asarray(r).size)
+    cols, labels = [], []
+    for n in problem.params:
+        Jn = np.asarray(jac[n], np.float64).reshape(N, -1)
+        for i in range(Jn.shape[1]):
+            cols.append(np.linalg.norm(Jn[:, i]))
+            labels.append(n if Jn.shape[1] == 1 else f"{n}[{i}]")
+    cols = np.asarray(cols)
+    if not np.all(np.isfinite(cols)):
+        return  # an unstable start: minimize says so
+    flat = [lab for lab, c in zip(labels, cols) if c <= _START_RTOL * cols.max()]
+    if not flat:
+        return
+    why = []
+    if problem.lab.projection is not None:
+        why.append(
+            "with projected data a motion that stays in the imaging plane shows nothing of bending out of "
+            "that plane (a₁ or a₂) nor of the depth"
+        )
+    if _a3_name(problem) in flat:
+        why.append(
+            "a₃ acts only through the twist, which centerlines show only once it couples into bending (a "
+            "rod without twist, or whose twist is unobserved and never bends it, does not determine a₃)"
+        )
+    raise ValueError(
+        f"fit: the observed points do not depend on {', '.join(flat)} at the start (their Jacobian columns "
+        f"are zero to round-off), so the data cannot determine {'it' if len(flat) == 1 else 'them'}: "
+        + ("; ".join(why) + ". " if why else "")
+        + "Leave them out of params (fixed at known values), or observe a motion that involves them."
+    )
 
 
 class _Settings(NamedTuple):
@@ -366,7 +593,7 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
         # The Gauss–Newton family keeps the aux of its accepted point, here the run.
         trajectory = getattr(state, "aux", None) if path.least_squares else None
         if not isinstance(trajectory, Trajectory):
-            trajectory = _problem.run_at(problem, scene, theta)
+            trajectory = _problem.run_at(problem, scene, theta, data)
     fitted = problem.values(scene, theta) if fitted is None else fitted
     if not path.least_squares:
         if not np.isfinite(float(final)):
@@ -384,7 +611,7 @@ def _result(problem, scene, data, path, uncertainty: bool, noise) -> FitResult:
     stack = lambda xs: _problem.to_device(np.stack([np.asarray(x) for x in xs]))
     return FitResult(
         params=fitted,
-        scene=problem.scene(scene, theta) if fitted_scene is None else fitted_scene,
+        scene=problem.scene(scene, theta, data) if fitted_scene is None else fitted_scene,
         loss=stack(losses),
         history={k: stack(v) for k, v in hist.items()},
         trajectory=trajectory,

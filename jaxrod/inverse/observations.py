@@ -106,12 +106,14 @@ def _count(where: str, n_rods: int, key: str, shape: str, value, entries: str, u
         )
 
 
-def _observed(observed, dt, where="fit", n_rods=None):
+def _observed(observed, dt, where="fit", n_rods=None, dim=3, steps=True):
     """(t, X, D, dt, n) from a Trajectory or a mapping with "t", "X" (and "D", "step"): `X` a tuple of
     `(T, Mo_j, 3)` arrays (one rod's single array becomes a tuple of one: the one place where the
     one-rod form is read), `D` a tuple of `(T, M_j, 3, 3)` arrays or `None` entries (all `None` without
     "D"), and n the step number of each observed frame. With `n_rods`, the number of observed rods must
-    be that; each rod's arrays are checked like one rod's."""
+    be that; each rod's arrays are checked like one rod's. `dim`: the points' dimension (2 for projected
+    data); `steps=False` (a fitted t0): the times need not be whole steps of `dt` (which must be given),
+    and n is `None`."""
     if not isinstance(observed, (Trajectory, Mapping)):
         raise TypeError(
             f"{where}: observed must be a jaxrod.Trajectory or a mapping with 't' and 'X'; got "
@@ -146,10 +148,10 @@ def _observed(observed, dt, where="fit", n_rods=None):
         np.asarray(_checks.float_array(where, f"observed {label('X', j)!r}", x)) for j, x in enumerate(Xs)
     )
     for j, X in enumerate(Xs):
-        if t.ndim != 1 or t.size < 1 or X.ndim != 3 or X.shape[0] != t.size or X.shape[2] != 3:
+        if t.ndim != 1 or t.size < 1 or X.ndim != 3 or X.shape[0] != t.size or X.shape[2] != dim:
             raise ValueError(
                 f"{where}: observed needs T ≥ 1 times t (T,) and centerline points {label('X', j)} of shape "
-                f"(T, Mo, 3); got t {t.shape}, {label('X', j)} {X.shape}."
+                f"(T, Mo, {dim}); got t {t.shape}, {label('X', j)} {X.shape}."
             )
         if X.shape[1] < 2:
             raise ValueError(
@@ -180,6 +182,10 @@ def _observed(observed, dt, where="fit", n_rods=None):
             f"{where}: the observed times must be strictly increasing; got t[{i}] = {t[i]} and "
             f"t[{i + 1}] = {t[i + 1]}."
         )
+    if not steps:
+        if dt is None:
+            raise ValueError(f"{where}: pass dt (a fitted t0 needs the simulation's step).")
+        return t, Xs, Ds, float(_checks.real(where, "dt", dt, positive=True)), None
     if dt is not None:
         dt = _checks.real(where, "dt", dt, positive=True)
         q = t / dt
@@ -265,7 +271,7 @@ def _match_rods(rods, X, D, match, triads, where="fit"):
     for j, (rod, Xj) in enumerate(zip(rods, X)):
         Mx, Mo = rod.X.shape[0], Xj.shape[1]
         mj = match if match is not None else ("points" if Mo == Mx else "arclength")
-        if mj == "points" and Xj.shape[1:] != rod.X.shape:
+        if mj == "points" and Xj.shape[1] != rod.X.shape[0]:
             x = name.key("X", j)
             raise ValueError(
                 f"{where}: match='points' needs observed {x} frames of {name.rod(j)}'s shape: observed {x} "
@@ -324,11 +330,12 @@ class Observations(eqx.Module):
     triad_rods: tuple
 
 
-def observations(scene, observed, dt, match, triads: bool, where="fit") -> Observations:
+def observations(scene, observed, dt, match, triads: bool, where="fit", dim=3, steps=True) -> Observations:
     """The checked `observed` data of `scene` (a `Trajectory` or a mapping; `fit`'s docstring), in the
-    tuple form over the rods, each observed rod matched with the scene's (`match`)."""
+    tuple form over the rods, each observed rod matched with the scene's (`match`); `dim` and `steps`
+    as in `_observed`."""
     rods = scene.rods
-    t, X, D, dt, n = _observed(observed, dt, where, n_rods=len(rods))
+    t, X, D, dt, n = _observed(observed, dt, where, n_rods=len(rods), dim=dim, steps=steps)
     closed, arclength, triad_rods, sigma = _match_rods(rods, X, D, match, triads, where)
     return Observations(t, n, dt, X, D, closed, arclength, sigma, triad_rods)
 

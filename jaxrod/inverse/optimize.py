@@ -167,7 +167,7 @@ def _forward_update(problem: _Problem, opt, scene, theta, state, data):
     grad = loss_gradient(problem, jac, r, data)
     loss = lambda th: problem.loss(scene, th, data)
     upd, new = opt.update(grad, state, theta, value=value, grad=grad, value_fn=loss)
-    at = (r, jac, tr, problem.scene(scene, theta))
+    at = (r, jac, tr, problem.scene(scene, theta, data))
     return optax.apply_updates(theta, upd), new, value, problem.values(scene, theta), at
 
 

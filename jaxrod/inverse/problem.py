@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -19,12 +20,23 @@ from ..integrate.drivers import _default_checkpoint, _solve_run
 from ..integrate.engine import frame_bytes
 from ..integrate.steppers import UNSTABLE, AbstractStepper
 from ..output.trajectory import Trajectory
+from ..rod.rotation import expmap
 from ..scene import Scene
 from .observations import Observations, resample
 from .parameters import _component, _fit_log, _parse, _set, check_name, get_parameter
 
 # ------------------------------------------------------------------------------------------------------
 # The parameters
+
+EXPERIMENT = ("frame.rotation", "frame.translation", "t0", "initial.depth", "initial.twist", "initial.lk")
+"""The fitted numbers that belong to the experiment rather than the scene (`jaxrod.inverse.experiment`):
+the lab frame's rotation vector and translation, the time offset, and the coefficients of the initial
+rod built from the first observed frame. They are fitted as they are (not as logarithms)."""
+
+
+def scene_params(params) -> tuple:
+    """The names of `params` that are the scene's (not in `EXPERIMENT`)."""
+    return tuple(p for p in params if p not in EXPERIMENT)
 
 
 def check_params(scene, params, where="fit") -> tuple[str, ...]:
@@ -40,14 +52,21 @@ def check_params(scene, params, where="fit") -> tuple[str, ...]:
     if not params:
         raise ValueError(f"{where}: params must name at least one parameter; got {params!r}.")
     for name in params:
+        if name in EXPERIMENT:
+            if params.count(name) > 1:
+                raise ValueError(
+                    f"{where}: params names {name!r} twice; each parameter is fitted once; got params = "
+                    f"{params!r}."
+                )
+            continue
         check_name(scene, name, where=where, what=f"params = {params!r}")
         if _parse(name).kind == "rod":
             raise ValueError(
                 f"{where}: params must not hold {name!r}: the initial rod is not a fitted parameter (the "
                 f"observed frame 0 is it); got params = {params!r}."
             )
-    _check_distinct(scene, params, where)
-    _check_identifiable(scene, params, where)
+    _check_distinct(scene, scene_params(params), where)
+    _check_identifiable(scene, scene_params(params), where)
     return params
 
 
@@ -99,13 +118,18 @@ def to_device(x, dtype=None):
 
 def _to_theta(scene, name, v):
     """θ of parameter `name`: its logarithm where the declaration says so (`jaxrod.Parameter.fit_log`,
-    the positive moduli a, b), the value itself otherwise."""
+    the positive moduli a, b), the value itself otherwise (and for the experiment's numbers)."""
     log = np.log if isinstance(v, np.ndarray) else jnp.log
-    return log(v) if _fit_log(scene, name) else v
+    return log(v) if name not in EXPERIMENT and _fit_log(scene, name) else v
 
 
 def _from_theta(scene, name, v):
-    return jnp.exp(v) if _fit_log(scene, name) else v
+    return jnp.exp(v) if name not in EXPERIMENT and _fit_log(scene, name) else v
+
+
+def is_log(scene, name) -> bool:
+    """Whether parameter `name` is fitted as its logarithm."""
+    return name not in EXPERIMENT and _fit_log(scene, name)
 
 
 def _check_identifiable(scene, params, where="fit"):
@@ -178,6 +202,21 @@ def check_stepper(scene, stepper: AbstractStepper, dt: float, where="fit") -> Ab
     return stepper
 
 
+class Lab(NamedTuple):
+    """The static description of how the observed points relate to the simulation
+    (`jaxrod.inverse.experiment`): the `(2, 3)` projection (rows) or `None`; whether θ holds the lab
+    frame's rotation and translation (`rigid`); the bounds of a fitted t0 (`None`: the frames are the
+    run's saved frames); the Huber scale of a robust loss (`None`: least squares); the initial rod's
+    builder (`jaxrod.inverse.experiment.InitialState` with the rod's layout, or `None`: the scene's rod)."""
+
+    projection: tuple | None = None
+    rigid: bool = False
+    t0_bounds: tuple | None = None
+    huber: float | None = None
+    initial: object = None
+    layout: tuple | None = None  # the initial rod's (closed, number of triads)
+
+
 class _Problem(eqx.Module):
     """The static description of a fit (hashable, so the jitted update is compiled once per problem
     structure and reused by later `fit` calls with the same settings)."""
@@ -200,21 +239,26 @@ class _Problem(eqx.Module):
     # Whether the fit differentiates the run in forward mode only (`forward_mode`): then the run needs
     # no checkpoints, and takes the frame's steps as one segment (one copy of the step in the program).
     forward: bool = eqx.field(static=True, default=False)
+    lab: Lab = eqx.field(static=True, default=Lab())
 
     def values(self, scene, theta) -> dict:
         """The parameters' values at θ, a dict name → array."""
         return {n: _from_theta(scene, n, theta[n]) for n in self.params}
 
-    def scene(self, scene, theta):
-        for n in self.params:
+    def scene(self, scene, theta, data=None):
+        """The scene at θ: its fitted parameters set and, with an initial-state builder, the initial rod
+        built from the first observed frame (held in `data`) and θ's coefficients."""
+        for n in scene_params(self.params):
             scene = _set(scene, n, _from_theta(scene, n, theta[n]))
+        if self.lab.initial is not None:
+            scene = eqx.tree_at(lambda s: s.rods[0], scene, self.lab.initial.rod(theta, data[4], self.lab))
         return scene
 
-    def run(self, scene, theta):
+    def run(self, scene, theta, data=None):
         """The simulation at θ. Where the stepper's own check fails (RKC's stiffness guard: fixed stages
         that the stiffness outgrew), the frames are NaN, so the loss is +inf like that of an unstable
         explicit step: line searches shorten the step, and `fit` says so if an iterate lands there."""
-        sc = self.scene(scene, theta)
+        sc = self.scene(scene, theta, data)
         dt = jnp.asarray(self.dt, sc.rods[0].X.dtype)
         if self.forward and self.checkpoint_every is None:
             K = self.save_every
@@ -224,33 +268,77 @@ class _Problem(eqx.Module):
         bad = code >= UNSTABLE
         return eqx.tree_at(lambda t: t.X, tr, jax.tree.map(lambda x: jnp.where(bad, jnp.nan, x), tr.X))
 
-    def observed_run(self, scene, theta):
-        """The run at the observed frames."""
-        return _select(self.run(scene, theta), self.frames)
+    def observed_run(self, scene, theta, data=None):
+        """The run at the observed frames: its saved frames there, or (a fitted t0) linearly interpolated
+        in time between the steps around each t_i − t0."""
+        tr = self.run(scene, theta, data)
+        if self.lab.t0_bounds is None:
+            return _select(tr, self.frames)
+        lo, hi = self.lab.t0_bounds
+        t0 = jnp.clip(theta["t0"], lo, hi)
+        return _interpolate(tr, data[4]["t_lab"] - t0, self.dt)
+
+    def lab_points(self, X, theta, data):
+        """Simulated points `(..., M, 3)` in the observed form: moved into the lab frame (x = R X + T,
+        R = exp(θ_R×); or the initial rod's fixed placement), projected (P x), and, for projected data,
+        translated in the image plane by the fitted (2,) translation (its component along the optical
+        axis is not observable)."""
+        if self.lab.rigid:
+            X = X @ expmap(theta["frame.rotation"]).T
+        elif self.lab.initial is not None:
+            X = X + data[4]["shift"]
+        if self.lab.projection is not None:
+            X = X @ jnp.asarray(self.lab.projection, X.dtype).T
+        if self.lab.rigid:
+            X = X + theta["frame.translation"]
+        return X
 
     def residuals(self, scene, theta, data):
-        """(the run at the observed frames, X̃ − X̂ `(T, ΣMo_j, 3)`, D − D̂ `(T, ΣM_j, 3, 3)` or None), the
-        residuals in the data's units, the rods' concatenated along the point axis."""
-        Xo, Do, _, sigma = data
-        tr = self.observed_run(scene, theta)
+        """(the run at the observed frames, X̃ − X̂ `(T, ΣMo_j, d)`, D − D̂ `(T, ΣM_j, 3, 3)` or None), the
+        residuals in the data's units (d = 3, or 2 for projected data), the rods' concatenated along the
+        point axis."""
+        Xo, Do, _, sigma = data[:4]
+        tr = self.observed_run(scene, theta, data)
         rods = [tr.part(j) for j in range(len(self.closed))]  # each rod's frames (`part(0)` of one rod: tr)
-        parts = zip(rods, sigma, self.closed, self.arclength)
-        X = jnp.concatenate([resample(r.X, s, c) if a else r.X for r, s, c, a in parts], axis=1)
+        X = [self.lab_points(r.X, theta, data) for r in rods]
+        X = jnp.concatenate(
+            [resample(x, s, c) if a else x for x, s, c, a in zip(X, sigma, self.closed, self.arclength)],
+            axis=1,
+        )
         if not self.triads:
             return tr, X - Xo, None
         return tr, X - Xo, jnp.concatenate([rods[j].D for j in self.triad_rods], axis=1) - Do
 
     def weights(self, data):
         """The loss's weights of the two residual blocks (J = wX Σ|rX|² + wD Σ‖rD‖²)."""
-        Xo, Do, scale, _ = data
+        Xo, Do, scale = data[:3]
         T, Mo = Xo.shape[:2]
         wD = self.triad_weight / (T * Do.shape[1]) if self.triads else 0.0
         return 1.0 / (T * Mo * scale), wD
 
+    def robust(self, rX):
+        """The Huber weights ω = min(1, δ/|r_j|) of the observed points `(T, Mo)` (1 without a robust
+        loss): ∂ρ/∂r_j = 2ω r_j for ρ(d) = d² (d ≤ δ), 2δd − δ² (d > δ)."""
+        d2 = jnp.sum(rX**2, -1)
+        if self.lab.huber is None:
+            return jnp.ones_like(d2)
+        delta = self.lab.huber
+        d = jnp.sqrt(jnp.maximum(d2, delta**2))
+        return jnp.where(d2 <= delta**2, 1.0, delta / d)
+
+    def point_loss(self, rX):
+        """ρ of each observed point `(T, Mo)`: |r|², or Huber's ρ with the scale δ."""
+        d2 = jnp.sum(rX**2, -1)
+        if self.lab.huber is None:
+            return d2
+        delta = self.lab.huber
+        d = jnp.sqrt(jnp.maximum(d2, delta**2))
+        return jnp.where(d2 <= delta**2, d2, 2 * delta * d - delta**2)
+
     def loss_of(self, rX, rD, data):
         """J from the residuals."""
         scale = data[2]
-        J = jnp.mean(jnp.sum(rX**2, -1)) / scale
+        J = jnp.mean(self.point_loss(rX)) / scale
         if self.triads:
             J = J + self.triad_weight * jnp.mean(jnp.sum(rD**2, (-2, -1)))
         # A trial point where the explicit step is unstable gives J = +inf: line searches then shorten the
@@ -263,13 +351,38 @@ class _Problem(eqx.Module):
 
     def weighted_residual(self, scene, theta, data):
         """(ρ(θ) `(N,)` with Σρ² = J, the least-squares form of the loss; the run at the observed
-        frames)."""
+        frames). With a Huber loss each point's residual is scaled by √ρ(d)/d."""
         tr, rX, rD = self.residuals(scene, theta, data)
         wX, wD = self.weights(data)
+        if self.lab.huber is not None:
+            d2 = jnp.sum(rX**2, -1, keepdims=True)
+            f = jnp.sqrt(self.point_loss(rX)[..., None] / jnp.maximum(d2, self.lab.huber**2))
+            rX = rX * jnp.where(d2 <= self.lab.huber**2, 1.0, f)
         rho = jnp.sqrt(wX) * rX.ravel()
         if self.triads:
             rho = jnp.concatenate([rho, math.sqrt(wD) * rD.ravel()])
         return rho, tr
+
+
+def _interpolate(tr: Trajectory, s, dt: float) -> Trajectory:
+    """The trajectory `tr` saved at every step (frames at k·dt) at the times `s` `(T,)`, linearly in
+    time between the two steps around each (clamped to the run): differentiable in `s`."""
+    F = tr.t.shape[0]
+    q = s / dt
+    k = jnp.clip(jnp.floor(jax.lax.stop_gradient(q)).astype(jnp.int32), 0, F - 2)
+    w = q - k
+
+    def at(x):
+        wk = w.reshape(w.shape + (1,) * (x.ndim - 1)).astype(x.dtype)
+        return (1 - wk) * x[k] + wk * x[k + 1]
+
+    fields = ("X", "D", "energy", "kinetic_energy")
+    out = eqx.tree_at(
+        lambda t: tuple(getattr(t, f) for f in fields),
+        tr,
+        tuple(jax.tree.map(at, getattr(tr, f)) for f in fields),
+    )
+    return eqx.tree_at(lambda t: (t.t, t.step), out, (s.astype(tr.t.dtype), k))
 
 
 def _select(tr: Trajectory, frames) -> Trajectory:
@@ -351,11 +464,17 @@ def set_up(
     triads: bool,
     triad_weight: float,
     least_squares: bool = False,
+    lab: Lab = Lab(),
+    start: dict | None = None,
+    extra: dict | None = None,
 ) -> tuple[_Problem, dict, tuple]:
-    """(the problem, θ0 at the scene's values, the data `(X̂, D̂ or None, ℓ², σ)`) of fitting `params`
-    of `scene` to `obs`. The observed rods are concatenated along the point axis, so the loss and its
-    weights are those of one rod with ΣMo_j points (and ΣM_j triads of the rods whose triads are
-    compared); ℓ² is the mean squared distance of the observed points from their own rod's centroid."""
+    """(the problem, θ0 at the scene's values, the data `(X̂, D̂ or None, ℓ², σ, extra)`) of fitting
+    `params` of `scene` to `obs`. The observed rods are concatenated along the point axis, so the loss
+    and its weights are those of one rod with ΣMo_j points (and ΣM_j triads of the rods whose triads
+    are compared); ℓ² is the mean squared distance of the observed points from their own rod's
+    centroid. `lab` relates the observed points to the run (`Lab`); `start` holds the starting values
+    of the experiment's numbers (`EXPERIMENT`) and `extra` the data the lab needs (host arrays: the
+    lab times `t_lab` of a fitted t0, the initial rod's first frame, ...)."""
     # On the host in the scene's dtype (eager JAX operations would each compile a program).
     dtype = scene.rods[0].X.dtype
     X = [np.asarray(x, dtype) for x in obs.X]
@@ -365,18 +484,35 @@ def set_up(
     scale = np.mean(np.sum(np.concatenate(dev, axis=1) ** 2, -1))
     sigma = tuple(None if s is None else to_device(s, dtype) for s in obs.sigma)
     Xo, Do, scale = (None if v is None else to_device(v, dtype) for v in (Xo, Do, scale))
-    # The run saves every g steps, g the greatest common divisor of the observed step numbers.
+    extra = {
+        k: to_device(v, dtype if np.issubdtype(np.asarray(v).dtype, np.floating) else None)
+        for k, v in (extra or {}).items()
+    }
     n = obs.n
-    g = int(np.gcd.reduce(n[n > 0]))
-    frames = tuple(int(k) for k in n // g)
-    if frames[-1] + 1 == len(frames) and frames == tuple(range(len(frames))):
-        frames = None  # evenly spaced from t = 0: every simulated frame, as it is
+    if lab.t0_bounds is not None:
+        # A fitted t0: every step is saved, from 0 to the last observation at the earliest t0, and the
+        # observed times are interpolated (`_Problem.observed_run`).
+        g, frames = 1, None
+        last = int(np.ceil((float(np.max(np.asarray(extra["t_lab"]))) - lab.t0_bounds[0]) / obs.dt)) + 1
+    else:
+        # The run saves every g steps, g the greatest common divisor of the observed step numbers.
+        g = int(np.gcd.reduce(n[n > 0]))
+        frames = tuple(int(k) for k in n // g)
+        if frames[-1] + 1 == len(frames) and frames == tuple(range(len(frames))):
+            frames = None  # evenly spaced from t = 0: every simulated frame, as it is
+        last = int(n[-1])
     host = jax.tree.map(lambda x: np.asarray(x) if eqx.is_array(x) else x, scene)
-    theta0 = {p: to_device(_to_theta(scene, p, np.asarray(get_parameter(host, p), dtype))) for p in params}
+    start = start or {}
+    theta0 = {}
+    for p in params:
+        if p in EXPERIMENT:
+            theta0[p] = to_device(np.asarray(start[p], dtype))
+        else:
+            theta0[p] = to_device(_to_theta(scene, p, np.asarray(get_parameter(host, p), dtype)))
     P = sum(int(np.prod(np.shape(v))) for v in theta0.values())
     problem = _Problem(
         params,
-        float(n[-1] * obs.dt),
+        float(last * obs.dt),
         obs.dt,
         g,
         checkpoint_every,
@@ -388,14 +524,15 @@ def set_up(
         obs.closed,
         obs.triad_rods,
         forward_mode(P, least_squares),
+        lab,
     )
     check_size(problem, scene, P)
-    return problem, theta0, (Xo, Do, scale, sigma)
+    return problem, theta0, (Xo, Do, scale, sigma, extra)
 
 
 # The compiled evaluations of a problem at θ.
 loss_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene, theta, data))
-run_at = eqx.filter_jit(lambda problem, scene, theta: problem.observed_run(scene, theta))
+run_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.observed_run(scene, theta, data))
 
 
 def evaluate(problem: _Problem, scene, theta, data):
@@ -415,11 +552,15 @@ jacobian = eqx.filter_jit(evaluate)
 
 
 def loss_gradient(problem: _Problem, jac, r, data) -> dict:
-    """∂J/∂θ = 2 Jᵣᵀ W r from the residuals `r` and their Jacobian `jac` (`evaluate`): the gradient of
-    the loss J = rᵀWr, a dict name → array of θ's shape."""
+    """∂J/∂θ = 2 Jᵣᵀ W Ω r from the residuals `r` and their Jacobian `jac` (`evaluate`): the gradient of
+    the loss J = rᵀWr (Ω = 1), or of the Huber loss (Ω the points' weights min(1, δ/|r_j|)), a dict
+    name → array of θ's shape."""
     wX, wD = problem.weights(data)
-    NX = int(np.prod(data[0].shape))
-    w = jnp.concatenate([jnp.full(NX, wX, r.dtype), jnp.full(r.size - NX, wD, r.dtype)])
+    Xo = data[0]
+    NX = int(np.prod(Xo.shape))
+    omega = problem.robust(r[:NX].reshape(Xo.shape))
+    wXv = (wX * jnp.broadcast_to(omega[..., None], Xo.shape)).ravel().astype(r.dtype)
+    w = jnp.concatenate([wXv, jnp.full(r.size - NX, wD, r.dtype)])
     wr = 2 * w * r
     return {n: jnp.tensordot(wr, jac[n], axes=1) for n in problem.params}
 
@@ -448,7 +589,19 @@ def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
     wX, wD = (float(w) for w in problem.weights((Xo, data[1], float(data[2]), data[3])))  # on the host
     w = np.full(N, wX)
     w[NX:] = wD
-    if noise is None:
+    inlier = np.ones(N, bool)
+    if problem.lab.huber is not None:
+        # The M-estimator's sandwich with the Huber weights at the optimum (iteratively reweighted least
+        # squares there): W → W Ω; σ from the points within the scale δ.
+        rX = r[:NX].reshape(Xo.shape)
+        dist = np.sqrt(np.sum(rX**2, -1))
+        omega = np.minimum(1.0, problem.lab.huber / np.maximum(dist, 1e-300))
+        w[:NX] *= np.broadcast_to(omega[..., None], Xo.shape).ravel()
+        inlier[:NX] = np.broadcast_to((dist <= problem.lab.huber)[..., None], Xo.shape).ravel()
+    if noise is None and problem.lab.huber is not None and not problem.triads:
+        dof = int(inlier.sum()) - P
+        sig = (math.sqrt(float(np.sum(r[inlier] ** 2)) / dof) if dof > 0 else math.inf,)
+    elif noise is None:
         dof = N - P
         if dof <= 0:
             sig = (math.inf,) * (2 if problem.triads else 1)
@@ -493,7 +646,7 @@ def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
     jac_p = np.concatenate(
         [
             np.broadcast_to(
-                np.exp(np.asarray(theta[n])) if _fit_log(scene, n) else 1.0, np.shape(theta[n])
+                np.exp(np.asarray(theta[n])) if is_log(scene, n) else 1.0, np.shape(theta[n])
             ).ravel()
             for n in params
         ]
