@@ -75,7 +75,13 @@ that import h5py), one part of the files each:
 | `reading` | `load`, `velocity`, `attributes`, `datasets` |
 | `xdmf` | `write_xdmf` |
 | `ensemble_files` | `save_ensemble`, `load_ensemble` |
+
+**Tracked centerlines.** `load_observations` and `save_observations` read and write the plain CSV and
+NPZ files of tracked centerline points (`jaxrod.Observations`; the layout: `jaxrod.inverse.tracks`).
+They come from `jaxrod.inverse.tracks` on first use, which imports no h5py.
 """
+
+from typing import TYPE_CHECKING
 
 from .ensemble_files import load_ensemble, save_ensemble
 from .layout import (
@@ -99,6 +105,14 @@ from .writer import (
 )
 from .xdmf import write_xdmf
 
+if TYPE_CHECKING:  # the same names for type checkers and the API reference (griffe reads these)
+    from ..inverse.tracks import load_observations as load_observations
+    from ..inverse.tracks import save_observations as save_observations
+
+# The names of `jaxrod.inverse.tracks`, imported on first use: `jaxrod.inverse`'s modules import
+# `jaxrod.output`, so an import at the top here could close a cycle.
+_TRACKS = ("load_observations", "save_observations")
+
 __all__ = [
     "FRAMES",
     "DamagedFileWarning",
@@ -115,10 +129,12 @@ __all__ = [
     "key_attrs",
     "load",
     "load_ensemble",
+    "load_observations",
     "read_restart",
     "resume_key",
     "rod_attrs",
     "save_ensemble",
+    "save_observations",
     "saved_key",
     "scene_attrs",
     "term_attrs",
@@ -126,3 +142,18 @@ __all__ = [
     "velocity",
     "write_xdmf",
 ]
+
+
+def __getattr__(name: str):
+    """`load_observations`, `save_observations` on first use (from `jaxrod.inverse.tracks`), kept in this
+    module's namespace."""
+    if name in _TRACKS:
+        from ..inverse import tracks
+
+        value = globals()[name] = getattr(tracks, name)
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_TRACKS})
