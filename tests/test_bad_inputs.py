@@ -770,7 +770,36 @@ API_31 = [
 
 API += API_31
 
+TRACKS_FILE = FILES / "tracks.csv"  # one frame of two tracked points (jaxrod.io.load_observations)
+TRACKS_FILE.write_text("t,point,x,y\n0.0,0,0.0,0.0\n0.0,1,1.0,0.0\n")
+(FILES / "folder.csv").mkdir()
+_OBS32 = jaxrod.Observations([0.0], np.zeros((1, 2, 2)), project="xy")
+
 API_32 = [
+    # tracked centerlines in files: jaxrod.io.load_observations, save_observations
+    ("load_observations path int", lambda: jaxrod.io.load_observations(3), TypeError, "path", r"load_observations: path must be a str or os\.PathLike; got 3\.$"),
+    ("load_observations path suffix", lambda: jaxrod.io.load_observations("tracks.txt"), ValueError, "path", r"load_observations: path tracks\.txt must end in \.csv or \.npz \(the formats of tracked centerlines\); got '\.txt'\.$"),
+    ("load_observations missing file", lambda: jaxrod.io.load_observations("/nonexistent.csv"), FileNotFoundError, "path", r"load_observations: no such file at path /nonexistent\.csv\.$"),
+    ("load_observations a folder", lambda: jaxrod.io.load_observations(FILES / "folder.csv"), IsADirectoryError, "path", r"load_observations: path \S*folder\.csv is a directory, not a CSV or NPZ file\.$"),
+    ("load_observations project name", lambda: jaxrod.io.load_observations(TRACKS_FILE, project="xz"), ValueError, "project", r"load_observations: project must be None \(3-D points\), one of \['xy'\] or a \(2, 3\) projection matrix; got 'xz'\.$"),
+    ("load_observations project shape", lambda: jaxrod.io.load_observations(TRACKS_FILE, project=np.eye(3)), ValueError, "project", r"load_observations: project must be None, 'xy' or a \(2, 3\) projection matrix of rank 2 \(its rows the image axes in lab coordinates\); got \[\[1\.0"),
+    ("load_observations frame", lambda: jaxrod.io.load_observations(TRACKS_FILE, frame="lab"), ValueError, "frame", r"load_observations: frame must be one of 'box', 'rigid'; got 'lab'\.$"),
+    ("load_observations t0 str", lambda: jaxrod.io.load_observations(TRACKS_FILE, t0="0"), TypeError, "t0", r"load_observations: t0 must be a real number; got str '0'\.$"),
+    ("load_observations t0 nan", lambda: jaxrod.io.load_observations(TRACKS_FILE, t0=nan), ValueError, "t0", r"load_observations: t0 must be finite; got nan\.$"),
+    ("load_observations t0 after the first frame", lambda: jaxrod.io.load_observations(TRACKS_FILE, t0=1.0), ValueError, "t0", r"load_observations: path \S*tracks\.csv: t0 \(the lab time of the simulation's t = 0\) must be ≤ the first observation t\[0\] = 0; got t0 = 1\.$"),
+    ("load_observations match", lambda: jaxrod.io.load_observations(TRACKS_FILE, match="nearest"), ValueError, "match", r"load_observations: match must be None, 'points' or 'arclength'; got 'nearest'\.$"),
+    ("load_observations points 1", lambda: jaxrod.io.load_observations(TRACKS_FILE, match="arclength", points=1), ValueError, "points", r"load_observations: points must be an integer ≥ 2; got 1\.$"),
+    ("load_observations points str", lambda: jaxrod.io.load_observations(TRACKS_FILE, match="arclength", points="30"), TypeError, "points", r"load_observations: points must be an integer ≥ 2; got '30'\.$"),
+    ("load_observations points without match", lambda: jaxrod.io.load_observations(TRACKS_FILE, points=30), ValueError, "points", r"load_observations: points \(the count to resample to\) needs match='arclength'; got points=30 with match=None\.$"),
+    ("load_observations rod negative", lambda: jaxrod.io.load_observations(TRACKS_FILE, rod=-1), ValueError, "rod", r"load_observations: rod must be an integer ≥ 0; got -1\.$"),
+    ("load_observations rod not in the file", lambda: jaxrod.io.load_observations(TRACKS_FILE, rod=1), ValueError, "rod", r"load_observations: path \S*tracks\.csv: rod 1 is not in the file: it holds one rod \(no rod ids\); give rod=None or 0\.$"),
+    ("load_observations closed str", lambda: jaxrod.io.load_observations(TRACKS_FILE, closed="yes"), TypeError, "closed", r"load_observations: closed must be True or False, or a tuple of them \(one per rod\); got 'yes'\.$"),
+    ("load_observations closed per rod", lambda: jaxrod.io.load_observations(TRACKS_FILE, closed=(True, False)), ValueError, "closed", r"load_observations: closed must be a bool or one per rod \(path \S*tracks\.csv holds 1 rod\); got 2 values\.$"),
+    ("save_observations a dict", lambda: jaxrod.io.save_observations(FILES / "obs.csv", {"t": [0.0]}), TypeError, "observations", r"save_observations: observations must be a jaxrod\.Observations or a jaxrod\.Trajectory; got dict \{'t': \[0\.0\]\}\.$"),
+    ("save_observations path suffix", lambda: jaxrod.io.save_observations(FILES / "obs.txt", _OBS32), ValueError, "path", r"save_observations: path \S*obs\.txt must end in \.csv or \.npz"),
+    ("save_observations overwrite str", lambda: jaxrod.io.save_observations(FILES / "obs.csv", _OBS32, overwrite="yes"), TypeError, "overwrite", r"save_observations: overwrite must be True or False; got 'yes'\.$"),
+    ("save_observations existing file", lambda: jaxrod.io.save_observations(TRACKS_FILE, _OBS32), FileExistsError, "path", r"save_observations: a file exists at path \S*tracks\.csv; pass overwrite=True to replace it\.$"),
+    ("save_observations no folder", lambda: jaxrod.io.save_observations(FILES / "nowhere" / "obs.csv", _OBS32), FileNotFoundError, "path", r"save_observations: the folder of path \S*obs\.csv does not exist\.$"),
 ]  # fmt: skip
 API += API_32
 

@@ -57,9 +57,10 @@ last point to the first.
 (the shortest text that reads back to the same float), so a CSV round trip, like an NPZ one, gives the
 identical arrays.
 
-**Errors.** A missing file is a `FileNotFoundError`; everything else wrong with a file is a `ValueError`
-of one line that names the file and, in a CSV file, the line (lines counted from 1, the header and
-comments included).
+**Errors.** A missing file is a `FileNotFoundError`, a folder an `IsADirectoryError`; everything else
+wrong with a file is a `ValueError` of one line that names the file and, in a CSV file, the line (lines
+counted from 1, the header and comments included). All are one line, and subclasses of `OSError` or
+`ValueError`, so that a command line can print them.
 """
 
 from __future__ import annotations
@@ -154,11 +155,12 @@ def load_observations(
     **Returns:** `jaxrod.Observations` (its `X` one array, or a tuple of one per rod id for a CSV file
     with a `rod` column or an NPZ file of `X0`, `X1`, …).
 
-    **Raises:** `FileNotFoundError` for a missing file; `ValueError` of one line naming the file (and the
-    CSV line) for anything wrong in it: an unreadable file or one of another format, missing columns or
-    arrays, empty, non-numeric, NaN or Inf cells, decreasing times, duplicate or missing point indices,
-    frames of different point counts without `match="arclength"`, a projection given for 3-D points,
-    arrays of the wrong shapes; `ValueError`/`TypeError` for bad arguments.
+    **Raises:** `FileNotFoundError` for a missing file, `IsADirectoryError` for a folder; `ValueError` of
+    one line naming the file (and the CSV line) for anything wrong in it: an unreadable file or one of
+    another format, missing columns or arrays, empty, non-numeric, NaN or Inf cells, decreasing times,
+    duplicate or missing point indices, frames of different point counts without `match="arclength"`, a
+    projection given for 3-D points, arrays of the wrong shapes; `ValueError`/`TypeError` for bad
+    arguments.
     """
     p = _path(_LOAD, path)
     if project is not None:
@@ -185,25 +187,29 @@ def load_observations(
         )
     if not p.exists():
         raise FileNotFoundError(f"{_LOAD}: no such file at path {p}.")
+    if p.is_dir():
+        raise IsADirectoryError(f"{_LOAD}: path {p} is a directory, not a CSV or NPZ file.")
     if not p.is_file():
-        raise ValueError(f"{_LOAD}: path {p} is not a file (a directory or another kind).")
+        raise ValueError(f"{_LOAD}: path {p} is not a regular file.")
     f = _File(p)
     read = _read_csv if p.suffix.lower() == ".csv" else _read_npz
     t, ids, X, dim, meta = read(p, f)
 
     # The rods asked for.
     if rod is not None:
-        if rod not in ids:
+        if ids == [None] and rod != 0:
+            raise f.error(f"rod {rod} is not in the file: it holds one rod (no rod ids); give rod=None or 0.")
+        if ids != [None] and rod not in ids:
             raise f.error(f"rod {rod} is not in the file (its rods: {list(ids)}).")
-        j = ids.index(rod)
-        X, ids, several = [X[j]], [rod], False
+        j = 0 if ids == [None] else ids.index(rod)
+        X, ids, several = [X[j]], [ids[j]], False
     else:
         several = ids != [None]
     if isinstance(closed, (tuple, list)):
         if len(closed) != len(X):
             raise ValueError(
-                f"{_LOAD}: closed must be a bool or one per rod ({len(X)} rods read from path {p}); got "
-                f"{len(closed)} values."
+                f"{_LOAD}: closed must be a bool or one per rod (path {p} holds {len(X)} rod"
+                f"{'s' if len(X) > 1 else ''}); got {len(closed)} values."
             )
         closed_rods = [bool(c) for c in closed]
     else:

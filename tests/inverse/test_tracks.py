@@ -260,7 +260,10 @@ def test_files_of_other_kinds(tmp_path):
     ):
         load_observations(tmp_path / "nowhere.csv")
     (tmp_path / "dir.csv").mkdir()
-    with pytest.raises(ValueError, match=r"^load_observations: path \S+dir\.csv is not a file"):
+    with pytest.raises(
+        IsADirectoryError,
+        match=r"^load_observations: path \S+dir\.csv is a directory, not a CSV or NPZ file\.$",
+    ):
         load_observations(tmp_path / "dir.csv")
     (tmp_path / "text.npz").write_text("t,point,x,y\n")
     with pytest.raises(
