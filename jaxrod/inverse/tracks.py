@@ -392,7 +392,7 @@ def _column(f: _File, name: str, cells: list, lines: np.ndarray) -> np.ndarray:
                 raise f.error(f"the cell of column {name} is empty.", int(n)) from None
             if not _number(c):
                 raise f.error(f"column {name} holds {c!r}, not a number.", int(n)) from None
-        raise  # pragma: no cover (NumPy refused a cell that float() reads)
+        v = np.asarray([float(c) for c in cells], np.float64)  # pragma: no cover (float() reads, NumPy not)
     bad = np.flatnonzero(~np.isfinite(v))
     if bad.size:
         i = int(bad[0])
@@ -569,6 +569,11 @@ def save_observations(path, observations, *, overwrite: bool = False) -> Path:
         )
     t = np.asarray(t, np.float64)
     rods = [np.asarray(x, np.float64) for x in rods]
+    if t.ndim != 1 or any(x.ndim != 3 or x.shape[0] != t.size for x in rods):
+        raise ValueError(
+            f"{_SAVE}: observations must hold (T,) times and (T, Mo, 2 or 3) points per rod (one run, not "
+            f"an ensemble); got t of shape {t.shape} and points of shapes {[x.shape for x in rods]}."
+        )
     if p.exists() and not overwrite:
         raise FileExistsError(f"{_SAVE}: a file exists at path {p}; pass overwrite=True to replace it.")
     if not p.parent.is_dir():

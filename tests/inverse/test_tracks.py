@@ -254,6 +254,15 @@ def test_bad_npz_files(tmp_path, arrays, pattern):
     assert re.match(re.escape(f"load_observations: path {path}") + pattern, msg), msg
 
 
+def test_save_refuses_an_ensemble(trajectory, tmp_path):
+    ens = jax.tree.map(lambda x: np.stack([np.asarray(x)] * 2), trajectory)  # two members
+    with pytest.raises(
+        ValueError,
+        match=r"^save_observations: observations must hold \(T,\) times .* got t of shape \(2, 31\) and points of shapes \[\(2, 31, 16, 3\)\]\.$",
+    ):
+        save_observations(tmp_path / "ens.csv", ens)
+
+
 def test_files_of_other_kinds(tmp_path):
     with pytest.raises(
         FileNotFoundError, match=r"^load_observations: no such file at path \S+nowhere\.csv\.$"
