@@ -41,7 +41,8 @@ def projection_matrix(project, where: str = "Observations") -> np.ndarray | None
                 f"projection matrix; got {project!r}."
             )
         return np.asarray(PROJECTIONS[project], np.float64)
-    P = np.asarray(_checks.float_array(where, "project", project, np.float64))
+    _checks.float_array(where, "project", project)
+    P = np.asarray(project, np.float64)
     if P.shape != (2, 3) or not np.all(np.isfinite(P)) or np.linalg.matrix_rank(P) < 2:
         raise ValueError(
             f"{where}: project must be None, 'xy' or a (2, 3) projection matrix of rank 2 (its rows the "
@@ -89,7 +90,8 @@ class Observations(eqx.Module):
         w = "Observations"
         P = projection_matrix(project, w)
         frame = _checks.choice(w, "frame", frame, FRAMES)
-        t = np.asarray(_checks.float_array(w, "t", t, np.float64))
+        _checks.float_array(w, "t", t)
+        t = np.asarray(t, np.float64)
         if t.ndim != 1 or t.size < 1:
             raise ValueError(f"{w}: t must be a (T,) array of T ≥ 1 times; got shape {t.shape}.")
         if not np.all(np.isfinite(t)):
@@ -105,7 +107,8 @@ class Observations(eqx.Module):
         out = []
         for j, x in enumerate(Xs):
             name = "X" if one else f"X[{j}]"
-            x = np.asarray(_checks.float_array(w, name, x, np.float64))
+            _checks.float_array(w, name, x)
+            x = np.asarray(x, np.float64)
             if x.ndim != 3 or x.shape[0] != t.size or x.shape[2] != dim:
                 what = (
                     "3-D points (T, Mo, 3)"
