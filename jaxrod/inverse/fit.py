@@ -26,6 +26,29 @@ observed centerlines may have another number of points Mo ≥ 2 than the rod's M
   X̃ is differentiable in X.
 - `None` (default): `"points"` when Mo = Mx, else `"arclength"`.
 
+**Observations as a microscope gives them** (`jaxrod.Observations`, `jaxrod.inverse.experiment`): the
+points may be projected on the imaging plane (`project`: the residuals are then the 2-D differences
+P x̃ − x̂, resampled by arclength along the projected polylines), in a lab frame (`frame="rigid"`: x̃ =
+R X̃ + T with R = exp(θ×) and T fitted as `"frame.rotation"` and `"frame.translation"`, added to `params`
+by themselves and started from the best rigid alignment of the first frame with the scene's rod; with
+projected data T is the (2,) translation in the image plane, the depth along the optical axis being
+invisible), and on a lab clock (t − t0 is the simulated time; t0 fixed, or fitted as `"t0"`: then the
+run saves every step and the centerlines are interpolated linearly in time between the steps around
+each t_i − t0, exact at the steps, so t0 need not be a whole number of steps).
+
+**The initial state as unknowns** (`initial=jaxrod.InitialState(...)`): the initial rod is built from the
+first observed frame (which is then the simulated t = 0 and is not compared) and fitted coefficients:
+its centerline a smooth curve through the frame's points, lifted out of the imaging plane by a fitted
+depth for projected data (`"initial.depth"`), its triads the parallel-transport frame turned by a twist
+angle (`"initial.twist"`) so that a closed rod's linking number is Lk: given, fitted as a continuous
+relaxation (`"initial.lk"`) or scanned over integers (`jaxrod.InitialState`). These names are added to
+`params` and reported with the others.
+
+**Robust loss.** `loss="huber"` replaces each observed point's |r_j|² by Huber's ρ(|r_j|) = |r_j|² for
+|r_j| ≤ δ and 2δ|r_j| − δ² beyond (δ = `huber_scale`, length units): a tracking outlier then pulls the
+fit linearly, not quadratically. Its gradient is 2JᵣᵀWΩr with Ω = min(1, δ/|r_j|), and the covariance
+below is the M-estimator's sandwich with W → WΩ at the optimum and σ from the points within δ.
+
 **Several rods.** For a scene of a tuple of rods the observed `"X"` is a tuple of one `(T, Mo_j, 3)`
 array per rod, in the scene's order (a several-rod `Trajectory` has it), each matched as above on its
 own rod (`match=None` chooses per rod); `"D"` is optionally a tuple of a `(T, M_j, 3, 3)` array or `None`
@@ -57,6 +80,14 @@ variance of each entry. The covariance of the fitted θ is the sandwich (Jᵣᵀ
 or, if not given, the residual standard deviation σ² = RSS/(N − P) (N entries, P fitted numbers; with
 triads each block's RSS over its share of N − P). It is computed in θ = log p and transformed,
 Cov_p = diag(p) Cov_θ diag(p) (identical to computing it in p: the Jacobians differ by that diagonal).
+
+**Identifiability at the start.** For projected, lab-frame or initial-state fits, a fitted number on which
+the observed points do not depend at all at the starting values (its Jacobian column zero to round-off:
+e.g. a motion that stays in the imaging plane and a modulus of bending out of it, or a₃ of a rod whose
+twist never bends it) is refused with a `ValueError` naming it and the reason. With an initial state of
+unknown twist, a₃ and Lk may be determined only as their product, the twisting moment a₃τ (τ = 2π(Lk −
+Wr)/L, the twist density): `fit` warns when |ρ(a₃, Lk)| ≥ 0.9 and reports the moment with its standard
+error (`FitResult.initial`).
 
 **Identifiability.** In a quasi-static scene (`Stokes`, `Dry`) the rod follows the gradient flow
 (U, Ω) = −M ∂E: E is linear in the moduli a, b (κ, a rest curvature, is not a scale) and the mobility
@@ -200,6 +231,19 @@ class FitResult(eqx.Module):
                 if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= threshold
             ]
             lines.append(f"  correlations |ρ| ≥ {threshold:g}: {', '.join(pairs) if pairs else 'none'}")
+        info = self.initial or {}
+        if "lk" in info:
+            how = {"scan": "scanned", "fit": "fitted, continuous", "given": "given"}[info["lk_mode"]]
+            text = f"  initial rod: Lk = {info['lk']:.6g} ({how}), Wr = {info['writhe']:.4g}"
+            if "lk_scan" in info:
+                ranked = sorted(info["lk_scan"].items(), key=lambda kv: kv[1])[:3]
+                text += "; scan losses " + ", ".join(f"{k}: {v:.3e}" for k, v in ranked)
+            lines.append(text)
+        if "moment" in info:
+            lines.append(
+                f"  twisting moment a₃τ = {info['moment']:.6g} ± {info['moment_stderr']:.2g}, "
+                f"ρ(a₃, Lk) = {info['correlation_a3_lk']:+.2f}"
+            )
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -236,7 +280,9 @@ def fit(
 
     - `scene`: the `jaxrod.Scene` whose initial rod and fixed parameters the simulation uses; its values
       of the fitted parameters are the starting guess.
-    - `observed`: a `jaxrod.Trajectory` (e.g. from `jaxrod.simulate` or `jaxrod.load`), or a mapping with
+    - `observed`: a `jaxrod.Observations` (tracked, possibly projected centerlines in a lab frame, e.g.
+      from `jaxrod.io.load_observations` or `jaxrod.observe`), a `jaxrod.Trajectory` (e.g. from
+      `jaxrod.simulate` or `jaxrod.load`), or a mapping with
       `"t"` `(T,)` strictly increasing times t ≥ 0, each a whole number of steps dt (not necessarily
       evenly spaced nor starting at 0; a frame at t = 0 is compared with the scene's initial rod), `"X"`
       `(T, Mo, 3)` centerline points (Mo ≥ 2, ordered along the rod from X[0]) and optionally `"D"`
@@ -274,6 +320,11 @@ def fit(
       out of `observed` (its zero residuals would bias the estimate of σ low).
     - `uncertainty`: compute `stderr` and `covariance` (one forward-mode Jacobian, P tangents, at the
       fitted values); `False` skips it (those fields are then `None`).
+    - `loss`: `"squares"` (default) or `"huber"` (robust to tracking outliers; module docstring).
+    - `huber_scale`: the Huber scale δ (length units; needed with `loss="huber"`), e.g. 2–3 times the
+      tracking noise.
+    - `initial`: a `jaxrod.InitialState`: build the initial rod from the first observed frame and fit
+      its unknown coefficients (depth, twist, linking number) with the parameters (module docstring).
 
     **Returns:** a `FitResult`: the fitted values, the loss and parameter history, the fitted scene's
     trajectory at the observed times, and the Gauss–Newton standard errors and covariance
