@@ -114,6 +114,7 @@ nav:
       - Several rods and energy terms: terms.md
       - Time stepping: time-stepping.md
       - Gradients, fitting, ensembles: gradients.md
+      - Fitting experimental data: fitting-data.md
       - Output files: output.md
       - Command line: cli.md
   - Results:
