@@ -58,7 +58,7 @@ from .. import _checks
 from ..analysis.topology import _angle_about, _transport, writhe
 from ..rod.rod import Rod
 from .experiment import PROJECTIONS
-from .observations import arclength_positions, resample
+from .observations import arclength_positions
 
 __all__ = [
     "curve_basis",
@@ -194,8 +194,8 @@ def smooth_frame(x, closed: bool, modes: int | None = None, samples: int | None 
     - `modes`: harmonics (closed) or degree (open); default `default_modes(Mo, closed)`
       (⌊Mo/4⌋ clipped to [2, 16]). Needs 1 + 2·modes ≤ Mo (closed) or modes + 1 ≤ Mo (open).
     - `samples`: the number N of dense points (default `DENSE_FACTOR`·Mo = 16·Mo). The dense polyline
-      is what `centerline` resamples linearly: its points lie within κh²/8 of the smooth curve,
-      h = length/N, so the default is second-order accurate with h = length/(16 Mo).
+      is what `centerline` resamples (by C¹ cubic pieces: second order in the dense spacing
+      h = length/N for the positions, fourth order for the length; h = length/(16 Mo) by default).
 
     **Returns:** `(coefficients, dense)`: `(n_basis, d)` coefficients and `(N, d)` dense points.
 
@@ -229,6 +229,18 @@ def smooth_frame(x, closed: bool, modes: int | None = None, samples: int | None 
 
 # ------------------------------------------------------------------------------------------------------
 # The centerline (jax.numpy in the fitted depth)
+
+
+def _host_array(where: str, name: str, value) -> np.ndarray:
+    """A data array as float64 NumPy (host): `ValueError` for a traced value, `TypeError` for one that is
+    not an array of real numbers (`_checks.float_array`'s message)."""
+    if _checks.is_traced(value):
+        raise ValueError(
+            f"{where}: {name} must be data (NumPy, not traced inside jit/grad); got {_checks.show(value)}."
+        )
+    if isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.floating):
+        return value.astype(np.float64, copy=False)
+    return np.asarray(_checks.float_array(where, name, value, np.float64))
 
 
 def _projection(P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -267,32 +279,92 @@ def lift(
     return base + (B @ depth)[:, None] * jnp.asarray(n, depth.dtype)
 
 
-def _polyline_length(Y, closed: bool):
+def _hermite(Y, closed: bool):
+    """The C¹ piecewise-cubic curve through the dense points: `(Z, T, L)` with Z the `(n + 1, 3)` vertices
+    (closed: Y and Y[0] again), L `(n,)` the chords and T `(n + 1, 3)` the vertex tangents dX/du, u the
+    cumulative chord length (the derivative of the parabola through each vertex and its neighbours,
+    one-sided at the ends of an open curve: second order in the chord)."""
     Z = jnp.concatenate([Y, Y[:1]]) if closed else Y
-    return jnp.sum(jnp.sqrt(jnp.sum((Z[1:] - Z[:-1]) ** 2, axis=-1)))
+    seg = Z[1:] - Z[:-1]
+    L = jnp.sqrt(jnp.sum(seg**2, axis=-1))
+    Dq = seg / L[:, None]  # the divided differences on each chord
+    if closed:
+        Lp, Dp = jnp.roll(L, 1), jnp.roll(Dq, 1, axis=0)  # the chord before each vertex
+        T = (L[:, None] * Dp + Lp[:, None] * Dq) / (L + Lp)[:, None]
+        T = jnp.concatenate([T, T[:1]])
+    else:
+        inner = (L[1:, None] * Dq[:-1] + L[:-1, None] * Dq[1:]) / (L[1:] + L[:-1])[:, None]
+        first = Dq[0] + L[0] * (Dq[0] - Dq[1]) / (L[0] + L[1])
+        last = Dq[-1] + L[-1] * (Dq[-1] - Dq[-2]) / (L[-2] + L[-1])
+        T = jnp.concatenate([first[None], inner, last[None]])
+    return Z, T, L
+
+
+# 3-point Gauss–Legendre nodes and weights on [0, 1] (exact for polynomials of degree 5).
+_GAUSS_W = np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)])
+_GAUSS_A = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+def _hermite_length(Z, T, L):
+    """The length of the C¹ cubic curve of `_hermite` (3-point Gauss–Legendre on each piece)."""
+    w = jnp.asarray(_GAUSS_W, Z.dtype)[:, None, None]
+    # d/dw of the Hermite cubic on each piece, at the 3 nodes: (3, n, 3).
+    d = (
+        (6 * w**2 - 6 * w) * Z[None, :-1]
+        + (3 * w**2 - 4 * w + 1) * (L[:, None] * T[:-1])[None]
+        + (6 * w - 6 * w**2) * Z[None, 1:]
+        + (3 * w**2 - 2 * w) * (L[:, None] * T[1:])[None]
+    )
+    speed = jnp.sqrt(jnp.sum(d**2, axis=-1))
+    return jnp.sum(jnp.asarray(_GAUSS_A, Z.dtype) @ speed)
+
+
+def _resample_c1(Y, sigma, closed: bool):
+    """`(points, length)`: the points at the fractions `sigma` of the cumulative chord length along the
+    C¹ cubic of `_hermite`, and that cubic's length. This is `resample` with the straight pieces
+    replaced by cubic Hermite pieces with the vertex tangents T: a point moves with a continuous
+    derivative when it crosses a vertex, so the map from Y to the points is C¹."""
+    Z, T, L = _hermite(Y, closed)
+    c = jnp.concatenate([jnp.zeros((1,), Y.dtype), jnp.cumsum(L)])
+    s = sigma * c[-1]
+    k = jnp.searchsorted(jax.lax.stop_gradient(c), jax.lax.stop_gradient(s), side="right") - 1
+    k = jnp.clip(k, 0, L.shape[0] - 1)
+    w = ((s - c[k]) / L[k])[:, None]
+    h00, h10 = 2 * w**3 - 3 * w**2 + 1, w**3 - 2 * w**2 + w
+    h01, h11 = -2 * w**3 + 3 * w**2, w**3 - w**2
+    Lk = L[k][:, None]
+    X = h00 * Z[k] + h10 * Lk * T[k] + h01 * Z[k + 1] + h11 * Lk * T[k + 1]
+    return X, _hermite_length(Z, T, L)
 
 
 def centerline(dense: Float[Array, "N 3"], nodes: int, closed: bool):
-    """A rod's centerline points evenly spaced in 3-D arclength along a dense polyline, and its Δs.
+    """A rod's centerline points evenly spaced along a dense curve in 3-D, and its Δs.
 
-    With S the length of the polyline `dense` (closed: with the segment from the last point back to the
-    first), the points are at arclength S·σ, σ = k/M, k = 0..M−1 (closed, M points, starting at
-    dense[0]) or σ = j/M, j = 0..M (open, M + 1 points from dense[0] to dense[−1]), by `resample`
-    (linear within a segment: differentiable; the segment index is locally constant, so the map is
-    piecewise smooth with kinks of relative size κh where a point crosses a dense vertex). Δs = S/M
-    in both cases, as in `jaxrod.ring` (Δs = 2πR/M) and `jaxrod.straight` (M + 1 points spanning the
-    length, Δs = length/M; `Rod.length` = MΔs): the rod is unstretched along the curve, and each
-    chord is shorter than Δs by the relative O(κ²Δs²/24).
+    The dense points Y_j (closed: and back to Y_0) are joined by the C¹ piecewise-cubic Hermite curve
+    whose tangent at each point is that of the parabola through it and its neighbours, parametrized by
+    the cumulative chord length u (total S). The rod's points sit at u = S·σ with σ = k/M, k = 0..M−1
+    (closed: M points, the first at dense[0]) or σ = j/M, j = 0..M (open: M + 1 points from dense[0]
+    to dense[−1]). This is `jaxrod.inverse.observations.resample` with cubic pieces in place of
+    straight ones: with straight pieces the points lie up to κh²/8 off the curve (h the dense spacing)
+    and the map has kinks (its derivative jumps by a relative κh whenever a point crosses a dense
+    vertex, which central differences see, systematically so when M divides N); with the cubic pieces
+    the points lie on a curve O(h³) from the smooth one and the map is continuously differentiable.
 
-    **Arguments:** `dense` `(N, 3)`; `nodes` M, the number of triads; `closed`.
+    Δs = S_c/M, S_c the length of the cubic curve (3-point Gauss–Legendre on each piece), as in
+    `jaxrod.ring` (Δs = 2πR/M) and `jaxrod.straight` (M + 1 points spanning the length, Δs = length/M;
+    `Rod.length` = MΔs): the rod is unstretched along the curve. The points are evenly spaced in the
+    chord length u, which differs from the arclength by relative O(κ²h²) variations; the rod's edges
+    (chords of the curve) are shorter than Δs by the relative O(κ²Δs²/24).
+
+    **Arguments:** `dense` `(N, 3)`; `nodes` M, the number of triads; `closed`. `jax.numpy` in `dense`.
 
     **Returns:** `(X, ds)`: `(M, 3)` (closed) or `(M + 1, 3)` (open) points and the scalar Δs.
     """
     dense = jnp.asarray(dense)
     M = int(nodes)
     sigma = np.arange(M) / M if closed else np.arange(M + 1) / M
-    X = resample(dense, jnp.asarray(sigma, dense.dtype), closed)
-    return X, _polyline_length(dense, closed) / M
+    X, S = _resample_c1(dense, jnp.asarray(sigma, dense.dtype), closed)
+    return X, S / M
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -454,9 +526,7 @@ def build_rod(
     w = "build_rod"
     closed = _checks.boolean(w, "closed", closed)
     M = _checks.integer(w, "nodes", nodes, 3 if closed else 1)
-    if _checks.is_traced(dense):
-        raise ValueError(f"{w}: dense must be data (NumPy, not traced); got {_checks.show(dense)}.")
-    x = np.asarray(_checks.float_array(w, "dense", dense, np.float64))
+    x = _host_array(w, "dense", dense)
     d = 3 if P is None else 2
     if x.ndim != 2 or x.shape[1] != d or x.shape[0] < 3:
         what = "(N, 3) points (3-D data, P=None)" if P is None else "(N, 2) projected points (with P)"
@@ -473,7 +543,7 @@ def build_rod(
         a = reference_axis(start) if axis is None else axis
     else:
         Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
-        Pm = np.asarray(_checks.float_array(w, "P", Pm, np.float64))
+        Pm = _host_array(w, "P", Pm)
         if Pm.shape != (2, 3) or not np.all(np.isfinite(Pm)) or np.linalg.matrix_rank(Pm) < 2:
             raise ValueError(
                 f"{w}: P must be a (2, 3) projection matrix of rank 2 (rows: the image axes in lab "
