@@ -347,6 +347,8 @@ class InitialState(eqx.Module):
             depth=theta.get("initial.depth"),
             twist=theta.get("initial.twist"),
             lk=lk if closed else None,
+            ds=extra.get("ds"),
+            axis=extra["axis"],
         )
         return Rod(rod.X - extra["shift"], rod.D, rod.ds, closed=closed)
 
@@ -461,13 +463,24 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         from . import initial as _initial
 
         x0 = exp.rods[0][0]
-        dense0 = _initial.smooth_frame(x0, closed, initial.modes)
+        dense0 = _initial.smooth_frame(x0, closed, initial.modes)[1]
         length = float(np.asarray(rod.length))
         depth0 = (
             _initial.depth_guess(dense0, P, closed, length, initial.depth) if initial.depth else np.zeros(0)
         )
-        lifted = _initial.lift_host(dense0, P, depth0, closed) if P is not None else dense0
+        lifted = np.asarray(_initial.lift(dense0, P, depth0, closed)) if P is not None else dense0
         extra["dense0"] = dense0
+        # The reference axis of the transported frame (a gauge; `jaxrod.inverse.initial.reference_axis`),
+        # from the data on the host.
+        if P is None:
+            first = dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]
+            extra["axis"] = _initial.reference_axis(first)
+        else:
+            n = np.cross(P[0], P[1])
+            first = (dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]) @ np.linalg.pinv(P).T
+            extra["axis"] = _initial.reference_axis(first, n / np.linalg.norm(n))
+        if initial.depth:  # the rod's material length pins the depth's scale
+            extra["ds"] = np.asarray(rod.ds, np.float64)
         extra["shift"] = np.mean(lifted, axis=0) - np.mean(np.asarray(rod.X, np.float64), axis=0)
         if initial.depth:
             start["initial.depth"] = depth0

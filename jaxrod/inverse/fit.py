@@ -362,8 +362,11 @@ def fit(
     )
     huber = _loss(loss, huber_scale)
     prep = _experiment.prepare(scene, observed, s.params, initial, huber)
+    # Tracked points are not material points: with an initial rod built from them, the simulated
+    # centerline is compared by arclength unless match says otherwise.
+    match = "arclength" if initial is not None and s.match is None else s.match
     obs = _observations.observations(
-        scene, prep.observed, dt, s.match, s.triads, dim=prep.dim, steps=prep.steps
+        scene, prep.observed, dt, match, s.triads, dim=prep.dim, steps=prep.steps
     )
     stepper = _problem.check_stepper(scene, s.stepper, obs.dt)
     least_squares = _optimize.is_least_squares(optimizer)

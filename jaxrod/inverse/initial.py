@@ -526,7 +526,9 @@ def build_rod(
     w = "build_rod"
     closed = _checks.boolean(w, "closed", closed)
     M = _checks.integer(w, "nodes", nodes, 3 if closed else 1)
-    x = _host_array(w, "dense", dense)
+    # `dense` is host data, or (with `axis` given: the one host-side use) an array traced as data of a
+    # compiled fit, so that a new data set does not recompile it.
+    x = dense if (axis is not None and _checks.is_traced(dense)) else _host_array(w, "dense", dense)
     d = 3 if P is None else 2
     if x.ndim != 2 or x.shape[1] != d or x.shape[0] < 3:
         what = "(N, 3) points (3-D data, P=None)" if P is None else "(N, 2) projected points (with P)"
@@ -539,8 +541,7 @@ def build_rod(
         raise ValueError(f"{w}: lk applies to closed rods only (an open rod has no linking number).")
     if P is None:
         curve = jnp.asarray(x)
-        start = x[0] - x[-1] if closed else x[1] - x[0]
-        a = reference_axis(start) if axis is None else axis
+        a = axis if axis is not None else reference_axis(x[0] - x[-1] if closed else x[1] - x[0])
     else:
         Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
         Pm = _host_array(w, "P", Pm)
@@ -551,8 +552,10 @@ def build_rod(
             )
         Pm, pinv, n = _projection(Pm)
         curve = lift(x, Pm, depth, closed)
-        start = (x[0] - x[-1] if closed else x[1] - x[0]) @ pinv.T
-        a = reference_axis(start, n) if axis is None else axis
+        if axis is None:
+            a = reference_axis((x[0] - x[-1] if closed else x[1] - x[0]) @ pinv.T, n)
+        else:
+            a = axis
     X, length_ds = centerline(curve, M, closed)
     D = triads(X, closed, twist, lk, a)
     return Rod(X, D, length_ds if ds is None else ds, closed=closed)
