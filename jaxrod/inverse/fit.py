@@ -159,7 +159,9 @@ class FitResult(eqx.Module):
     - `initial`: with `initial=` (`jaxrod.InitialState`), a dict: `"rod"` the fitted initial rod; for a
       closed rod `"lk"` its linking number, `"lk_mode"` how it was found (`"scan"`, `"fit"`: the
       continuous relaxation, `"given"`), `"lk_scan"` (a scan) candidate → loss after its short fit,
-      `"writhe"` its Wr; with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
+      `"writhe"` its Wr, `"mirrored"` (projected data with a fitted depth) whether the depth that fitted
+      best is the mirror of the starting guess (the mirror image of the whole motion, with −Lk, fits the
+      projection as well); with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
       τ = 2π(Lk − Wr)/L, `"moment_stderr"` and `"correlation_a3_lk"`. `None` otherwise.
 
     `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
@@ -455,6 +457,8 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
     elif scan is not None:
         lk, mode = int(scan["lk"]), "scan"
         info["lk_scan"] = scan["candidates"]
+        if "mirrored" in scan:
+            info["mirrored"] = scan["mirrored"]
     else:
         lk, mode = float(np.asarray(data[4]["lk"])), "given"
     info.update(lk=lk, lk_mode=mode, writhe=Wr)
@@ -524,25 +528,38 @@ def _with_lk(data, lk):
 def _scan_lk(problem, scene, theta0, data, optimizer, initial):
     """The linking-number scan of `InitialState(lk="scan")`: `scan_steps` iterations from θ0 at each
     candidate integer (the same compiled program: Lk is data), then θ and the data at the candidate of
-    least loss, and the scan's record (candidate → loss)."""
+    least loss, and the scan's record (candidate → loss). For projected data with a fitted depth each
+    candidate is also tried from the mirrored depth: reflecting the whole motion through the imaging
+    plane leaves its projection unchanged and reverses the twist's handedness, so the data pair a
+    depth's sign with Lk's (a mirror image with −depth and −Lk fits as well), and a fit started on the
+    wrong side of the saddle at zero depth would not cross it."""
+    mirrors = (1.0, -1.0) if problem.lab.projection is not None and "initial.depth" in theta0 else (1.0,)
     losses, paths = {}, {}
     for c in initial.lk_candidates:
-        d = _with_lk(data, c)
-        try:
-            path = _optimize.minimize(problem, scene, theta0, d, optimizer, initial.scan_steps, False)
-            losses[int(c)] = _final_loss(problem, scene, path, d)
-        except FloatingPointError:
-            losses[int(c)] = float("inf")
-            continue
-        paths[int(c)] = path
-    finite = {c: v for c, v in losses.items() if np.isfinite(v)}
-    if not finite:
+        for m in mirrors:
+            d = _with_lk(data, c)
+            start = dict(theta0)
+            if m < 0:
+                start["initial.depth"] = -theta0["initial.depth"]
+            try:
+                path = _optimize.minimize(problem, scene, start, d, optimizer, initial.scan_steps, False)
+                value = _final_loss(problem, scene, path, d)
+            except FloatingPointError:
+                value, path = float("inf"), None
+            losses[int(c), m < 0] = value
+            if path is not None and np.isfinite(value):
+                paths[int(c), m < 0] = path
+    if not paths:
         raise FloatingPointError(
-            f"fit: every candidate linking number {tuple(losses)} made the simulation non-finite or "
-            "unstable in the scan; reduce dt or start closer."
+            f"fit: every candidate linking number {tuple(initial.lk_candidates)} made the simulation "
+            "non-finite or unstable in the scan; reduce dt or start closer."
         )
-    best = min(finite, key=finite.get)
-    return paths[best].theta, _with_lk(data, best), {"candidates": losses, "lk": best}
+    (lk, mirrored) = best = min(paths, key=lambda k: losses[k])
+    record = {int(c): min(v for (k, _), v in losses.items() if k == int(c)) for c in initial.lk_candidates}
+    info = {"candidates": record, "lk": lk}
+    if len(mirrors) > 1:
+        info["mirrored"] = bool(mirrored)
+    return paths[best].theta, _with_lk(data, lk), info
 
 
 # Relative column norm of the weighted Jacobian at the start below which a fitted number counts as one
