@@ -497,7 +497,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
             if n not in params:
                 params.append(n)
         mapping = {"t": exp.t[1:] - exp.t[0], "X": tuple(x[1:] for x in exp.rods)}
-        lab = Lab(P and exp.project, False, None, huber, initial, (closed, int(rod.n_triads)))
+        lab = Lab(exp.project, False, None, huber, initial, (closed, int(rod.n_triads)))
         return Prepared(mapping, dim, True, lab, tuple(params), start, extra)
     for n in ("initial.depth", "initial.twist", "initial.lk"):
         if n in params:
