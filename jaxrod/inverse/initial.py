@@ -279,24 +279,24 @@ def lift(
     return base + (B @ depth)[:, None] * jnp.asarray(n, depth.dtype)
 
 
-def _hermite(Y, closed: bool):
+def _hermite(Y, closed: bool, xp=jnp):
     """The C¹ piecewise-cubic curve through the dense points: `(Z, T, L)` with Z the `(n + 1, 3)` vertices
     (closed: Y and Y[0] again), L `(n,)` the chords and T `(n + 1, 3)` the vertex tangents dX/du, u the
     cumulative chord length (the derivative of the parabola through each vertex and its neighbours,
-    one-sided at the ends of an open curve: second order in the chord)."""
-    Z = jnp.concatenate([Y, Y[:1]]) if closed else Y
+    one-sided at the ends of an open curve: second order in the chord). `xp`: `jax.numpy` or NumPy."""
+    Z = xp.concatenate([Y, Y[:1]]) if closed else Y
     seg = Z[1:] - Z[:-1]
-    L = jnp.sqrt(jnp.sum(seg**2, axis=-1))
+    L = xp.sqrt(xp.sum(seg**2, axis=-1))
     Dq = seg / L[:, None]  # the divided differences on each chord
     if closed:
-        Lp, Dp = jnp.roll(L, 1), jnp.roll(Dq, 1, axis=0)  # the chord before each vertex
+        Lp, Dp = xp.roll(L, 1), xp.roll(Dq, 1, axis=0)  # the chord before each vertex
         T = (L[:, None] * Dp + Lp[:, None] * Dq) / (L + Lp)[:, None]
-        T = jnp.concatenate([T, T[:1]])
+        T = xp.concatenate([T, T[:1]])
     else:
         inner = (L[1:, None] * Dq[:-1] + L[:-1, None] * Dq[1:]) / (L[1:] + L[:-1])[:, None]
         first = Dq[0] + L[0] * (Dq[0] - Dq[1]) / (L[0] + L[1])
         last = Dq[-1] + L[-1] * (Dq[-1] - Dq[-2]) / (L[-2] + L[-1])
-        T = jnp.concatenate([first[None], inner, last[None]])
+        T = xp.concatenate([first[None], inner, last[None]])
     return Z, T, L
 
 
@@ -305,9 +305,9 @@ _GAUSS_W = np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)])
 _GAUSS_A = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
-def _hermite_length(Z, T, L):
+def _hermite_length(Z, T, L, xp=jnp):
     """The length of the C¹ cubic curve of `_hermite` (3-point Gauss–Legendre on each piece)."""
-    w = jnp.asarray(_GAUSS_W, Z.dtype)[:, None, None]
+    w = xp.asarray(_GAUSS_W, Z.dtype)[:, None, None]
     # d/dw of the Hermite cubic on each piece, at the 3 nodes: (3, n, 3).
     d = (
         (6 * w**2 - 6 * w) * Z[None, :-1]
@@ -315,8 +315,8 @@ def _hermite_length(Z, T, L):
         + (6 * w - 6 * w**2) * Z[None, 1:]
         + (3 * w**2 - 2 * w) * (L[:, None] * T[1:])[None]
     )
-    speed = jnp.sqrt(jnp.sum(d**2, axis=-1))
-    return jnp.sum(jnp.asarray(_GAUSS_A, Z.dtype) @ speed)
+    speed = xp.sqrt(xp.sum(d**2, axis=-1))
+    return xp.sum(xp.asarray(_GAUSS_A, Z.dtype) @ speed)
 
 
 def _resample_c1(Y, sigma, closed: bool):
@@ -327,7 +327,12 @@ def _resample_c1(Y, sigma, closed: bool):
     Z, T, L = _hermite(Y, closed)
     c = jnp.concatenate([jnp.zeros((1,), Y.dtype), jnp.cumsum(L)])
     s = sigma * c[-1]
-    k = jnp.searchsorted(jax.lax.stop_gradient(c), jax.lax.stop_gradient(s), side="right") - 1
+    k = (
+        jnp.searchsorted(
+            jax.lax.stop_gradient(c), jax.lax.stop_gradient(s), side="right", method="compare_all"
+        )
+        - 1
+    )
     k = jnp.clip(k, 0, L.shape[0] - 1)
     w = ((s - c[k]) / L[k])[:, None]
     h00, h10 = 2 * w**3 - 3 * w**2 + 1, w**3 - 2 * w**2 + w
@@ -575,11 +580,11 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
       rod lies along its extent).
 
     f is projected by least squares on `depth_basis` (with a constant column, then dropped), and α > 0
-    is found by root-finding so that the length of the lifted dense polyline equals `length` (it grows
-    monotonically with |α|). The mirror image −α gives the same projection and length: the sign is
-    not determined by the data, and this returns α > 0 with the axes' signs fixed (the largest
-    component of each e positive). If the projected length is already ≥ `length` (a planar rod in the
-    image plane, or noise), zero depth is returned.
+    is found by root-finding so that the length of the lifted dense curve (the C¹ cubic of `centerline`,
+    whose length sets Δs) equals `length` (it grows monotonically with |α|). The mirror image −α gives
+    the same projection and length: the sign is not determined by the data, and this returns α > 0
+    with the axis' sign fixed (its largest component positive). If the projected length is already
+    ≥ `length` (a planar rod in the image plane, or noise), zero depth is returned.
 
     **Arguments:** `xy` `(N, 2)` dense projected points (`smooth_frame`'s); `P` `(2, 3)`; `closed`;
     `length` the rod's 3-D length (known from the scene, MΔs); `k` the number of depth coefficients.
@@ -610,9 +615,8 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
     zg = B @ g
 
     def excess(alpha):
-        Z = Y + alpha * zg[:, None] * n
-        Z = np.concatenate([Z, Z[:1]]) if closed else Z
-        return np.sum(np.linalg.norm(np.diff(Z, axis=0), axis=1)) - length
+        Z, T, L = _hermite(Y + alpha * zg[:, None] * n, closed, np)
+        return float(_hermite_length(Z, T, L, np)) - length
 
     if excess(0.0) >= 0 or not np.any(np.abs(zg) > 0):
         return np.zeros(k)
