@@ -771,6 +771,17 @@ API_31 = [
 API += API_31
 
 API_32 = [
+    ("build_rod lk missing", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.eye(3), True, 8), ValueError, "lk", r"build_rod: lk \(the linking number\) is needed for a closed rod; got None"),
+    ("build_rod lk open", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.eye(3), False, 8, lk=1.0), ValueError, "lk", r"build_rod: lk applies to closed rods only"),
+    ("build_rod dense shape", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.zeros((8, 2)), True, 8, lk=1.0), ValueError, "dense", r"build_rod: dense must be \(N, 3\) points \(3-D data, P=None\), N ≥ 3; got shape \(8, 2\)"),
+    ("build_rod depth no P", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.eye(3), True, 8, depth=[0.1], lk=1.0), ValueError, "depth", r"build_rod: depth applies to projected data only \(give P\); got P=None"),
+    ("build_rod P shape", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.zeros((8, 2)), True, 8, P=np.eye(3), lk=1.0), ValueError, "P", r"build_rod: P must be a \(2, 3\) projection matrix of rank 2"),
+    ("build_rod nodes", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.eye(3), True, 2, lk=1.0), ValueError, "nodes", r"build_rod: nodes must be an integer ≥ 3; got 2"),
+    ("build_rod twist matrix", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).build_rod(np.eye(3), True, 8, twist=np.zeros((2, 2)), lk=1.0), ValueError, "twist", r"build_rod: twist must be a vector of coefficients \(k,\); got shape \(2, 2\)"),
+    ("smooth_frame modes", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).smooth_frame(np.random.default_rng(0).normal(size=(6, 3)), True, modes=3), ValueError, "modes", r"smooth_frame: modes = 3 is too many for Mo = 6 points \(3 harmonics need 1 \+ 2·modes = 7\)"),
+    ("smooth_frame x shape", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).smooth_frame(np.zeros((6, 4)), True), ValueError, "x", r"smooth_frame: x must be one frame of points \(Mo, 2\) or \(Mo, 3\); got shape \(6, 4\)"),
+    ("depth_guess length", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).depth_guess(np.zeros((8, 2)), "xy", True, -1.0, 2), ValueError, "length", r"depth_guess: length must be positive and finite; got -1\.0"),
+    ("triads lk missing", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).triads(np.eye(3), True), ValueError, "lk", r"triads: lk \(the linking number\) is needed for a closed rod; got None"),
 ]  # fmt: skip
 API += API_32
 

@@ -170,11 +170,8 @@ def default_modes(Mo: int, closed: bool) -> int:
 def _check_modes(where: str, modes: int, Mo: int, closed: bool) -> int:
     need = 1 + 2 * modes if closed else modes + 1
     if need > Mo:
-        kind = "harmonics (1 + 2·modes coefficients)" if closed else "the degree (modes + 1 coefficients)"
-        raise ValueError(
-            f"{where}: modes ({kind}) needs at least {need} observed points; got modes = {modes} with "
-            f"Mo = {Mo} points."
-        )
+        kind = f"{modes} harmonics need 1 + 2·modes" if closed else f"degree {modes} needs modes + 1"
+        raise ValueError(f"{where}: modes = {modes} is too many for Mo = {Mo} points ({kind} = {need}).")
     return modes
 
 
@@ -243,9 +240,16 @@ def _host_array(where: str, name: str, value) -> np.ndarray:
     return np.asarray(_checks.float_array(where, name, value, np.float64))
 
 
-def _projection(P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(P, P⁺ = Pᵀ(PPᵀ)⁻¹, n = p₁ × p₂/|p₁ × p₂|) of a `(2, 3)` projection (NumPy)."""
-    P = np.asarray(P, np.float64)
+def _projection(P, where: str = "lift") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, P⁺ = Pᵀ(PPᵀ)⁻¹, n = p₁ × p₂/|p₁ × p₂|) of a `(2, 3)` projection or "xy" (NumPy);
+    `ValueError` for anything else."""
+    Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
+    P = _host_array(where, "P", Pm)
+    if P.shape != (2, 3) or not np.all(np.isfinite(P)) or np.linalg.matrix_rank(P) < 2:
+        raise ValueError(
+            f"{where}: P must be a (2, 3) projection matrix of rank 2 (rows: the image axes in lab "
+            f"coordinates) or 'xy'; got {_checks.show(Pm)}."
+        )
     pinv = P.T @ np.linalg.inv(P @ P.T)
     n = np.cross(P[0], P[1])
     return P, pinv, n / np.linalg.norm(n)
@@ -542,19 +546,16 @@ def build_rod(
         raise ValueError(f"{w}: lk (the linking number) is needed for a closed rod; got None.")
     if not closed and lk is not None:
         raise ValueError(f"{w}: lk applies to closed rods only (an open rod has no linking number).")
+    for name, v, want in (("depth", depth, 1), ("twist", twist, 1), ("lk", lk, 0)):
+        if v is not None and np.ndim(v) != want:
+            what = "a vector of coefficients (k,)" if want else "a scalar"
+            raise ValueError(f"{w}: {name} must be {what}; got shape {np.shape(v)}.")
     if P is None:
         curve = jnp.asarray(x)
         start = x[0] - x[-1] if closed else x[1] - x[0]
         a = reference_axis(start) if axis is None else axis
     else:
-        Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
-        Pm = _host_array(w, "P", Pm)
-        if Pm.shape != (2, 3) or not np.all(np.isfinite(Pm)) or np.linalg.matrix_rank(Pm) < 2:
-            raise ValueError(
-                f"{w}: P must be a (2, 3) projection matrix of rank 2 (rows: the image axes in lab "
-                f"coordinates) or 'xy'; got {_checks.show(P)}."
-            )
-        Pm, pinv, n = _projection(Pm)
+        Pm, pinv, n = _projection(P, w)
         curve = lift(x, Pm, depth, closed)
         start = (x[0] - x[-1] if closed else x[1] - x[0]) @ pinv.T
         a = reference_axis(start, n) if axis is None else axis
@@ -599,7 +600,7 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
         raise ValueError(f"{w}: xy must be dense projected points (N, 2); got shape {xy.shape}.")
     length = _checks.real(w, "length", length, positive=True)
     k = _checks.integer(w, "k", k, 0)
-    _, pinv, n = _projection(P)
+    _, pinv, n = _projection(P, w)
     if k == 0:
         return np.zeros(0)
     N = xy.shape[0]
