@@ -39,12 +39,12 @@ normalized position of triad k and T_m the Chebyshev polynomials; there is no Lk
 
 **Gauges.** A constant φ, i.e. one rotation of all triads about their tangents, is not a coefficient
 (neither closed nor open): for isotropic bending (a₁ = a₂) it changes no energy and no motion, so it
-cannot be fitted. U_0 fixes it: U_0 is the Gram–Schmidt projection of a fixed reference axis on the
-plane ⊥ t_0, the axis chosen on the host from the data (`reference_axis`). For 2-D data the axis is
-n × P⁺x′(0), perpendicular both to the image normal and to the projected tangent, so it stays ⊥ t_0
-whatever the depth: U_0 does not move with c. With a₁ ≠ a₂ the constant is a physical unknown that
-these coefficients do not carry. Likewise the start of a closed rod (which observed point is X[0]) is
-the first observed point.
+cannot be fitted. U_0 fixes it: U_0 = a × t_0/|a × t_0| for a fixed axis a. For 2-D data a is the
+image normal n, so U_0 lies in the image plane, perpendicular to the projected first edge, whatever
+the depth (smooth in the coefficients, defined while the projected edge does not vanish); for 3-D data
+a is the coordinate axis least aligned with the first edge of the data (`reference_axis`). With
+a₁ ≠ a₂ the constant is a physical unknown that these coefficients do not carry. Likewise the start
+of a closed rod (which observed point is X[0]) is the first observed point.
 """
 
 from __future__ import annotations
@@ -235,9 +235,14 @@ def _host_array(where: str, name: str, value) -> np.ndarray:
         raise ValueError(
             f"{where}: {name} must be data (NumPy, not traced inside jit/grad); got {_checks.show(value)}."
         )
-    if isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.floating):
-        return value.astype(np.float64, copy=False)
-    return np.asarray(_checks.float_array(where, name, value, np.float64))
+    try:
+        x = np.asarray(value)
+    except Exception:
+        x = None
+    if x is not None and x.dtype != np.bool_ and np.issubdtype(x.dtype, np.number) and not np.iscomplexobj(x):
+        return x.astype(np.float64, copy=False)
+    _checks.float_array(where, name, value)  # raises its TypeError for what is not real numbers
+    return np.asarray(value, np.float64)
 
 
 def _projection(P, where: str = "lift") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -385,49 +390,35 @@ def _tangents(X, closed: bool):
     return e / jnp.linalg.norm(e, axis=-1, keepdims=True)
 
 
-def reference_axis(tangent, normal=None) -> np.ndarray:
-    """The reference axis a of U_0 (NumPy, on the host; a gauge, see the module docstring).
-
-    With the image normal n (2-D data, `normal`): a = n × t/|n × t|, t the projected tangent at the
-    first triad, so a ⊥ n and a ⊥ t, hence a ⊥ every lift t + z′n of t: U_0 = a whatever the depth.
-    Without (3-D data): a = e × t/|e × t|, e the coordinate axis least aligned with t.
-
-    **Arguments:** `tangent` `(3,)` (need not be unit); `normal` `(3,)` or `None`.
-
-    **Returns:** `(3,)` unit vector ⊥ `tangent`.
-    """
-    t = np.asarray(tangent, np.float64)
-    t = t / np.linalg.norm(t)
-    e = np.eye(3)[np.argmin(np.abs(t))] if normal is None else np.asarray(normal, np.float64)
-    a = np.cross(e, t)
-    return a / np.linalg.norm(a)
+def reference_axis(tangent) -> np.ndarray:
+    """The axis a of U_0 = a × t_0/|a × t_0| for 3-D data (NumPy, on the host; a gauge, see the module
+    docstring): the coordinate axis least aligned with `tangent` `(3,)`, so |a × t| ≥ √(2/3)."""
+    return np.eye(3)[np.argmin(np.abs(np.asarray(tangent, np.float64)))]
 
 
 def _default_axis(t0):
-    """`reference_axis(t0)` in `jax.numpy` (works on traced tangents; piecewise constant in the axis e)."""
-    e = jnp.eye(3, dtype=t0.dtype)[jnp.argmin(jnp.abs(t0))]
-    a = jnp.cross(e, t0)
-    return a / jnp.linalg.norm(a)
+    """`reference_axis(t0)` in `jax.numpy` (works on traced tangents; piecewise constant)."""
+    return jnp.eye(3, dtype=t0.dtype)[jnp.argmin(jnp.abs(t0))]
 
 
 def bishop_frames(X: Float[Array, "Mx 3"], closed: bool, axis=None):
     """Unit tangents t_k of the triads' edges and the parallel-transport (Bishop) normals U_k.
 
     t_k ∝ X[k] − X[k−1] (closed, indices mod M) or X[k+1] − X[k] (open): the D³ of triad k (`Rod.edges`).
-    U_0 = (a − (a·t_0)t_0)/|…| (Gram–Schmidt of the reference axis a), then U_{k+1} = R_k U_k with R_k
+    U_0 = a × t_0/|a × t_0| (a the reference axis), then U_{k+1} = R_k U_k with R_k
     the minimal rotation taking t_k to t_{k+1} (discrete parallel transport, `lax.scan`; each U is
     re-projected ⊥ t and normalized, which changes it only at round-off). `jax.numpy` in X.
 
     **Arguments:** `X` `(M, 3)` (closed) or `(M + 1, 3)` (open) points; `closed`; `axis` `(3,)` the
-    reference axis (default: `reference_axis(t_0)`, evaluated in `jax.numpy` so that it also works on
-    traced X — a gauge, module docstring).
+    reference axis a, not parallel to t_0 (default: `reference_axis(t_0)`, evaluated in `jax.numpy` so
+    that it also works on traced X — a gauge, module docstring).
 
     **Returns:** `(t, U)`, both `(M, 3)`.
     """
     X = jnp.asarray(X)
     t = _tangents(X, closed)
     a = _default_axis(t[0]) if axis is None else jnp.asarray(axis, X.dtype)
-    u0 = a - jnp.dot(a, t[0]) * t[0]
+    u0 = jnp.cross(a, t[0])
     u0 = u0 / jnp.linalg.norm(u0)
 
     def step(u, pair):
@@ -525,7 +516,8 @@ def build_rod(
     - `lk`: the linking number (closed: required, integer or real; open: must be `None`).
     - `ds`: Δs of the rod (default: the curve's length/M, `centerline`); give the scene's Δs to keep
       the material length.
-    - `axis`: the reference axis of U_0 (default `reference_axis` from the data: a gauge).
+    - `axis`: the reference axis a of U_0 = a × t_0/|a × t_0| (default: the image normal n with `P`,
+      else `reference_axis` of the data's first edge; a gauge, module docstring).
 
     **Returns:** a `jaxrod.Rod` (M points closed, M + 1 open).
 
@@ -552,13 +544,11 @@ def build_rod(
             raise ValueError(f"{w}: {name} must be {what}; got shape {np.shape(v)}.")
     if P is None:
         curve = jnp.asarray(x)
-        start = x[0] - x[-1] if closed else x[1] - x[0]
-        a = reference_axis(start) if axis is None else axis
+        a = reference_axis(x[0] - x[-1] if closed else x[1] - x[0]) if axis is None else axis
     else:
-        Pm, pinv, n = _projection(P, w)
+        Pm, _, n = _projection(P, w)
         curve = lift(x, Pm, depth, closed)
-        start = (x[0] - x[-1] if closed else x[1] - x[0]) @ pinv.T
-        a = reference_axis(start, n) if axis is None else axis
+        a = n if axis is None else axis
     X, length_ds = centerline(curve, M, closed)
     D = triads(X, closed, twist, lk, a)
     return Rod(X, D, length_ds if ds is None else ds, closed=closed)
