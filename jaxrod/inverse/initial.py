@@ -31,8 +31,9 @@ transport h/2π ≡ Wr(X) (mod 1) to round-off, Wr the writhe of the polygon of 
 
 therefore closes the frame exactly for an integer Lk, and then `rod_linking_number(rod)` = Lk (the
 ribbon's Gauss linking number, exact for polygons). A real Lk (the continuous relaxation) leaves a
-mismatch of 2π(Lk − round Lk) at the seam between triads M−1 and 0; φ is smooth (linear) in Lk either
-way. The periodic modes change the twist density, not the total twist.
+mismatch of 2π(Lk − round Lk) at the seam between triads M−1 and 0 (the seam link turns by that much
+less than the others; `rod_linking_number` is then round(Lk)). φ is linear in Lk, so the triads are
+smooth in Lk everywhere. The periodic modes change the twist density, not the total twist.
 
 **The twist of an open rod.** φ(σ_k) = Σ_{m=1..K} c_m T_m(2σ_k − 1) with σ_k = (k + ½)/M the
 normalized position of triad k and T_m the Chebyshev polynomials; there is no Lk.

@@ -244,6 +244,20 @@ def test_depth_guess_recovers_the_tilt_of_a_circle_seen_obliquely():
     assert np.all(depth_guess(xy, XY, True, 0.5 * np.pi * R, 4) == 0)
 
 
+def test_depth_guess_recovers_a_foreshortened_straight_rod():
+    # A straight open rod of length 3 tilted out of the image plane by β: its projection is a segment of
+    # length 3 cos β along which the depth is linear, T_1 exactly: the guess is the rod itself (or its
+    # mirror image), to the root finding's tolerance (1e-14 relative) and round-off.
+    beta, u = 0.7, np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    s = np.linspace(0.0, 3.0, 12)
+    X = s[:, None] * (np.cos(beta) * u + np.sin(beta) * np.array([0.0, 0.0, 1.0]))
+    _, xy = smooth_frame(X[:, :2], False)
+    Y = np.asarray(lift(xy, XY, depth_guess(xy, XY, False, 3.0, 1), False))
+    tilt = np.arctan2(np.abs(Y[-1, 2] - Y[0, 2]), np.linalg.norm(Y[-1, :2] - Y[0, :2]))
+    assert abs(tilt - beta) < 1e-12
+    np.testing.assert_allclose(np.linalg.norm(Y[-1] - Y[0]), 3.0, rtol=1e-12)
+
+
 # ------------------------------------------------------------------------------------------------------
 # (d) gradients in the fitted coefficients
 
@@ -359,6 +373,7 @@ def test_open_rod_twist_is_the_change_of_the_twist_angle():
         triads(X, False, cs, lk=1.0)
 
 
+@pytest.mark.slow  # one more compiled program (the fast budget); the ring tests cover build_rod
 def test_open_rod_from_a_helix_spans_its_ends():
     # A helix of radius 1 and pitch 2 observed at 40 points; rebuilt with 32 triads and a twist.
     s = np.linspace(0.0, 8.0, 40)
