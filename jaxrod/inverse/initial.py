@@ -11,8 +11,8 @@ triads of its parallel-transport (Bishop) frame turned about the tangent by a fi
    z(σ) = Σ_m c_m b_m(σ) along the optical axis n in the basis `depth_basis` (no constant: a shift
    along n is a translation). Its projection P X(σ) is x(σ) exactly, whatever c. `depth_guess` gives a
    start for c (zero depth is a saddle of any projected loss, z → −z being a symmetry).
-3. `centerline(dense, M, closed)`: the rod's points evenly spaced in 3-D arclength along the dense
-   curve (M points closed, M + 1 open), and Δs = length/M.
+3. `centerline(dense, M, closed)`: the rod's points evenly spaced in 3-D arclength (to second order
+   in the dense spacing) along the dense curve (M points closed, M + 1 open), and Δs = length/M.
 4. `bishop_frames(X, closed, axis)` and `triads(X, closed, twist, lk)`: D³ = t_k the unit tangent of
    triad k's edge, D¹ = cos φ_k U_k + sin φ_k (t_k × U_k) with U_k the discrete parallel transport of
    a normal U_0 (minimal rotation across each vertex, `jaxrod.topology`'s transport), D² = D³ × D¹.

@@ -14,6 +14,7 @@ from jaxrod.inverse.initial import (
     build_rod,
     centerline,
     curve_basis,
+    default_modes,
     depth_guess,
     holonomy,
     lift,
@@ -161,7 +162,7 @@ def test_ring_rebuilt_lies_on_the_ring_evenly_spaced(ring_rods):
     # observed point (measured by the slow convergence test below): 1e-6 covers it.
     Xo = np.asarray(ring.X)
     C, _ = smooth_frame(Xo, True)
-    resid = np.abs(curve_basis(arclength_positions(Xo, True), True, 12) @ C - Xo).max()
+    resid = np.abs(curve_basis(arclength_positions(Xo, True), True, default_modes(48, True)) @ C - Xo).max()
     assert np.abs(X - ref).max() <= resid + 1e-6
     # The points are not the ring's own (those are evenly spaced in θ, 1e-2 off in arclength).
     assert np.abs(np.asarray(ring.X) - ref).max() > 1e-3
@@ -387,10 +388,12 @@ def test_open_rod_from_a_helix_spans_its_ends():
     # End to end: the first and last points are the smooth fit at σ = 0 and 1 (the dense ends), exact
     # up to the cubic resampling's round-off.
     np.testing.assert_allclose(X[[0, -1]], dense[[0, -1]], atol=1e-13)
-    # Δs = length/M of the fitted curve: the helix's length 8 to the fit's accuracy (degree-10 Chebyshev
-    # of 40 points: the fit's residual bounds the curve's error; its length error is of that order).
-    resid = np.abs(curve_basis(arclength_positions(Xo, False), False, 10) @ C - Xo).max()
-    assert abs(32 * float(rod.ds) - 8.0) < 10 * resid + 1e-6
+    # Δs = length/M of the fitted curve: the helix's length 8 to the fit's accuracy. The degree-10
+    # Chebyshev fit of 40 points leaves a residual r ≈ 6e-5; its error δX enters the length as ∫ t·δX′ ds,
+    # of the order of r (measured 3.8e-5): 3r.
+    sigma = arclength_positions(Xo, False)
+    resid = np.abs(curve_basis(sigma, False, default_modes(40, False)) @ C - Xo).max()
+    assert abs(32 * float(rod.ds) - 8.0) < 3 * resid
 
 
 @pytest.mark.slow  # three compiled resolutions
