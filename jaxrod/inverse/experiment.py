@@ -473,12 +473,12 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         # The reference axis of the transported frame (a gauge; `jaxrod.inverse.initial.reference_axis`),
         # from the data on the host.
         if P is None:
-            first = dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]
-            extra["axis"] = _initial.reference_axis(first)
+            extra["axis"] = _initial.reference_axis(
+                dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]
+            )
         else:
             n = np.cross(P[0], P[1])
-            first = (dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]) @ np.linalg.pinv(P).T
-            extra["axis"] = _initial.reference_axis(first, n / np.linalg.norm(n))
+            extra["axis"] = n / np.linalg.norm(n)
         if initial.depth:  # the rod's material length pins the depth's scale
             extra["ds"] = np.asarray(rod.ds, np.float64)
         extra["shift"] = np.mean(lifted, axis=0) - np.mean(np.asarray(rod.X, np.float64), axis=0)

@@ -11,8 +11,8 @@ triads of its parallel-transport (Bishop) frame turned about the tangent by a fi
    z(σ) = Σ_m c_m b_m(σ) along the optical axis n in the basis `depth_basis` (no constant: a shift
    along n is a translation). Its projection P X(σ) is x(σ) exactly, whatever c. `depth_guess` gives a
    start for c (zero depth is a saddle of any projected loss, z → −z being a symmetry).
-3. `centerline(dense, M, closed)`: the rod's points evenly spaced in 3-D arclength along the dense
-   curve (M points closed, M + 1 open), and Δs = length/M.
+3. `centerline(dense, M, closed)`: the rod's points evenly spaced in 3-D arclength (to second order
+   in the dense spacing) along the dense curve (M points closed, M + 1 open), and Δs = length/M.
 4. `bishop_frames(X, closed, axis)` and `triads(X, closed, twist, lk)`: D³ = t_k the unit tangent of
    triad k's edge, D¹ = cos φ_k U_k + sin φ_k (t_k × U_k) with U_k the discrete parallel transport of
    a normal U_0 (minimal rotation across each vertex, `jaxrod.topology`'s transport), D² = D³ × D¹.
@@ -31,20 +31,21 @@ transport h/2π ≡ Wr(X) (mod 1) to round-off, Wr the writhe of the polygon of 
 
 therefore closes the frame exactly for an integer Lk, and then `rod_linking_number(rod)` = Lk (the
 ribbon's Gauss linking number, exact for polygons). A real Lk (the continuous relaxation) leaves a
-mismatch of 2π(Lk − round Lk) at the seam between triads M−1 and 0; φ is smooth (linear) in Lk either
-way. The periodic modes change the twist density, not the total twist.
+mismatch of 2π(Lk − round Lk) at the seam between triads M−1 and 0 (the seam link turns by that much
+less than the others; `rod_linking_number` is then round(Lk)). φ is linear in Lk, so the triads are
+smooth in Lk everywhere. The periodic modes change the twist density, not the total twist.
 
 **The twist of an open rod.** φ(σ_k) = Σ_{m=1..K} c_m T_m(2σ_k − 1) with σ_k = (k + ½)/M the
 normalized position of triad k and T_m the Chebyshev polynomials; there is no Lk.
 
 **Gauges.** A constant φ, i.e. one rotation of all triads about their tangents, is not a coefficient
 (neither closed nor open): for isotropic bending (a₁ = a₂) it changes no energy and no motion, so it
-cannot be fitted. U_0 fixes it: U_0 is the Gram–Schmidt projection of a fixed reference axis on the
-plane ⊥ t_0, the axis chosen on the host from the data (`reference_axis`). For 2-D data the axis is
-n × P⁺x′(0), perpendicular both to the image normal and to the projected tangent, so it stays ⊥ t_0
-whatever the depth: U_0 does not move with c. With a₁ ≠ a₂ the constant is a physical unknown that
-these coefficients do not carry. Likewise the start of a closed rod (which observed point is X[0]) is
-the first observed point.
+cannot be fitted. U_0 fixes it: U_0 = a × t_0/|a × t_0| for a fixed axis a. For 2-D data a is the
+image normal n, so U_0 lies in the image plane, perpendicular to the projected first edge, whatever
+the depth (smooth in the coefficients, defined while the projected edge does not vanish); for 3-D data
+a is the coordinate axis least aligned with the first edge of the data (`reference_axis`). With
+a₁ ≠ a₂ the constant is a physical unknown that these coefficients do not carry. Likewise the start
+of a closed rod (which observed point is X[0]) is the first observed point.
 """
 
 from __future__ import annotations
@@ -170,11 +171,8 @@ def default_modes(Mo: int, closed: bool) -> int:
 def _check_modes(where: str, modes: int, Mo: int, closed: bool) -> int:
     need = 1 + 2 * modes if closed else modes + 1
     if need > Mo:
-        kind = "harmonics (1 + 2·modes coefficients)" if closed else "the degree (modes + 1 coefficients)"
-        raise ValueError(
-            f"{where}: modes ({kind}) needs at least {need} observed points; got modes = {modes} with "
-            f"Mo = {Mo} points."
-        )
+        kind = f"{modes} harmonics need 1 + 2·modes" if closed else f"degree {modes} needs modes + 1"
+        raise ValueError(f"{where}: modes = {modes} is too many for Mo = {Mo} points ({kind} = {need}).")
     return modes
 
 
@@ -238,14 +236,26 @@ def _host_array(where: str, name: str, value) -> np.ndarray:
         raise ValueError(
             f"{where}: {name} must be data (NumPy, not traced inside jit/grad); got {_checks.show(value)}."
         )
-    if isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.floating):
-        return value.astype(np.float64, copy=False)
-    return np.asarray(_checks.float_array(where, name, value, np.float64))
+    try:
+        x = np.asarray(value)
+    except Exception:
+        x = None
+    if x is not None and x.dtype != np.bool_ and np.issubdtype(x.dtype, np.number) and not np.iscomplexobj(x):
+        return x.astype(np.float64, copy=False)
+    _checks.float_array(where, name, value)  # raises its TypeError for what is not real numbers
+    return np.asarray(value, np.float64)
 
 
-def _projection(P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(P, P⁺ = Pᵀ(PPᵀ)⁻¹, n = p₁ × p₂/|p₁ × p₂|) of a `(2, 3)` projection (NumPy)."""
-    P = np.asarray(P, np.float64)
+def _projection(P, where: str = "lift") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, P⁺ = Pᵀ(PPᵀ)⁻¹, n = p₁ × p₂/|p₁ × p₂|) of a `(2, 3)` projection or "xy" (NumPy);
+    `ValueError` for anything else."""
+    Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
+    P = _host_array(where, "P", Pm)
+    if P.shape != (2, 3) or not np.all(np.isfinite(P)) or np.linalg.matrix_rank(P) < 2:
+        raise ValueError(
+            f"{where}: P must be a (2, 3) projection matrix of rank 2 (rows: the image axes in lab "
+            f"coordinates) or 'xy'; got {_checks.show(Pm)}."
+        )
     pinv = P.T @ np.linalg.inv(P @ P.T)
     n = np.cross(P[0], P[1])
     return P, pinv, n / np.linalg.norm(n)
@@ -279,24 +289,24 @@ def lift(
     return base + (B @ depth)[:, None] * jnp.asarray(n, depth.dtype)
 
 
-def _hermite(Y, closed: bool):
+def _hermite(Y, closed: bool, xp=jnp):
     """The C¹ piecewise-cubic curve through the dense points: `(Z, T, L)` with Z the `(n + 1, 3)` vertices
     (closed: Y and Y[0] again), L `(n,)` the chords and T `(n + 1, 3)` the vertex tangents dX/du, u the
     cumulative chord length (the derivative of the parabola through each vertex and its neighbours,
-    one-sided at the ends of an open curve: second order in the chord)."""
-    Z = jnp.concatenate([Y, Y[:1]]) if closed else Y
+    one-sided at the ends of an open curve: second order in the chord). `xp`: `jax.numpy` or NumPy."""
+    Z = xp.concatenate([Y, Y[:1]]) if closed else Y
     seg = Z[1:] - Z[:-1]
-    L = jnp.sqrt(jnp.sum(seg**2, axis=-1))
+    L = xp.sqrt(xp.sum(seg**2, axis=-1))
     Dq = seg / L[:, None]  # the divided differences on each chord
     if closed:
-        Lp, Dp = jnp.roll(L, 1), jnp.roll(Dq, 1, axis=0)  # the chord before each vertex
+        Lp, Dp = xp.roll(L, 1), xp.roll(Dq, 1, axis=0)  # the chord before each vertex
         T = (L[:, None] * Dp + Lp[:, None] * Dq) / (L + Lp)[:, None]
-        T = jnp.concatenate([T, T[:1]])
+        T = xp.concatenate([T, T[:1]])
     else:
         inner = (L[1:, None] * Dq[:-1] + L[:-1, None] * Dq[1:]) / (L[1:] + L[:-1])[:, None]
         first = Dq[0] + L[0] * (Dq[0] - Dq[1]) / (L[0] + L[1])
         last = Dq[-1] + L[-1] * (Dq[-1] - Dq[-2]) / (L[-2] + L[-1])
-        T = jnp.concatenate([first[None], inner, last[None]])
+        T = xp.concatenate([first[None], inner, last[None]])
     return Z, T, L
 
 
@@ -305,9 +315,9 @@ _GAUSS_W = np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)])
 _GAUSS_A = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
-def _hermite_length(Z, T, L):
+def _hermite_length(Z, T, L, xp=jnp):
     """The length of the C¹ cubic curve of `_hermite` (3-point Gauss–Legendre on each piece)."""
-    w = jnp.asarray(_GAUSS_W, Z.dtype)[:, None, None]
+    w = xp.asarray(_GAUSS_W, Z.dtype)[:, None, None]
     # d/dw of the Hermite cubic on each piece, at the 3 nodes: (3, n, 3).
     d = (
         (6 * w**2 - 6 * w) * Z[None, :-1]
@@ -315,8 +325,8 @@ def _hermite_length(Z, T, L):
         + (6 * w - 6 * w**2) * Z[None, 1:]
         + (3 * w**2 - 2 * w) * (L[:, None] * T[1:])[None]
     )
-    speed = jnp.sqrt(jnp.sum(d**2, axis=-1))
-    return jnp.sum(jnp.asarray(_GAUSS_A, Z.dtype) @ speed)
+    speed = xp.sqrt(xp.sum(d**2, axis=-1))
+    return xp.sum(xp.asarray(_GAUSS_A, Z.dtype) @ speed)
 
 
 def _resample_c1(Y, sigma, closed: bool):
@@ -327,7 +337,12 @@ def _resample_c1(Y, sigma, closed: bool):
     Z, T, L = _hermite(Y, closed)
     c = jnp.concatenate([jnp.zeros((1,), Y.dtype), jnp.cumsum(L)])
     s = sigma * c[-1]
-    k = jnp.searchsorted(jax.lax.stop_gradient(c), jax.lax.stop_gradient(s), side="right") - 1
+    k = (
+        jnp.searchsorted(
+            jax.lax.stop_gradient(c), jax.lax.stop_gradient(s), side="right", method="compare_all"
+        )
+        - 1
+    )
     k = jnp.clip(k, 0, L.shape[0] - 1)
     w = ((s - c[k]) / L[k])[:, None]
     h00, h10 = 2 * w**3 - 3 * w**2 + 1, w**3 - 2 * w**2 + w
@@ -376,49 +391,35 @@ def _tangents(X, closed: bool):
     return e / jnp.linalg.norm(e, axis=-1, keepdims=True)
 
 
-def reference_axis(tangent, normal=None) -> np.ndarray:
-    """The reference axis a of U_0 (NumPy, on the host; a gauge, see the module docstring).
-
-    With the image normal n (2-D data, `normal`): a = n × t/|n × t|, t the projected tangent at the
-    first triad, so a ⊥ n and a ⊥ t, hence a ⊥ every lift t + z′n of t: U_0 = a whatever the depth.
-    Without (3-D data): a = e × t/|e × t|, e the coordinate axis least aligned with t.
-
-    **Arguments:** `tangent` `(3,)` (need not be unit); `normal` `(3,)` or `None`.
-
-    **Returns:** `(3,)` unit vector ⊥ `tangent`.
-    """
-    t = np.asarray(tangent, np.float64)
-    t = t / np.linalg.norm(t)
-    e = np.eye(3)[np.argmin(np.abs(t))] if normal is None else np.asarray(normal, np.float64)
-    a = np.cross(e, t)
-    return a / np.linalg.norm(a)
+def reference_axis(tangent) -> np.ndarray:
+    """The axis a of U_0 = a × t_0/|a × t_0| for 3-D data (NumPy, on the host; a gauge, see the module
+    docstring): the coordinate axis least aligned with `tangent` `(3,)`, so |a × t| ≥ √(2/3)."""
+    return np.eye(3)[np.argmin(np.abs(np.asarray(tangent, np.float64)))]
 
 
 def _default_axis(t0):
-    """`reference_axis(t0)` in `jax.numpy` (works on traced tangents; piecewise constant in the axis e)."""
-    e = jnp.eye(3, dtype=t0.dtype)[jnp.argmin(jnp.abs(t0))]
-    a = jnp.cross(e, t0)
-    return a / jnp.linalg.norm(a)
+    """`reference_axis(t0)` in `jax.numpy` (works on traced tangents; piecewise constant)."""
+    return jnp.eye(3, dtype=t0.dtype)[jnp.argmin(jnp.abs(t0))]
 
 
 def bishop_frames(X: Float[Array, "Mx 3"], closed: bool, axis=None):
     """Unit tangents t_k of the triads' edges and the parallel-transport (Bishop) normals U_k.
 
     t_k ∝ X[k] − X[k−1] (closed, indices mod M) or X[k+1] − X[k] (open): the D³ of triad k (`Rod.edges`).
-    U_0 = (a − (a·t_0)t_0)/|…| (Gram–Schmidt of the reference axis a), then U_{k+1} = R_k U_k with R_k
+    U_0 = a × t_0/|a × t_0| (a the reference axis), then U_{k+1} = R_k U_k with R_k
     the minimal rotation taking t_k to t_{k+1} (discrete parallel transport, `lax.scan`; each U is
     re-projected ⊥ t and normalized, which changes it only at round-off). `jax.numpy` in X.
 
     **Arguments:** `X` `(M, 3)` (closed) or `(M + 1, 3)` (open) points; `closed`; `axis` `(3,)` the
-    reference axis (default: `reference_axis(t_0)`, evaluated in `jax.numpy` so that it also works on
-    traced X — a gauge, module docstring).
+    reference axis a, not parallel to t_0 (default: `reference_axis(t_0)`, evaluated in `jax.numpy` so
+    that it also works on traced X — a gauge, module docstring).
 
     **Returns:** `(t, U)`, both `(M, 3)`.
     """
     X = jnp.asarray(X)
     t = _tangents(X, closed)
     a = _default_axis(t[0]) if axis is None else jnp.asarray(axis, X.dtype)
-    u0 = a - jnp.dot(a, t[0]) * t[0]
+    u0 = jnp.cross(a, t[0])
     u0 = u0 / jnp.linalg.norm(u0)
 
     def step(u, pair):
@@ -516,7 +517,8 @@ def build_rod(
     - `lk`: the linking number (closed: required, integer or real; open: must be `None`).
     - `ds`: Δs of the rod (default: the curve's length/M, `centerline`); give the scene's Δs to keep
       the material length.
-    - `axis`: the reference axis of U_0 (default `reference_axis` from the data: a gauge).
+    - `axis`: the reference axis a of U_0 = a × t_0/|a × t_0| (default: the image normal n with `P`,
+      else `reference_axis` of the data's first edge; a gauge, module docstring).
 
     **Returns:** a `jaxrod.Rod` (M points closed, M + 1 open).
 
@@ -539,23 +541,17 @@ def build_rod(
         raise ValueError(f"{w}: lk (the linking number) is needed for a closed rod; got None.")
     if not closed and lk is not None:
         raise ValueError(f"{w}: lk applies to closed rods only (an open rod has no linking number).")
+    for name, v, want in (("depth", depth, 1), ("twist", twist, 1), ("lk", lk, 0)):
+        if v is not None and np.ndim(v) != want:
+            what = "a vector of coefficients (k,)" if want else "a scalar"
+            raise ValueError(f"{w}: {name} must be {what}; got shape {np.shape(v)}.")
     if P is None:
         curve = jnp.asarray(x)
-        a = axis if axis is not None else reference_axis(x[0] - x[-1] if closed else x[1] - x[0])
+        a = reference_axis(x[0] - x[-1] if closed else x[1] - x[0]) if axis is None else axis
     else:
-        Pm = PROJECTIONS[P] if isinstance(P, str) and P in PROJECTIONS else P
-        Pm = _host_array(w, "P", Pm)
-        if Pm.shape != (2, 3) or not np.all(np.isfinite(Pm)) or np.linalg.matrix_rank(Pm) < 2:
-            raise ValueError(
-                f"{w}: P must be a (2, 3) projection matrix of rank 2 (rows: the image axes in lab "
-                f"coordinates) or 'xy'; got {_checks.show(P)}."
-            )
-        Pm, pinv, n = _projection(Pm)
+        Pm, _, n = _projection(P, w)
         curve = lift(x, Pm, depth, closed)
-        if axis is None:
-            a = reference_axis((x[0] - x[-1] if closed else x[1] - x[0]) @ pinv.T, n)
-        else:
-            a = axis
+        a = n if axis is None else axis
     X, length_ds = centerline(curve, M, closed)
     D = triads(X, closed, twist, lk, a)
     return Rod(X, D, length_ds if ds is None else ds, closed=closed)
@@ -578,11 +574,11 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
       rod lies along its extent).
 
     f is projected by least squares on `depth_basis` (with a constant column, then dropped), and α > 0
-    is found by root-finding so that the length of the lifted dense polyline equals `length` (it grows
-    monotonically with |α|). The mirror image −α gives the same projection and length: the sign is
-    not determined by the data, and this returns α > 0 with the axes' signs fixed (the largest
-    component of each e positive). If the projected length is already ≥ `length` (a planar rod in the
-    image plane, or noise), zero depth is returned.
+    is found by root-finding so that the length of the lifted dense curve (the C¹ cubic of `centerline`,
+    whose length sets Δs) equals `length` (it grows monotonically with |α|). The mirror image −α gives
+    the same projection and length: the sign is not determined by the data, and this returns α > 0
+    with the axis' sign fixed (its largest component positive). If the projected length is already
+    ≥ `length` (a planar rod in the image plane, or noise), zero depth is returned.
 
     **Arguments:** `xy` `(N, 2)` dense projected points (`smooth_frame`'s); `P` `(2, 3)`; `closed`;
     `length` the rod's 3-D length (known from the scene, MΔs); `k` the number of depth coefficients.
@@ -597,7 +593,7 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
         raise ValueError(f"{w}: xy must be dense projected points (N, 2); got shape {xy.shape}.")
     length = _checks.real(w, "length", length, positive=True)
     k = _checks.integer(w, "k", k, 0)
-    _, pinv, n = _projection(P)
+    _, pinv, n = _projection(P, w)
     if k == 0:
         return np.zeros(0)
     N = xy.shape[0]
@@ -613,9 +609,8 @@ def depth_guess(xy, P, closed: bool, length: float, k: int) -> np.ndarray:
     zg = B @ g
 
     def excess(alpha):
-        Z = Y + alpha * zg[:, None] * n
-        Z = np.concatenate([Z, Z[:1]]) if closed else Z
-        return np.sum(np.linalg.norm(np.diff(Z, axis=0), axis=1)) - length
+        Z, T, L = _hermite(Y + alpha * zg[:, None] * n, closed, np)
+        return float(_hermite_length(Z, T, L, np)) - length
 
     if excess(0.0) >= 0 or not np.any(np.abs(zg) > 0):
         return np.zeros(k)
