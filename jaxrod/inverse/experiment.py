@@ -276,11 +276,14 @@ class InitialState(eqx.Module):
     Lk; for an open rod `twist` Chebyshev coefficients.
 
     **The linking number** of a closed rod (`lk`): an integer, known; `"fit"`: its continuous relaxation
-    is fitted (`"initial.lk"`, from `lk_start`; only an integer closes the frame without a seam, so read
-    the result as the nearest integer and check its standard error); `"scan"` (default): each integer of
-    `lk_candidates` is fitted for `scan_steps` iterations and the one of least loss is fitted to the
-    end; the result says which (`FitResult.initial`), and its standard error is that of the continuous
-    relaxation at the chosen integer.
+    is fitted (`"initial.lk"`, from `lk_start`); `"scan"` (default): each integer of `lk_candidates` is
+    fitted for `scan_steps` iterations and the one of least loss is fitted to the end; the result says
+    which (`FitResult.initial`), and its standard error is that of the continuous relaxation at the
+    chosen integer. **The relaxation**: only an integer Lk closes the frame, so the rod is built at the
+    integer Lk₀ nearest `lk_start` and the fraction Lk − Lk₀ acts as the equivalent intrinsic twist
+    κ₃ − 2π(Lk − Lk₀)/L (the energy depends on Ω₃ − κ₃ only, so for a₁ = a₂ the centerline moves
+    exactly as with that much more uniform twist; with a₁ ≠ a₂ it is an approximation). The fitted
+    scene then carries that κ₃.
 
     The rod is placed in the scene where the scene's rod is (its centroid at the scene rod's centroid):
     the lab frame is then the scene's frame moved by that translation, and the frame's rotation is not
@@ -338,7 +341,7 @@ class InitialState(eqx.Module):
         from . import initial as _initial
 
         closed, nodes = lab.layout
-        lk = theta["initial.lk"] if "initial.lk" in theta else extra.get("lk")
+        lk = extra.get("lk")  # an integer: the fraction of a fitted Lk acts through κ₃ (`_Problem.scene`)
         rod = _initial.build_rod(
             extra["dense0"],
             closed,
@@ -489,6 +492,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         if closed:
             if initial.lk == "fit":
                 start["initial.lk"] = np.asarray(initial.lk_start)
+                extra["lk"] = np.asarray(float(np.rint(initial.lk_start)))
             else:
                 extra["lk"] = np.asarray(
                     float(initial.lk_candidates[0] if initial.lk == "scan" else initial.lk)

@@ -251,7 +251,16 @@ class _Problem(eqx.Module):
         for n in scene_params(self.params):
             scene = _set(scene, n, _from_theta(scene, n, theta[n]))
         if self.lab.initial is not None:
-            scene = eqx.tree_at(lambda s: s.rods[0], scene, self.lab.initial.rod(theta, data[4], self.lab))
+            rod = self.lab.initial.rod(theta, data[4], self.lab)
+            scene = eqx.tree_at(lambda s: s.rods[0], scene, rod)
+            if "initial.lk" in theta:
+                # Lk's continuous relaxation: the rod closes at the integer Lk₀ (data), and the fraction
+                # θ − Lk₀ acts as the equivalent intrinsic twist κ₃ − 2π(θ − Lk₀)/L, which leaves the
+                # energy ½a₃(Ω₃ − κ₃)² and, for a₁ = a₂, the whole motion of the centerline as a uniform
+                # extra twist density would (`jaxrod.InitialState`).
+                k3 = scene.moduli_list[0].kappa[..., 2]
+                shift = 2 * jnp.pi * (theta["initial.lk"] - data[4]["lk"]) / rod.length
+                scene = _set(scene, "kappa3", k3 - shift.astype(k3.dtype))
         return scene
 
     def run(self, scene, theta, data=None):
