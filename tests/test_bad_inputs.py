@@ -933,7 +933,66 @@ CLI_31 = [
 
 CLI += CLI_31
 
+# Files of tracked centerlines for the `jaxrod fit` rows: TRACKS_FILE (above) is a valid one.
+for _name, _text in {
+    "tracks_no_y.csv": "t,point,x\n0.0,0,1.0\n",
+    "tracks_nan.csv": "t,point,x,y\n0.0,0,nan,0.0\n0.0,1,1.0,0.0\n",
+    "tracks_decreasing.csv": "t,point,x,y\n0.1,0,0.0,0.0\n0.1,1,1.0,0.0\n0.0,0,0.0,0.0\n0.0,1,1.0,0.0\n",
+    "tracks_mixed.csv": "t,point,x,y\n0.0,0,0.0,0.0\n0.0,1,1.0,0.0\n0.1,0,0.0,0.0\n0.1,1,1.0,0.0\n0.1,2,2.0,0.0\n",
+    "tracks_3d.csv": "t,point,x,y,z\n0.0,0,0.0,0.0,0.0\n0.0,1,1.0,0.0,0.0\n",
+    "tracks_off_steps.csv": "t,point,x,y\n0.00013,0,0.0,0.0\n0.00013,1,1.0,0.0\n",
+    "tracks_later.csv": "t,point,x,y\n0.0004,0,0.0,0.0\n0.0004,1,1.0,0.0\n",  # one step of relax
+}.items():
+    (FILES / _name).write_text(_text)
+_FIT = ["fit", "relax", "--data", str(TRACKS_FILE), "--out", "{tmp}/fit.json"]  # valid up to the row's change
+
+
+def _fit_data(name):
+    return ["fit", "relax", "--data", str(FILES / name), "--out", "{tmp}/fit.json"]
+
+
+# Issue 32's command-line rows: `jaxrod fit`
 CLI_32 = [
+    ("fit data missing", ["fit", "relax", "--data", "{tmp}/missing.csv", "--out", "{tmp}/fit.json"], "--data", r"jaxrod fit: --data \S*/missing\.csv does not exist$"),
+    ("fit data a folder", ["fit", "relax", "--data", "{tmp}", "--out", "{tmp}/fit.json"], "--data", r"jaxrod fit: --data \S+ is a directory, not a CSV or NPZ file$"),
+    ("fit data suffix", ["fit", "relax", "--data", __file__, "--out", "{tmp}/fit.json"], "--data", r"jaxrod fit: --data \S*/test_bad_inputs\.py: the file of tracked centerlines must end in \.csv or \.npz \(got '\.py'\)"),
+    ("fit data without y", _fit_data("tracks_no_y.csv"), "--data", r"jaxrod fit: --data \S*/tracks_no_y\.csv, line 1: lacks the column\(s\) y; its header names \['t', 'point', 'x'\]"),
+    ("fit data nan", _fit_data("tracks_nan.csv"), "--data", r"jaxrod fit: --data \S*/tracks_nan\.csv, line 2: column x holds 'nan': the cells must be finite numbers"),
+    ("fit data decreasing times", _fit_data("tracks_decreasing.csv"), "--data", r"jaxrod fit: --data \S*/tracks_decreasing\.csv, line 4: the times must not decrease"),
+    ("fit data mixed point counts", _fit_data("tracks_mixed.csv"), "--match arclength", r"jaxrod fit: --data \S*/tracks_mixed\.csv: frames of different point counts: frame 0 \(t = 0\.0\) has 2 points, frame 1 \(t = 0\.1\) has 3; give --match arclength"),
+    ("fit data 3-D with --project", _fit_data("tracks_3d.csv") + ["--project", "xy"], "--project", r"jaxrod fit: --data \S*/tracks_3d\.csv: the points are 3-D \(a z column or \(T, Mo, 3\) arrays\), and --project is 'xy'"),
+    ("fit data off the steps", _fit_data("tracks_off_steps.csv"), "dt", r"jaxrod fit: every observed time must be a whole number of steps dt = 0\.0004"),
+    ("fit data no frame after 0", _FIT, "frame", r"jaxrod fit: observed needs at least one frame after t = 0"),
+    ("fit t0 after the first frame", _FIT + ["--t0", "1"], "t0", r"jaxrod fit: --data \S*/tracks\.csv: t0 \(the lab time of the simulation's t = 0\) must be ≤ the first observation t\[0\] = 0; got t0 = 1\.$"),
+    ("fit data required", ["fit", "relax", "--out", "{tmp}/fit.json"], "--data", r"jaxrod fit: error: the following arguments are required: --data$"),
+    ("fit out exists", ["fit", "relax", "--data", str(TRACKS_FILE), "--out", str(TRACKS_FILE)], "--out", r"jaxrod fit: --out \S*/tracks\.csv exists; --force overwrites it$"),
+    ("fit out empty", ["fit", "relax", "--data", str(TRACKS_FILE), "--out", ""], "--out", r"jaxrod fit: --out must be a file name such as fit\.json; got an empty string$"),
+    ("fit out folder missing", ["fit", "relax", "--data", str(TRACKS_FILE), "--out", "{tmp}/no/fit.json"], "--out", r"jaxrod fit: --out \S*/no/fit\.json: the directory \S*/no does not exist$"),
+    ("fit unknown preset", ["fit", "nosuch", "--data", str(TRACKS_FILE), "--out", "{tmp}/fit.json"], "preset", r"jaxrod fit: 'nosuch' is neither a preset \(michell, .*\) nor a \.toml file$"),
+    ("fit set nodes abc", _FIT + ["--set", "nodes=abc"], "nodes", r"jaxrod fit: --set nodes=abc: nodes must be an integer ≥ 3 \(got abc\)$"),
+    ("fit params unknown", _FIT + ["--params", "a4,a3"], "--params", r"jaxrod fit: --params a4,a3: unknown parameter 'a4'; accepted names: a, b, .*did you mean 'a' or 'a3' or 'a2'\?$"),
+    ("fit params empty name", _FIT + ["--params", "a12,,a3"], "--params", r"jaxrod fit: --params a12,,a3: expected parameter names separated by commas, such as a12,a3"),
+    ("fit params not identifiable", _FIT + ["--params", "a,b,drag,rotational_drag"], "--params", r"jaxrod fit: --params a,b,drag,rotational_drag: params \('a', 'b', 'drag', 'rotational_drag'\) cannot all be fitted together: in a Dry scene"),
+    ("fit params the rod", _FIT + ["--params", "rod"], "--params", r"jaxrod fit: --params rod: params must not hold 'rod': the initial rod is not a fitted parameter"),
+    ("fit optimizer bfgs", _FIT + ["--optimizer", "bfgs"], "--optimizer", r"jaxrod fit: error: argument --optimizer: invalid choice: 'bfgs' \(choose from 'lm', 'adam'\)$"),
+    ("fit loss l1", _FIT + ["--loss", "l1"], "--loss", r"jaxrod fit: error: argument --loss: invalid choice: 'l1' \(choose from 'squares', 'huber'\)$"),
+    ("fit huber without scale", _FIT + ["--loss", "huber"], "--huber-scale", r"jaxrod fit: --loss huber needs --huber-scale X, the distance \(length units\)"),
+    ("fit huber-scale without huber", _FIT + ["--huber-scale", "0.1"], "--loss huber", r"jaxrod fit: --huber-scale 0\.1 is the scale of --loss huber; add --loss huber$"),
+    ("fit huber-scale negative", _FIT + ["--loss", "huber", "--huber-scale", "-1"], "--huber-scale", r"jaxrod fit: error: argument --huber-scale: must be a finite number > 0 \(got '-1'\)$"),
+    ("fit dt 0", _FIT + ["--dt", "0"], "--dt", r"jaxrod fit: error: argument --dt: must be a finite number > 0 \(got '0'\)$"),
+    ("fit dt abc", _FIT + ["--dt", "abc"], "--dt", r"jaxrod fit: error: argument --dt: must be a finite number > 0 \(got 'abc'\)$"),
+    ("fit steps negative", _FIT + ["--steps", "-1"], "--steps", r"jaxrod fit: error: argument --steps: must be an integer ≥ 0 \(got '-1'\)$"),
+    ("fit noise 0", _FIT + ["--noise", "0"], "--noise", r"jaxrod fit: error: argument --noise: must be a finite number > 0 \(got '0'\)$"),
+    ("fit frame lab", _FIT + ["--frame", "lab"], "--frame", r"jaxrod fit: error: argument --frame: invalid choice: 'lab' \(choose from 'box', 'rigid'\)$"),
+    ("fit project xz", _FIT + ["--project", "xz"], "--project", r"jaxrod fit: error: argument --project: must be xy or a JSON \(2, 3\) matrix of rank 2 such as '\[\[1,0,0\],\[0,0,1\]\]' \(got 'xz'\)$"),
+    ("fit project rank 1", _FIT + ["--project", "[[1,0,0],[1,0,0]]"], "--project", r"jaxrod fit: error: argument --project: must be xy or a JSON \(2, 3\) matrix of rank 2 .* \(got '\[\[1,0,0\],\[1,0,0\]\]'\)$"),
+    ("fit t0 nan", _FIT + ["--t0", "nan"], "--t0", r"jaxrod fit: error: argument --t0: must be a finite number \(got 'nan'\)$"),
+    ("fit match nearest", _FIT + ["--match", "nearest"], "--match", r"jaxrod fit: error: argument --match: invalid choice: 'nearest' \(choose from 'points', 'arclength'\)$"),
+    ("fit lk 2.5", _FIT + ["--twist-unknown", "--lk", "2.5"], "--lk", r"jaxrod fit: error: argument --lk: must be scan, fit or an integer \(got '2\.5'\)$"),
+    ("fit depth negative", _FIT + ["--twist-unknown", "--depth", "-2"], "--depth", r"jaxrod fit: error: argument --depth: must be an integer ≥ 0 \(got '-2'\)$"),
+    ("fit depth without twist-unknown", _FIT + ["--depth", "2"], "--twist-unknown", r"jaxrod fit: --depth is an option of --twist-unknown \(the initial rod built from the first observed frame\); add --twist-unknown$"),
+    ("fit lk without twist-unknown", _FIT + ["--lk", "scan"], "--twist-unknown", r"jaxrod fit: --lk is an option of --twist-unknown"),
+    ("fit kT", _fit_data("tracks_later.csv") + ["--set", "kT=0.1"], "kT", r"jaxrod fit: the scene's kT must be 0 \(fit fits deterministic runs\); got kT = 0\.1"),
 ]  # fmt: skip
 CLI += CLI_32
 

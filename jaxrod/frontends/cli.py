@@ -1,6 +1,11 @@
-"""The `jaxrod` command line: `jaxrod run`, `resume`, `plot`, `info`, `presets`.
+"""The `jaxrod` command line: `jaxrod run`, `resume`, `fit`, `plot`, `info`, `presets`.
 
     jaxrod run PRESET|FILE.toml [--set key=value ...] [--seed N] --out FILE.h5 [--force] [--float32]
+               [--no-progress] [--cache-dir DIR | --no-cache]
+    jaxrod fit PRESET|FILE.toml --data TRACKS.csv|.npz --out RESULT.json [--force] [--set key=value ...]
+               [--params a12,a3] [--dt DT] [--steps N] [--optimizer lm|adam] [--loss squares|huber]
+               [--huber-scale X] [--noise SIGMA] [--frame box|rigid] [--project xy|MATRIX] [--t0 T]
+               [--match points|arclength] [--twist-unknown [--depth K] [--twist-modes K] [--lk N|scan|fit]]
                [--no-progress] [--cache-dir DIR | --no-cache]
     jaxrod resume FILE.h5 [--t1 T] [--no-progress] [--cache-dir DIR | --no-cache]
     jaxrod plot FILE.h5 [--out DIR] [--gif] [--frames 6] [--flow xy|xz|yz]
@@ -26,11 +31,20 @@ the TOML file), with the key itself (`rng.impl`, `rng.initial`, and the key afte
 `/rng/key`), and `jaxrod resume` continues the same random stream. `--seed` of a run at kT = 0 is an
 error (it would change nothing).
 
+**Fitting.** `jaxrod fit` fits parameters of a config's scene (its values the starting guess) to tracked
+centerlines in a file (`jaxrod.io.load_observations`: CSV or NPZ) with `jaxrod.fit`, prints the
+`FitResult` summary (estimates ± standard errors) and writes the result as JSON (`fit_record`). The
+simulation steps at the config's `dt` (or `--dt`) with its `method`; the config's `t1` and `save_every`
+are not used (the data's times are). `--params` default `a12,a3`; `--optimizer lm` (default) is
+`optimistix.LevenbergMarquardt(rtol=1e-8, atol=1e-10)`, `adam` jaxrod.fit's `optax.adam(0.05)`. See
+docs/cli.md, "jaxrod fit".
+
 **Errors.** A user error (a bad value, key, file or option) prints one line, `jaxrod COMMAND: message`,
 to stderr and exits with status 2; a run stopped as unstable (`jaxrod.StabilityError`), non-finite
 (`jaxrod.NonFiniteError`) or by a check inside the compiled run (`eqx.error_if`: e.g. a point of a
 `jaxrod.FreeSpace` rod that reached the wall) prints one line, the check's message and the file that
-keeps the frames up to then, and exits with 1; Ctrl-C prints where the frames written so far are and
+keeps the frames up to then, and exits with 1 (so does a fit whose simulation turned non-finite,
+`FloatingPointError`); Ctrl-C prints where the frames written so far are and
 exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one line `internal error: ...`
 and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised with its traceback
 instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
@@ -169,21 +183,24 @@ def _check_file(path) -> Path:
     return p
 
 
-def _check_out(out: str, force: bool) -> Path:
+def _check_out(out: str, force: bool, example: str = "run.h5", hint: str | None = None) -> Path:
     """`--out` checked before anything is built: its directory exists, it is not a directory, and it does
-    not exist unless `--force` (`simulate` checks it again)."""
+    not exist unless `--force` (`simulate` checks it again). `example`: the file name the messages
+    suggest; `hint`: what an existing file's message adds after `--force overwrites it` (default: that
+    `jaxrod resume` continues it)."""
     if not out.strip():
-        raise ValueError("--out must be a file name such as run.h5; got an empty string")
+        raise ValueError(f"--out must be a file name such as {example}; got an empty string")
     p = Path(out)
     if p.is_dir():
-        raise IsADirectoryError(f"--out {p} is a directory; give a file name such as run.h5")
+        raise IsADirectoryError(f"--out {p} is a directory; give a file name such as {example}")
     above = next((q for q in p.parents if q.exists()), None)
     if above is not None and not above.is_dir():
         raise NotADirectoryError(f"--out {p}: {above} is a file, not a directory")
     if not p.parent.is_dir():
         raise FileNotFoundError(f"--out {p}: the directory {p.parent} does not exist")
     if p.exists() and not force:
-        raise FileExistsError(f"--out {p} exists; --force overwrites it (jaxrod resume {p} continues it)")
+        hint = f" (jaxrod resume {p} continues it)" if hint is None else hint
+        raise FileExistsError(f"--out {p} exists; --force overwrites it{hint}")
     return p
 
 
@@ -322,6 +339,288 @@ def resume(args) -> int:
     return 0
 
 
+FIT_PARAMS = ("a12", "a3")
+"""The parameters `jaxrod fit` fits by default: the bend modulus a₁ = a₂ and the twist modulus a₃."""
+
+LM_TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
+"""The tolerances of `jaxrod fit --optimizer lm` (`optimistix.LevenbergMarquardt`)."""
+
+
+def _param_names(text: str) -> tuple[str, ...]:
+    """The names of `--params a12,a3` (comma-separated, spaces ignored)."""
+    names = tuple(n.strip() for n in text.split(","))
+    if not text.strip() or any(not n for n in names):
+        raise ValueError(
+            f"--params {text}: expected parameter names separated by commas, such as a12,a3 (an empty name "
+            "is not one)"
+        )
+    return names
+
+
+def _check_data(data: str) -> Path:
+    """`--data` checked before the scene is built: an existing `.csv` or `.npz` file."""
+    from ..inverse.tracks import FORMATS
+
+    p = Path(data)
+    if not p.exists():
+        raise FileNotFoundError(f"--data {p} does not exist")
+    if p.is_dir():
+        raise IsADirectoryError(f"--data {p} is a directory, not a CSV or NPZ file")
+    if p.suffix.lower() not in FORMATS:
+        raise ValueError(
+            f"--data {p}: the file of tracked centerlines must end in .csv or .npz (got "
+            f"{p.suffix or 'no suffix'!r}); see jaxrod.io.load_observations for the layout"
+        )
+    return p
+
+
+# The loader's words for its Python arguments, as the command line's options.
+_LOADER_WORDS = (
+    ("the argument project is", "--project is"),
+    ("give project=None", "no --project"),
+    (
+        "give match='arclength' to resample every frame to one count (points=, default the largest)",
+        "give --match arclength to resample every frame to the largest count",
+    ),
+)
+
+
+def _load_tracks(args, path: Path, scene):
+    """The `jaxrod.Observations` of `--data`, with `--project`, `--frame`, `--t0` and `--match`, each rod
+    closed or open as the scene's; the loader's one-line errors about the file say `--data FILE`."""
+    from ..io import load_observations
+
+    closed = tuple(bool(r.closed) for r in scene.rods)
+    try:
+        return load_observations(
+            path,
+            project=args.project,
+            frame=args.frame or "box",
+            t0=0.0 if args.t0 is None else args.t0,
+            match=args.match,
+            closed=closed[0] if len(set(closed)) == 1 else closed,
+        )
+    except ValueError as e:
+        text = str(e)
+        for prefix in (f"load_observations: path {path}", "load_observations: "):
+            if text.startswith(prefix):
+                text = f"--data {path}" + (": " if prefix.endswith(": ") else "") + text[len(prefix) :]
+                break
+        for python, option in _LOADER_WORDS:
+            text = text.replace(python, option)
+        raise ValueError(text) from None
+
+
+def _initial_state(args):
+    """The `jaxrod.InitialState` of `--twist-unknown` (`--depth`, `--twist-modes`, `--lk`), or `None`."""
+    from ..inverse.experiment import InitialState
+
+    given = [
+        f"--{name.replace('_', '-')}"
+        for name in ("depth", "twist_modes", "lk")
+        if getattr(args, name) is not None
+    ]
+    if not args.twist_unknown:
+        if given:
+            raise ValueError(
+                f"{given[0]} is an option of --twist-unknown (the initial rod built from the first observed "
+                "frame); add --twist-unknown"
+            )
+        return None
+    return InitialState(
+        depth=args.depth or 0,
+        twist=args.twist_modes or 0,
+        lk="scan" if args.lk is None else args.lk,
+    )
+
+
+def _json_value(v):
+    """A number or array as JSON: a float, or nested lists of them; non-finite entries (an undetermined
+    standard error, `inf`; its covariance, `nan`) are `None` (JSON `null`)."""
+    import numpy as np
+
+    a = np.asarray(v, np.float64)
+    if a.ndim == 0:
+        x = float(a)
+        return x if math.isfinite(x) else None
+    return [_json_value(x) for x in a]
+
+
+def fit_record(
+    result, *, config: dict | None = None, source=None, data=None, settings=None, command=None
+) -> dict:
+    """The JSON object of `jaxrod fit`'s `--out` file: a `FitResult` and the inputs that gave it.
+
+    Keys: `jaxrod` (the version), `command`, `source` (the preset or TOML file), `config` (the checked
+    config of the scene, as `jaxrod run` stores it), `data` (the tracks file), `settings` (the fit's
+    options: params, dt, steps, optimizer, loss, huber_scale, noise given, frame, project, t0, match,
+    initial), `params` (name → value: a number, or a list for a vector), `stderr` (name → standard
+    errors, same shapes), `labels` (the flattened fitted numbers in covariance order, `a12`,
+    `frame.rotation[0]`, …), `covariance` and `correlation` (`(P, P)` nested lists in `labels` order),
+    `loss` (the loss at each iteration), `iterations`, `history` (name → values at each iteration),
+    `noise` (σ used for the covariance), `initial` (`null`, or the initial-state report of
+    `FitResult.initial` with its `rod` as `{"X": ..., "D": ..., "closed": ...}` and `lk_scan` as
+    candidate → loss). A value the data do not determine (an `inf` standard error, `nan` covariance
+    entries) is `null`: the file is strict JSON.
+    """
+    import numpy as np
+
+    from .. import __version__
+
+    labels = []
+    for n, v in result.params.items():
+        shape = np.shape(v)
+        labels += [n] if shape == () else [f"{n}[{i}]" for i in range(int(np.prod(shape)))]
+    none = lambda x: None if x is None else _json_value(x)
+    initial = None
+    if result.initial is not None:
+        initial = {}
+        for k, v in result.initial.items():
+            if k == "rod":
+                initial[k] = {"X": _json_value(v.X), "D": _json_value(v.D), "closed": bool(v.closed)}
+            elif k == "lk_scan":
+                initial[k] = {str(c): _json_value(x) for c, x in v.items()}
+            elif k == "lk_mode":
+                initial[k] = str(v)
+            else:
+                initial[k] = _json_value(v)
+    loss = np.asarray(result.loss)
+    return {
+        "jaxrod": __version__,
+        "command": command,
+        "source": None if source is None else str(source),
+        "config": config,
+        "data": None if data is None else str(data),
+        "settings": settings,
+        "params": {n: _json_value(v) for n, v in result.params.items()},
+        "stderr": None if result.stderr is None else {n: _json_value(v) for n, v in result.stderr.items()},
+        "labels": labels,
+        "covariance": none(result.covariance),
+        "correlation": none(result.correlation),
+        "loss": _json_value(loss),
+        "iterations": int(loss.size - 1),
+        "history": {n: _json_value(v) for n, v in result.history.items()},
+        "noise": none(result.noise),
+        "initial": initial,
+    }
+
+
+def _initial_lines(info: dict | None) -> list[str]:
+    """The summary's lines about a fitted initial state (its Lk, how it was found, its writhe and the
+    twisting moment)."""
+    if not info or "lk" not in info:
+        return []
+    lk = info["lk"]
+    lines = [
+        f"  initial state: Lk = {lk:.6g} ({info['lk_mode']}), writhe {info['writhe']:.4g}"
+        + (f"; scanned {', '.join(map(str, info['lk_scan']))}" if "lk_scan" in info else "")
+    ]
+    if "moment" in info:
+        lines.append(
+            f"  twisting moment a₃τ = {info['moment']:.6g} ± {info['moment_stderr']:.2g} "
+            f"(ρ(a₃, Lk) = {info['correlation_a3_lk']:+.2f})"
+        )
+    return lines
+
+
+def fit_command(args) -> int:
+    import numpy as np
+    import optimistix as optx
+
+    from ..inverse.fit import fit
+    from ..inverse.problem import check_params
+    from .presets import build
+
+    if args.loss == "huber" and args.huber_scale is None:
+        raise ValueError(
+            "--loss huber needs --huber-scale X, the distance (length units) beyond which a point's residual "
+            "counts linearly (e.g. 2–3 times the tracking noise)"
+        )
+    if args.loss != "huber" and args.huber_scale is not None:
+        raise ValueError(f"--huber-scale {args.huber_scale:g} is the scale of --loss huber; add --loss huber")
+    params = _param_names(args.params)
+    initial = _initial_state(args)
+    data = _check_data(args.data)
+    cfg = load_config(args.source, args.set, itemsize=8)
+    out = _check_out(args.out, args.force, example="fit.json", hint="")
+    _enable_cache(args)
+    _set_x64(args, True)
+    scene = build(cfg, "float64")
+    try:
+        check_params(scene, params)
+    except (ValueError, TypeError) as e:
+        raise type(e)(f"--params {args.params}: {str(e).removeprefix('fit: ')}") from None
+    observed = _load_tracks(args, data, scene)
+    dt = cfg["dt"] if args.dt is None else args.dt
+    optimizer = optx.LevenbergMarquardt(**LM_TOLERANCES) if args.optimizer == "lm" else None
+    t = time.perf_counter()
+    result = fit(
+        scene,
+        observed,
+        params,
+        optimizer=optimizer,
+        steps=args.steps,
+        dt=dt,
+        stepper=cfg["method"],
+        match=args.match,
+        noise=args.noise,
+        loss=args.loss,
+        huber_scale=args.huber_scale,
+        initial=initial,
+        progress=not args.no_progress,
+    )
+    seconds = time.perf_counter() - t
+    loss = np.asarray(result.loss, np.float64)
+    values = np.concatenate([np.ravel(np.asarray(v, np.float64)) for v in result.params.values()])
+    if not (np.all(np.isfinite(values)) and np.isfinite(loss[-1])):
+        raise FloatingPointError(
+            f"the fit ended at non-finite values (loss {loss[-1]:g}); reduce --dt or start closer (--set)"
+        )
+    P = observed.projection
+    settings = {
+        "params": list(params),
+        "dt": dt,
+        "steps": args.steps,
+        "method": cfg["method"],
+        "optimizer": (
+            f"optimistix.LevenbergMarquardt({LM_TOLERANCES})"
+            if args.optimizer == "lm"
+            else "optax.adam(0.05)"
+        ),
+        "loss": args.loss,
+        "huber_scale": args.huber_scale,
+        "noise": args.noise,
+        "frame": observed.frame,
+        "project": None if P is None else P.tolist(),
+        "t0": observed.t0,
+        "match": args.match,
+        "frames": int(observed.t.size),
+        "points": [int(x.shape[1]) for x in observed.rods],
+        "initial": None
+        if initial is None
+        else {"depth": initial.depth, "twist": initial.twist, "lk": initial.lk},
+    }
+    record = fit_record(
+        result,
+        config=cfg,
+        source=args.source,
+        data=data,
+        settings=settings,
+        command=shlex.join(["jaxrod", *args.argv]),
+    )
+    text = json.dumps(record, indent=1, allow_nan=False)
+    out.write_text(text + "\n", encoding="utf-8")
+    print(result.summary())
+    for line in _initial_lines(result.initial):
+        print(line)
+    points = "/".join(str(n) for n in settings["points"])
+    print(
+        f"jaxrod fit: {settings['frames']} frames of {points} points from {data}, {len(loss) - 1} iterations "
+        f"in {seconds:.1f} s -> {out}"
+    )
+    return 0
+
+
 def info(args) -> int:
     from ..output.io import attributes, datasets
 
@@ -456,6 +755,198 @@ def _time(text: str) -> float:
     return v
 
 
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer ≥ 0 (got {text!r})")
+    return v
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+    return v
+
+
+def _linking_number(text: str):
+    if text in ("scan", "fit"):
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be scan, fit or an integer (got {text!r})") from None
+
+
+def _projection(text: str):
+    """`--project`: `xy`, or a JSON `(2, 3)` matrix (its rows the image axes in lab coordinates)."""
+    from ..inverse.experiment import PROJECTIONS, projection_matrix
+
+    if text in PROJECTIONS:
+        return text
+    try:
+        P = json.loads(text)
+        projection_matrix(P, "--project")
+    except (ValueError, TypeError):
+        raise argparse.ArgumentTypeError(
+            f"must be {', '.join(PROJECTIONS)} or a JSON (2, 3) matrix of rank 2 such as "
+            f"'[[1,0,0],[0,0,1]]' (got {text!r})"
+        ) from None
+    return P
+
+
+FIT_EPILOG = """\
+The scene is the config's (a preset, or a TOML file as for jaxrod run, with --set overrides); its
+values of the fitted parameters are the starting guess. The simulation steps at the config's dt (or
+--dt) with its method; the observed times (minus t0) must be whole numbers of steps. The tracks file
+is read by jaxrod.io.load_observations: CSV columns t, point, x, y[, z][, rod] (no z: 2-D points, the
+xy projection unless --project or the file says otherwise), or NPZ arrays t, X. Prints the estimates
+with standard errors and writes --out (JSON: params, stderr, covariance, correlation, loss, history,
+noise, the config, the data file, the settings and the initial-state report). Examples:
+
+  jaxrod fit relax --data tracks.csv --out fit.json
+  jaxrod fit ring.toml --data tracks.csv --params a12,a3,t0 --frame rigid --out fit.json
+  jaxrod fit ring.toml --data movie.csv --twist-unknown --depth 3 --lk scan --out fit.json
+  jaxrod fit ring.toml --data tracks.csv --loss huber --huber-scale 0.03 --optimizer adam --out fit.json
+
+Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a fit whose simulation turned
+non-finite (one line)."""
+
+
+def _fit_parser(sub, raw):
+    from .schema import PRESETS
+
+    f = sub.add_parser(
+        "fit",
+        help="fit moduli of a preset or TOML config to tracked centerlines (CSV/NPZ), with standard errors",
+        description="Fit parameters of a preset's or TOML config's scene to tracked centerlines in a CSV "
+        "or NPZ file (jaxrod.fit), print the estimates with standard errors and write the result as JSON.",
+        epilog=FIT_EPILOG,
+        formatter_class=raw,
+    )
+    f.add_argument("source", help=f"preset name ({', '.join(PRESETS)}) or FILE.toml: the scene and start")
+    f.add_argument("--data", required=True, metavar="TRACKS", help="tracked centerlines, a .csv or .npz file")
+    f.add_argument(
+        "--out", required=True, metavar="FILE.json", help="the JSON result (its directory must exist)"
+    )
+    f.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
+    f.add_argument(
+        "--params",
+        default=",".join(FIT_PARAMS),
+        metavar="NAMES",
+        help="the fitted parameters, comma-separated (default a12,a3; e.g. a12,a3,b, a12,a3,t0; "
+        "names of jaxrod.parameters)",
+    )
+    f.add_argument(
+        "--dt", type=_positive, default=None, metavar="DT", help="time step (default: the config's dt)"
+    )
+    f.add_argument(
+        "--steps",
+        type=_count,
+        default=300,
+        metavar="N",
+        help="iterations at most (default 300; lm stops when converged)",
+    )
+    f.add_argument(
+        "--optimizer",
+        choices=("lm", "adam"),
+        default="lm",
+        help="lm: optimistix.LevenbergMarquardt(rtol=1e-8, atol=1e-10) (default); adam: optax.adam(0.05)",
+    )
+    f.add_argument(
+        "--loss", choices=("squares", "huber"), default="squares", help="the loss (default squares)"
+    )
+    f.add_argument(
+        "--huber-scale",
+        type=_positive,
+        default=None,
+        metavar="X",
+        help="with --loss huber: the residual distance (length units) beyond which a point counts linearly",
+    )
+    f.add_argument(
+        "--noise",
+        type=_positive,
+        default=None,
+        metavar="SIGMA",
+        help="the tracking noise σ per coordinate, for the standard errors (default: from the residuals)",
+    )
+    f.add_argument(
+        "--frame",
+        choices=("box", "rigid"),
+        default=None,
+        help="box: the points are in the scene's frame; rigid: in a lab frame, whose rotation and "
+        "translation are fitted too (default: the file's, else box)",
+    )
+    f.add_argument(
+        "--project",
+        type=_projection,
+        default=None,
+        metavar="xy|MATRIX",
+        help="the projection of 2-D points: xy or a JSON (2, 3) matrix (default: the file's, else xy)",
+    )
+    f.add_argument(
+        "--t0",
+        type=_finite,
+        default=None,
+        metavar="T",
+        help="the lab time of the simulation's t = 0 (default: the file's, else 0); --params ...,t0 fits it",
+    )
+    f.add_argument(
+        "--match",
+        choices=("points", "arclength"),
+        default=None,
+        help="points: point j against the rod's point j; arclength: resampled by arclength, also frames of "
+        "different point counts (default: points when the counts agree)",
+    )
+    f.add_argument(
+        "--twist-unknown",
+        action="store_true",
+        help="build the initial rod from the first observed frame, its twist (a ring's linking number) "
+        "unknown (jaxrod.InitialState)",
+    )
+    f.add_argument(
+        "--depth",
+        type=_count,
+        default=None,
+        metavar="K",
+        help="with --twist-unknown: fitted depth coefficients of 2-D data (default 0)",
+    )
+    f.add_argument(
+        "--twist-modes",
+        type=_count,
+        default=None,
+        metavar="K",
+        help="with --twist-unknown: fitted twist coefficients (default 0)",
+    )
+    f.add_argument(
+        "--lk",
+        type=_linking_number,
+        default=None,
+        metavar="N|scan|fit",
+        help="with --twist-unknown, a ring's linking number: N, scan the integers 0..10 (default) or fit it",
+    )
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _cache_options(f)
+    f.set_defaults(func=fit_command)
+
+
 RUN_EPILOG = """\
 A TOML file is a flat table of the keys below, optionally with preset = "NAME" as its base; --set values
 override it (and the preset), each read with its key's type. Keys that do not apply to the chosen model
@@ -539,6 +1030,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     _cache_options(s)
     s.set_defaults(func=resume)
+    _fit_parser(sub, raw)
     q = sub.add_parser("plot", help="PNG snapshots and time series of an HDF5 file")
     q.add_argument("file")
     q.add_argument("--out", default=None, metavar="DIR", help="output folder (default: next to the file)")
@@ -588,16 +1080,18 @@ def _message(e: BaseException) -> str:
 
 def _run_failures() -> tuple[type, ...]:
     """The errors of a run that failed rather than of its input: `jaxrod.NonFiniteError` (the state turned
-    non-finite), `jaxrod.StabilityError` (the run turned unstable) and equinox's `EquinoxRuntimeError`
+    non-finite), `jaxrod.StabilityError` (the run turned unstable), equinox's `EquinoxRuntimeError`
     (a check of jaxrod inside the compiled run, `eqx.error_if`: a `FreeSpace` rod point that reached the
-    wall, an adaptive run out of steps). Imported only once an error is caught, so that `--help` and
+    wall, an adaptive run out of steps) and `FloatingPointError` (a fit whose simulation turned
+    non-finite). Imported only once an error is caught, so that `--help` and
     `presets` import no JAX."""
     from equinox import EquinoxRuntimeError
 
     from ..integrate.drivers import NonFiniteError
     from ..integrate.timestep import StabilityError
 
-    return NonFiniteError, StabilityError, EquinoxRuntimeError
+    # FloatingPointError: `jaxrod.fit`'s simulation turned non-finite at an iterate (`jaxrod fit`)
+    return NonFiniteError, StabilityError, EquinoxRuntimeError, FloatingPointError
 
 
 def _failure(e: BaseException, out) -> str:
