@@ -835,8 +835,8 @@ def _fit_parser(sub, raw):
     f = sub.add_parser(
         "fit",
         help="fit moduli of a preset or TOML config to tracked centerlines (CSV/NPZ), with standard errors",
-        description="Fit parameters of a preset's or TOML config's scene to tracked centerlines in a CSV "
-        "or NPZ file (jaxrod.fit), print the estimates with standard errors and write the result as JSON.",
+        description="Fit parameters of a preset's or TOML config's scene to tracked centerlines in a CSV or\n"
+        "NPZ file (jaxrod.fit), print the estimates with standard errors and write the result as JSON.",
         epilog=FIT_EPILOG,
         formatter_class=raw,
     )
