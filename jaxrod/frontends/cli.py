@@ -49,7 +49,7 @@ exits with 130 (`jaxrod resume FILE` continues). Anything else is a bug: one lin
 and status 1. With the environment variable `JAXROD_DEBUG=1` every error is raised with its traceback
 instead. Warnings (e.g. `jaxrod.StabilityWarning`) print one line each.
 
-**Compilation cache.** `run` and `resume` keep JAX's compiled programs in a folder on disk
+**Compilation cache.** `run`, `resume` and `fit` keep JAX's compiled programs in a folder on disk
 (`jaxrod.enable_compilation_cache`), so that a second run of the same structure in a new process loads
 them instead of compiling: `--cache-dir DIR`, else the environment variable `JAXROD_CACHE_DIR`, else the
 user's cache folder (`$XDG_CACHE_HOME/jaxrod/jax`, `~/.cache/jaxrod/jax`). `--no-cache`, or
@@ -963,9 +963,9 @@ Keys:
 
 MAIN_EPILOG = """\
 Exit status: 0 done; 2 a usage or input error (one line on stderr); 1 a run stopped as unstable or
-non-finite (its frames up to then are kept) or an internal error; 130 interrupted (jaxrod resume FILE
-continues).
-JAXROD_DEBUG=1 shows tracebacks. run and resume keep compiled programs in --cache-dir, else
+non-finite (its frames up to then are kept), a fit whose simulation turned non-finite, or an internal
+error; 130 interrupted (jaxrod resume FILE continues).
+JAXROD_DEBUG=1 shows tracebacks. run, resume and fit keep compiled programs in --cache-dir, else
 $JAXROD_CACHE_DIR, else ~/.cache/jaxrod/jax ($XDG_CACHE_HOME/jaxrod/jax); --no-cache or
 JAXROD_CACHE_DIR=off runs without."""
 
