@@ -1121,7 +1121,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}: {text}", file=sys.stderr)
 
     def show_warning(message, category, filename, lineno, file=None, line=None):
-        say(f"warning: {_one_line(message)}")
+        # a library warning that starts with the command's own name (`fit: ...` of `jaxrod fit`) drops it
+        say(f"warning: {_one_line(message).removeprefix(f'{args.command}: ')}")
 
     with warnings.catch_warnings():
         warnings.showwarning = show_warning
