@@ -204,3 +204,37 @@ def test_twist_unknown_options_make_the_initial_state():
     assert defaults.params == "a12,a3" and defaults.optimizer == "lm" and defaults.loss == "squares"
     assert defaults.steps == 300 and defaults.dt is None and defaults.frame is None and defaults.t0 is None
     assert p.parse_args([*base, "--project", "[[1,0,0],[0,0,1]]"]).project == [[1, 0, 0], [0, 0, 1]]
+
+
+@pytest.mark.slow
+def test_fit_of_projected_tracks_in_a_lab_frame(tracks, tmp_path):
+    """The ring seen as a microscope sees it: x, y only, in a lab frame rotated by exp([0.1, 0.2, 0.3]×) and
+    moved by (1, 2, 3). The file says `# project: xy` and `# frame: rigid`, so `jaxrod fit` fits the
+    frame's rotation and its in-plane translation with the moduli, and reports them."""
+    toml, _ = tracks
+    tr = jaxrod.load(toml.with_suffix(".h5"))
+    rotation, translation = [0.1, 0.2, 0.3], [1.0, 2.0, 3.0]
+    csv = tmp_path / "movie.csv"
+    movie = jaxrod.observe(
+        tr, project="xy", rotation=rotation, translation=translation, noise=NOISE, frames=slice(1, None)
+    )
+    jaxrod.io.save_observations(csv, movie)
+    out = tmp_path / "fit.json"
+    argv = ["fit", str(toml), *START, "--data", str(csv), "--out", str(out), "--no-progress", "--no-cache"]
+    rc, printed, err = run(argv)
+    assert rc == 0, err
+    record = strict_json(out)
+    assert record["settings"]["frame"] == "rigid" and record["settings"]["project"] == [[1, 0, 0], [0, 1, 0]]
+    assert record["labels"] == [
+        "a12",
+        "a3",
+        *(f"frame.rotation[{i}]" for i in range(3)),
+        *(f"frame.translation[{i}]" for i in range(2)),
+    ]
+    assert "frame.rotation = (" in printed and "frame.translation = (" in printed
+    # 3σ, as in the 3-D fit; the translation along the optical axis (3) is invisible in projection, so the
+    # fitted translation is the in-plane (1, 2).
+    truth = {**TRUTH, "frame.rotation": rotation, "frame.translation": translation[:2]}
+    for name, value in truth.items():
+        v, se = np.asarray(record["params"][name]), np.asarray(record["stderr"][name])
+        assert np.all(np.abs(v - value) < 3 * se), (name, v, se)
