@@ -78,7 +78,7 @@ from mkdocs.exceptions import PluginError
 log = logging.getLogger("mkdocs.hooks.jaxrod")
 
 ROOT = Path(__file__).resolve().parent.parent  # the repository: docs/hooks.py -> .
-CLI_COMMANDS = ("main", "run", "resume", "plot", "info", "presets")
+CLI_COMMANDS = ("main", "run", "resume", "fit", "plot", "info", "presets")
 
 _MARKER = re.compile(r"^<!--\s*jaxrod:([\w-]+)(?:\s+([\w-]+))?\s*-->[ \t]*$", re.MULTILINE)
 _DIRECTIVE = re.compile(r"^:::[ \t]+jaxrod\.([A-Za-z_]\w*)[ \t]*$")
