@@ -397,7 +397,7 @@ def _load_tracks(args, path: Path, scene):
             project=args.project,
             frame=args.frame or "box",
             t0=0.0 if args.t0 is None else args.t0,
-            match=args.match,
+            match=None if args.match == "nearest" else args.match,
             closed=closed[0] if len(set(closed)) == 1 else closed,
         )
     except ValueError as e:
@@ -910,10 +910,11 @@ def _fit_parser(sub, raw):
     )
     f.add_argument(
         "--match",
-        choices=("points", "arclength"),
+        choices=("points", "arclength", "nearest"),
         default=None,
         help="points: point j against the rod's point j; arclength: resampled by arclength, also frames of "
-        "different point counts (default: points when the counts agree)",
+        "different point counts; nearest: each point against the closest point of the rod (default: points "
+        "when the counts agree)",
     )
     f.add_argument(
         "--twist-unknown",

@@ -640,7 +640,7 @@ def _settings(
     uncertainty = _checks.boolean("fit", "uncertainty", uncertainty)
     triad_weight = _checks.real("fit", "triad_weight", triad_weight, nonnegative=True)
     if match is not None:
-        match = _checks.choice("fit", "match", match, ("points", "arclength"))
+        match = _checks.choice("fit", "match", match, ("points", "arclength", "nearest"))
     noise = _observations.noise(noise, triads)
     _optimize.is_least_squares(optimizer)
     if checkpoint_every is not None:

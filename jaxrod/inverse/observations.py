@@ -61,6 +61,21 @@ def resample(X: Float[Array, "Mx 3"], sigma: Float[Array, " Mo"], closed: bool) 
     return Y[k] + w[:, None] * seg[k]
 
 
+def nearest(X: Float[Array, "T Mx d"], Y: Float[Array, "T Mo d"], closed: bool) -> Float[Array, "T Mo d"]:
+    """The closest point of the polyline X (closed if `closed`) to each observed point Y, frame by frame:
+    for each point the segment whose closest point is nearest (a locally constant choice), then the
+    point's orthogonal projection on it, clamped to its ends. Differentiable in X; `Y − nearest(X, Y)`
+    is the point's distance vector to the curve, which does not depend on where along the curve the
+    point was tracked."""
+    A = X if closed else X[:, :-1]
+    e = (jnp.roll(X, -1, axis=1) if closed else X[:, 1:]) - A  # (T, S, d)
+    w = Y[:, :, None, :] - A[:, None, :, :]  # (T, Mo, S, d)
+    u = jnp.clip(jnp.sum(w * e[:, None], -1) / jnp.sum(e * e, -1)[:, None], 0.0, 1.0)
+    P = A[:, None] + u[..., None] * e[:, None]
+    k = jnp.argmin(jax.lax.stop_gradient(jnp.sum((P - Y[:, :, None]) ** 2, -1)), axis=-1)
+    return jnp.take_along_axis(P, k[..., None, None], axis=2)[:, :, 0]
+
+
 # ------------------------------------------------------------------------------------------------------
 # Reading and checking
 
@@ -271,6 +286,11 @@ def _match_rods(rods, X, D, match, triads, where="fit"):
     for j, (rod, Xj) in enumerate(zip(rods, X)):
         Mx, Mo = rod.X.shape[0], Xj.shape[1]
         mj = match if match is not None else ("points" if Mo == Mx else "arclength")
+        if mj == "nearest":
+            closed.append(bool(rod.closed))
+            arclength.append("nearest")
+            sigma.append(np.asarray(Xj))
+            continue
         if mj == "points" and Xj.shape[1] != rod.X.shape[0]:
             x = name.key("X", j)
             raise ValueError(
@@ -294,11 +314,12 @@ def _match_rods(rods, X, D, match, triads, where="fit"):
         triad_rods = given or (0,)
         for j in triad_rods:
             rod, Mo = rods[j], X[j].shape[1]
-            if arclength[j]:
+            if arclength[j] is not False:
                 raise ValueError(
                     f"{where}: triads=True compares {name.triads_of(j)} point by point, which needs "
                     f"match='points' and observed {name.key('X', j)} of the rod's shape ({rod.X.shape[0]}, "
-                    f"3); got match='arclength' with Mo = {Mo}{name.leave_out(j)}."
+                    f"3); got match={'arclength' if arclength[j] is True else 'nearest'!r} with Mo = "
+                    f"{Mo}{name.leave_out(j)}."
                 )
             if D[j] is None or D[j].shape[1:] != rod.D.shape:
                 raise ValueError(

@@ -22,7 +22,7 @@ from ..integrate.steppers import UNSTABLE, AbstractStepper
 from ..output.trajectory import Trajectory
 from ..rod.rotation import expmap
 from ..scene import Scene
-from .observations import Observations, resample
+from .observations import Observations, nearest, resample
 from .parameters import _component, _fit_log, _parse, _set, check_name, get_parameter
 
 # ------------------------------------------------------------------------------------------------------
@@ -311,8 +311,7 @@ class _Problem(eqx.Module):
         rods = [tr.part(j) for j in range(len(self.closed))]  # each rod's frames (`part(0)` of one rod: tr)
         X = [self.lab_points(r.X, theta, data) for r in rods]
         X = jnp.concatenate(
-            [resample(x, s, c) if a else x for x, s, c, a in zip(X, sigma, self.closed, self.arclength)],
-            axis=1,
+            [_match(x, s, c, a) for x, s, c, a in zip(X, sigma, self.closed, self.arclength)], axis=1
         )
         if not self.triads:
             return tr, X - Xo, None
@@ -371,6 +370,17 @@ class _Problem(eqx.Module):
         if self.triads:
             rho = jnp.concatenate([rho, math.sqrt(wD) * rD.ravel()])
         return rho, tr
+
+
+def _match(X, sigma, closed: bool, how):
+    """The simulated points `(T, M, d)` at the observed ones: themselves (`how` False: point by point),
+    resampled at the observed arclength positions `sigma` (True), or the closest points of the
+    simulated polyline to the observed points `sigma` (`"nearest"`)."""
+    if how is True:
+        return resample(X, sigma, closed)
+    if how == "nearest":
+        return nearest(X, sigma, closed)
+    return X
 
 
 def _interpolate(tr: Trajectory, s, dt: float) -> Trajectory:
@@ -607,11 +617,16 @@ def covariance(problem: _Problem, scene, theta, r, jac, data, noise):
         omega = np.minimum(1.0, problem.lab.huber / np.maximum(dist, 1e-300))
         w[:NX] *= np.broadcast_to(omega[..., None], Xo.shape).ravel()
         inlier[:NX] = np.broadcast_to((dist <= problem.lab.huber)[..., None], Xo.shape).ravel()
+    # A point matched to its nearest point of the simulated curve has no residual along the curve: its
+    # tangential component carries no degree of freedom (1 of its d).
+    d = Xo.shape[-1]
+    near = [j for j, a in enumerate(problem.arclength) if a == "nearest"]
+    lost = sum(int(np.prod(np.shape(data[3][j]))) for j in near) / d
     if noise is None and problem.lab.huber is not None and not problem.triads:
-        dof = int(inlier.sum()) - P
+        dof = int(inlier.sum()) * (1 - lost / NX) - P
         sig = (math.sqrt(float(np.sum(r[inlier] ** 2)) / dof) if dof > 0 else math.inf,)
     elif noise is None:
-        dof = N - P
+        dof = N - lost - P
         if dof <= 0:
             sig = (math.inf,) * (2 if problem.triads else 1)
         elif problem.triads:
