@@ -161,6 +161,7 @@ def test_fit_loss_gradient_in_the_depth_coefficients_matches_central_differences
     # Richardson (h, h/2): the h² terms cancel; what is left is O(h⁴) ≈ 1e-11 and round-off ~1e-12:
     # 1e-8 of the largest component leaves a margin of ~1000.
     rich = (4 * D[1:] - D[:-1]) / 3
+    print(f"Richardson's relative errors {np.abs(rich - g).max(axis=1) / scale}")
     np.testing.assert_allclose(rich, np.broadcast_to(g, rich.shape), rtol=0, atol=1e-8 * scale)
 
 
@@ -185,6 +186,11 @@ def test_rigid_frame_fit_recovers_the_lab_motion_and_the_moduli(truth):
     # ~1e-15).
     np.testing.assert_allclose(res.params["frame.rotation"], rv, rtol=0, atol=1e-6)
     np.testing.assert_allclose(res.params["frame.translation"], T, rtol=0, atol=1e-6)
+    # The frame's numbers are fitted parameters like the moduli, with standard errors (0 to round-off
+    # here: noise-free data, σ from the residuals).
+    assert {n: np.shape(v) for n, v in res.stderr.items()} == {
+        "a12": (), "a3": (), "frame.rotation": (3,), "frame.translation": (3,)
+    }  # fmt: skip
     for n in PARAMS:
         assert abs(float(res.params[n]) / TRUTH[n] - 1) <= EXACT, n
 
@@ -203,6 +209,7 @@ def test_rigid_frame_fit_of_projected_data_recovers_the_tilt_and_the_moduli(trut
     print(f"rigid xy: {_values(res)}, {frame}")
     np.testing.assert_allclose(res.params["frame.rotation"], rv, rtol=0, atol=1e-6)
     np.testing.assert_allclose(res.params["frame.translation"], T[:2], rtol=0, atol=1e-6)
+    assert np.shape(res.stderr["frame.translation"]) == (2,)  # in the image plane
     for n in PARAMS:
         assert abs(float(res.params[n]) / TRUTH[n] - 1) <= EXACT, n
 
@@ -211,21 +218,29 @@ def test_rigid_frame_fit_of_projected_data_recovers_the_tilt_and_the_moduli(trut
 # 3. t0
 
 
-@pytest.mark.slow  # one fit (every step saved), ~30 s on 2 cores
+@pytest.mark.slow  # one fit (every step saved), ~55 s on the loaded 2 cores
 def test_fitted_t0_recovers_the_clock_offset(truth):
     """A movie that starts at the third frame (t = 0.02) on a lab clock that reads t + t0, t0 = 0.1375,
-    fitted from a guess 0.4 steps off within t0_range. The run is saved at every step and interpolated
-    linearly in time at t_i − t0; at the true t0 every t_i − t0 is a whole step, where the interpolation
-    returns the saved frame itself: the loss is 0 there, its minimum, and the fit finds it."""
+    fitted with the moduli from a guess 0.4 steps off within t0_range (±10 steps). The run is saved at
+    every step and interpolated linearly in time at t_i − t0. At the true t0 every t_i − t0 is a whole
+    step (to the round-off of the subtraction), where linear interpolation is exact: it returns the saved
+    frame itself, the observed one, so the loss is 0 there, its minimum. (Between the steps the loss is
+    piecewise smooth with kinks at whole steps; on the piece next to the truth the residuals are linear
+    in t0 and vanish at its end, so Gauss–Newton steps land on it.)
+
+    The moduli start 5% off: from 20% off the first LM steps trade the moduli's error for a shift of t0
+    of several steps, and beyond t0_range the clip of `_Problem.observed_run` makes the loss flat in t0
+    (zero derivative), where the fit stalls at the bound (measured: t0 stuck at 0.14065, the upper bound
+    of a ±3-step range)."""
     t0 = 0.1375
     movie = jaxrod.observe(truth, frames=slice(2, None), t0=t0)
     np.testing.assert_allclose(movie.t, np.asarray(truth.t)[2:] + t0, rtol=0, atol=1e-15)
     guess = jaxrod.Observations(movie.t, movie.X, t0=t0 + 0.4 * DT, t0_range=(t0 - 10 * DT, t0 + 10 * DT))
     res = _fit(guess, (*PARAMS, "t0"), start=dry_scene(1.05 * A, 0.95 * A3, B), uncertainty=False)
-    print(f"t0: {float(res.params['t0'])!r}, {_values(res)}, {np.asarray(res.history['t0'])}")
-    assert abs(float(res.params["t0"]) - t0) <= 1e-6
+    print(f"t0: {float(res.params['t0'])!r}, {_values(res)}, history {np.asarray(res.history['t0'])}")
+    assert abs(float(res.params["t0"]) - t0) <= 1e-6  # the issue's figure (the fit ends at ~1e-17)
     for n in PARAMS:
-        assert abs(float(res.params[n]) / TRUTH[n] - 1) <= 1e-6, n
+        assert abs(float(res.params[n]) / TRUTH[n] - 1) <= EXACT, n
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -234,10 +249,12 @@ def test_fitted_t0_recovers_the_clock_offset(truth):
 
 @pytest.mark.slow  # two fits (Huber and least squares), ~60 s on 2 cores
 def test_huber_fit_resists_tracking_outliers(noisy):
-    """The 1%-noise movie with 6 gross tracking errors (points displaced by 0.3, 30σ, in later frames):
-    the Huber fit (δ = 0.025, 2.5σ) is within 2 of its standard errors of the truth; least squares is
-    pulled away by more than twice the Huber fit's standard error, and its own standard error grows
-    with the outliers' share of the residuals."""
+    """The 1%-noise movie with 8 gross tracking errors (points displaced by 1, 100σ, in random directions,
+    in frames after the fifth; 8 of 496 points): the Huber fit (δ = 0.025, 2.5σ) is within 2 of its
+    standard errors of the truth; least squares is pulled away from it by more than twice the Huber
+    fit's standard error, and its own standard error, from the residual σ that the outliers inflate, is
+    more than twice the Huber fit's. (Measured: Huber a12 = 0.3019 ± 0.0100, a3 = 0.2094 ± 0.0136;
+    least squares a12 = 0.223 ± 0.076, a3 = 0.032 ± 0.107.)"""
     rng = np.random.default_rng(7)
     X = np.array(noisy.X)
     frames = rng.choice(np.arange(5, X.shape[0]), 8, replace=False)
@@ -251,4 +268,5 @@ def test_huber_fit_resists_tracking_outliers(noisy):
     print(f"huber: {vh} ± {sh}\nsquares: {vl} ± {sl}")
     for n in PARAMS:
         assert abs(vh[n] - TRUTH[n]) <= 2 * sh[n], n
-    assert any(abs(vl[n] - TRUTH[n]) > 2 * sh[n] for n in PARAMS)
+        assert sl[n] > 2 * sh[n], n  # the outliers inflate the residual σ of least squares
+        assert abs(vl[n] - TRUTH[n]) > 2 * sh[n], n
