@@ -14,6 +14,7 @@ from jaxrod.inverse.initial import (
     build_rod,
     centerline,
     curve_basis,
+    default_modes,
     depth_guess,
     holonomy,
     lift,
@@ -161,7 +162,7 @@ def test_ring_rebuilt_lies_on_the_ring_evenly_spaced(ring_rods):
     # observed point (measured by the slow convergence test below): 1e-6 covers it.
     Xo = np.asarray(ring.X)
     C, _ = smooth_frame(Xo, True)
-    resid = np.abs(curve_basis(arclength_positions(Xo, True), True, 12) @ C - Xo).max()
+    resid = np.abs(curve_basis(arclength_positions(Xo, True), True, default_modes(48, True)) @ C - Xo).max()
     assert np.abs(X - ref).max() <= resid + 1e-6
     # The points are not the ring's own (those are evenly spaced in θ, 1e-2 off in arclength).
     assert np.abs(np.asarray(ring.X) - ref).max() > 1e-3
@@ -242,6 +243,20 @@ def test_depth_guess_recovers_the_tilt_of_a_circle_seen_obliquely():
     assert np.all(errs[1:] < errs[:-1] / 10) and errs[-1] < 1e-7, errs
     # A curve already as long as the rod in projection: no tilt can shorten it, zero depth.
     assert np.all(depth_guess(xy, XY, True, 0.5 * np.pi * R, 4) == 0)
+
+
+def test_depth_guess_recovers_a_foreshortened_straight_rod():
+    # A straight open rod of length 3 tilted out of the image plane by β: its projection is a segment of
+    # length 3 cos β along which the depth is linear, T_1 exactly: the guess is the rod itself (or its
+    # mirror image), to the root finding's tolerance (1e-14 relative) and round-off.
+    beta, u = 0.7, np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    s = np.linspace(0.0, 3.0, 12)
+    X = s[:, None] * (np.cos(beta) * u + np.sin(beta) * np.array([0.0, 0.0, 1.0]))
+    _, xy = smooth_frame(X[:, :2], False)
+    Y = np.asarray(lift(xy, XY, depth_guess(xy, XY, False, 3.0, 1), False))
+    tilt = np.arctan2(np.abs(Y[-1, 2] - Y[0, 2]), np.linalg.norm(Y[-1, :2] - Y[0, :2]))
+    assert abs(tilt - beta) < 1e-12
+    np.testing.assert_allclose(np.linalg.norm(Y[-1] - Y[0]), 3.0, rtol=1e-12)
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -359,6 +374,7 @@ def test_open_rod_twist_is_the_change_of_the_twist_angle():
         triads(X, False, cs, lk=1.0)
 
 
+@pytest.mark.slow  # one more compiled program (the fast budget); the ring tests cover build_rod
 def test_open_rod_from_a_helix_spans_its_ends():
     # A helix of radius 1 and pitch 2 observed at 40 points; rebuilt with 32 triads and a twist.
     s = np.linspace(0.0, 8.0, 40)
@@ -372,10 +388,12 @@ def test_open_rod_from_a_helix_spans_its_ends():
     # End to end: the first and last points are the smooth fit at σ = 0 and 1 (the dense ends), exact
     # up to the cubic resampling's round-off.
     np.testing.assert_allclose(X[[0, -1]], dense[[0, -1]], atol=1e-13)
-    # Δs = length/M of the fitted curve: the helix's length 8 to the fit's accuracy (degree-10 Chebyshev
-    # of 40 points: the fit's residual bounds the curve's error; its length error is of that order).
-    resid = np.abs(curve_basis(arclength_positions(Xo, False), False, 10) @ C - Xo).max()
-    assert abs(32 * float(rod.ds) - 8.0) < 10 * resid + 1e-6
+    # Δs = length/M of the fitted curve: the helix's length 8 to the fit's accuracy. The degree-10
+    # Chebyshev fit of 40 points leaves a residual r ≈ 6e-5; its error δX enters the length as ∫ t·δX′ ds,
+    # of the order of r (measured 3.8e-5): 3r.
+    sigma = arclength_positions(Xo, False)
+    resid = np.abs(curve_basis(sigma, False, default_modes(40, False)) @ C - Xo).max()
+    assert abs(32 * float(rod.ds) - 8.0) < 3 * resid
 
 
 @pytest.mark.slow  # three compiled resolutions
