@@ -5,9 +5,9 @@ The scene is the 16-node Dry ring of `tests/inverse/test_fit.py` (`jaxrod._refer
 twisted ring bent out of its plane by modes 2 and 3 (`jaxrod.ring`'s perturbation is the height z), so
 its relaxation moves the points in z as well as in x, y: the motion is not planar in z. The fits are
 Levenberg–Marquardt's (`LM`), which converges quadratically on these small-residual problems; they
-start 20% off in a and a₃ (`START`). Every test that fits takes 20–60 s on the shared 2-CPU machine,
-mostly compilation (one program per fit structure: projection, lab frame, t0 and loss are static), so
-each is marked slow.
+start 20% off in a and a₃ (`START`). Every test compiles a run with its tangents and takes 30–90 s on
+the shared 2-CPU machine at load ~10 (7 min for the module; mostly compilation, one program per fit
+structure: projection, lab frame, t0 and loss are static), so each is marked slow.
 """
 
 import numpy as np
@@ -64,7 +64,7 @@ def box_fit(noisy):
 # 1. Projection
 
 
-@pytest.mark.slow  # two fits (3-D and projected), ~60 s on 2 cores
+@pytest.mark.slow  # two fits (3-D, the module fixture, and projected): 92 s at load 10 on 2 cores
 def test_projected_fit_recovers_what_the_3d_fit_recovers(truth, noisy, box_fit):
     """The x, y columns of the same noisy movie (`project="xy"`): the data of the projected fit are a
     subset of the 3-D fit's. For nested least-squares estimators the difference θ₂ − θ₃ is, to first
@@ -96,7 +96,7 @@ def _flat_ring():
     return jaxrod.Rod(X, r.D, r.ds)
 
 
-@pytest.mark.slow  # the start's Jacobian (one compiled forward-mode run), ~20 s on 2 cores
+@pytest.mark.slow  # the start's Jacobian (one compiled forward-mode run): 31 s at load 10
 def test_projected_fit_refuses_out_of_plane_bending_of_a_motion_in_the_imaging_plane():
     """A ring lying and relaxing in the imaging plane, observed in x, y: the fit of (a1, a2) is refused
     at the start, naming a1 (its Jacobian column is zero to round-off, κ₁ ≡ 0) and not a2."""
@@ -114,7 +114,7 @@ def _orders(h, err):
     return np.log(err[:-1] / err[1:]) / np.log(h[:-1] / h[1:])
 
 
-@pytest.mark.slow  # three programs (the loss, its gradient, the set-up's), ~90 s on 2 cores
+@pytest.mark.slow  # two programs (the loss and its gradient): 66 s at load 10
 def test_fit_loss_gradient_in_the_depth_coefficients_matches_central_differences(truth):
     """The loss of a projected fit whose initial rod is lifted from the first observed frame with three
     fitted depth coefficients (`InitialState(depth=3, lk=2)`; the set-up `fit` makes: `prepare`,
@@ -132,20 +132,33 @@ def test_fit_loss_gradient_in_the_depth_coefficients_matches_central_differences
     movie = jaxrod.observe(truth, project="xy", frames=slice(0, 11))  # t ≤ 0.1
     prep = experiment.prepare(scene, movie, PARAMS, jaxrod.InitialState(depth=3, lk=2), None)
     assert prep.params == (*PARAMS, "initial.depth")
-    obs = observations.observations(scene, prep.observed, DT, None, False, dim=prep.dim, steps=prep.steps)
+    print(f"depth_guess: {prep.start['initial.depth']}")
+    # As `fit` does with an initial state: tracked points compared by arclength, LM (forward mode).
+    obs = observations.observations(
+        scene, prep.observed, DT, "arclength", False, dim=prep.dim, steps=prep.steps
+    )
     stepper = problem.check_stepper(scene, jaxrod.Midpoint(), obs.dt)
     prob, theta0, data = problem.set_up(
-        scene, prep.params, obs, stepper, None, False, 1.0, lab=prep.lab, start=prep.start, extra=prep.extra
+        scene,
+        prep.params,
+        obs,
+        stepper,
+        None,
+        False,
+        1.0,
+        True,
+        lab=prep.lab,
+        start=prep.start,
+        extra=prep.extra,
     )
-    # The data are closed over (constants of the programs), as the initial rod's builder needs its first
-    # frame on the host (jaxrod.inverse.initial.build_rod).
-    loss = lambda c: prob.loss(scene, {**theta0, "initial.depth": c}, data)
-    value_and_grad = eqx.filter_jit(jax.value_and_grad(loss))
-    value = eqx.filter_jit(loss)
+    at = lambda c: {**theta0, "initial.depth": jax.device_put(np.asarray(c, np.float64))}
+    # The loss `fit` minimizes (`problem.loss_at`, the data as arguments of the compiled program) and its
+    # gradient by reverse mode, an independent path from the forward-mode Jacobian that fit's LM uses.
+    value_and_grad = eqx.filter_jit(jax.value_and_grad(lambda th, d: prob.loss(scene, th, d)))
     c0 = np.array([0.06, -0.04, 0.03])
-    J0, g = value_and_grad(jax.device_put(c0))
-    g = np.asarray(g, np.float64)
-    J = lambda c: float(value(jax.device_put(c)))
+    J0, grad = value_and_grad(at(c0), data)
+    g = np.asarray(grad["initial.depth"], np.float64)
+    J = lambda c: float(problem.loss_at(prob, scene, at(c), data))
     h = np.array([1e-3, 5e-4, 2.5e-4])
     D = np.array([[(J(c0 + hk * e) - J(c0 - hk * e)) / (2 * hk) for e in np.eye(3)] for hk in h])
     scale = np.abs(g).max()
@@ -154,12 +167,13 @@ def test_fit_loss_gradient_in_the_depth_coefficients_matches_central_differences
         f"J = {float(J0):.6e}, grad = {g}, relative errors of the differences {err}, orders {_orders(h, err)}"
     )
     assert np.all(np.abs(g) > 1e-2 * scale)  # every coefficient moves the loss
-    # Order 2 to ±0.1: the leading term dominates (err ~ 6e-6 at h = 1e-3, 25× below |g|·h⁰ terms' scale
-    # and far above round-off, ε·J/h ≈ 1e-15 relative). A wrong gradient would leave a constant error
-    # (order 0).
+    # Order 2 to ±0.1: the differences' error is their h² term (measured 3.5e-5 of |g| at h = 1e-3), far
+    # above their round-off (ε·J/h ≈ 3e-15, 1e-11 of |g|, at the smallest h). A wrong gradient would
+    # leave an error that does not fall with h (order 0).
     assert np.all(np.abs(_orders(h, err) - 2) <= 0.1)
-    # Richardson (h, h/2): the h² terms cancel; what is left is O(h⁴) ≈ 1e-11 and round-off ~1e-12:
-    # 1e-8 of the largest component leaves a margin of ~1000.
+    # Richardson (h, h/2): the h² terms cancel; what is left is O(h⁴) and round-off, ~1e-11 of |g|
+    # (measured 6e-11 and 1e-11): 1e-8 of the largest component leaves a margin of ~100, and is far below
+    # any error of the chain rule (a missing term is O(1) of its component).
     rich = (4 * D[1:] - D[:-1]) / 3
     print(f"Richardson's relative errors {np.abs(rich - g).max(axis=1) / scale}")
     np.testing.assert_allclose(rich, np.broadcast_to(g, rich.shape), rtol=0, atol=1e-8 * scale)
@@ -169,7 +183,7 @@ def test_fit_loss_gradient_in_the_depth_coefficients_matches_central_differences
 # 2. The rigid frame
 
 
-@pytest.mark.slow  # one fit, ~60 s on 2 cores
+@pytest.mark.slow  # one fit: 64 s at load 10
 def test_rigid_frame_fit_recovers_the_lab_motion_and_the_moduli(truth):
     """A noise-free 3-D movie moved into a lab frame by a known rotation and translation, x = R X + T
     (`observe(rotation=..., translation=...)`), fitted from Kabsch's alignment of the first frame. The
@@ -195,7 +209,7 @@ def test_rigid_frame_fit_recovers_the_lab_motion_and_the_moduli(truth):
         assert abs(float(res.params[n]) / TRUTH[n] - 1) <= EXACT, n
 
 
-@pytest.mark.slow  # one fit, ~30 s on 2 cores
+@pytest.mark.slow  # one fit: 54 s at load 10
 def test_rigid_frame_fit_of_projected_data_recovers_the_tilt_and_the_moduli(truth):
     """A noise-free projected movie of the ring in a lab frame tilted out of the imaging plane
     (`observe(rotation=..., translation=...)`): the 2-D Procrustes start finds only the turn about the
@@ -218,7 +232,7 @@ def test_rigid_frame_fit_of_projected_data_recovers_the_tilt_and_the_moduli(trut
 # 3. t0
 
 
-@pytest.mark.slow  # one fit (every step saved), ~55 s on the loaded 2 cores
+@pytest.mark.slow  # one fit (every step saved): 35 s at load 10
 def test_fitted_t0_recovers_the_clock_offset(truth):
     """A movie that starts at the third frame (t = 0.02) on a lab clock that reads t + t0, t0 = 0.1375,
     fitted with the moduli from a guess 0.4 steps off within t0_range (±10 steps). The run is saved at
@@ -247,7 +261,7 @@ def test_fitted_t0_recovers_the_clock_offset(truth):
 # 4. The Huber loss
 
 
-@pytest.mark.slow  # two fits (Huber and least squares), ~60 s on 2 cores
+@pytest.mark.slow  # two fits (Huber, and least squares compiled by the 3-D fit): 57 s at load 10
 def test_huber_fit_resists_tracking_outliers(noisy):
     """The 1%-noise movie with 8 gross tracking errors (points displaced by 1, 100σ, in random directions,
     in frames after the fifth; 8 of 496 points): the Huber fit (δ = 0.025, 2.5σ) is within 2 of its
