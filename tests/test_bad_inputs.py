@@ -243,7 +243,7 @@ API = [
     ("fit X ndim", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.zeros((2, 48))}, ["a1"], dt=0.001), ValueError, "observed", r"fit: observed needs .* X of shape \(T, Mo, 3\); got t \(2,\), X \(2, 48\)"),
     ("fit Mo 1", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.ones((2, 1, 3))}, ["a1"], dt=0.001), ValueError, "observed", r"fit: observed X needs at least 2 points per frame \(Mo ≥ 2\); got Mo = 1"),
     ("fit coincident points", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.asarray(ROD.X)[[0, 1, 1, 2, 3]][None].repeat(2, 0)}, ["a1"], dt=0.001), ValueError, "observed", r"fit: observed frame 0 has coincident consecutive points 1 and 2"),
-    ("fit match", lambda: jaxrod.fit(DRY, OBS, ["a1"], dt=0.001, match="closest"), ValueError, "match", r"fit: match must be one of 'points', 'arclength'; got 'closest'"),
+    ("fit match", lambda: jaxrod.fit(DRY, OBS, ["a1"], dt=0.001, match="closest"), ValueError, "match", r"fit: match must be one of 'points', 'arclength', 'nearest'; got 'closest'"),
     ("fit match points Mo", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.asarray(ROD.X)[::2][None].repeat(2, 0)}, ["a1"], dt=0.001, match="points"), ValueError, "match", r"fit: match='points' needs observed X frames of the rod's shape: .*\(8, 3\); the scene's rod has \(16, 3\)"),
     ("fit triads arclength", lambda: jaxrod.fit(DRY, {"t": [0.0, 0.01], "X": np.asarray(ROD.X)[::2][None].repeat(2, 0)}, ["a1"], dt=0.001, triads=True), ValueError, "triads", r"fit: triads=True compares triads point by point.*Mo = 8"),
     ("fit noise", lambda: jaxrod.fit(DRY, OBS, ["a1"], dt=0.001, noise=0.0), ValueError, "noise", r"fit: noise must be positive and finite; got 0\.0"),
@@ -774,6 +774,7 @@ TRACKS_FILE = FILES / "tracks.csv"  # one frame of two tracked points (jaxrod.io
 TRACKS_FILE.write_text("t,point,x,y\n0.0,0,0.0,0.0\n0.0,1,1.0,0.0\n")
 (FILES / "folder.csv").mkdir()
 _OBS32 = jaxrod.Observations([0.0], np.zeros((1, 2, 2)), project="xy")
+_TR32 = jaxrod.Trajectory(t=np.array([0.0, 0.1]), X=np.zeros((2, 4, 3)), D=np.tile(np.eye(3), (2, 4, 1, 1)), energy=np.zeros(2), kinetic_energy=np.zeros(2), step=np.array([0, 1]), ds=np.asarray(1.0))
 
 API_32 = [
     # tracked centerlines in files: jaxrod.io.load_observations, save_observations
@@ -824,7 +825,16 @@ API_32 = [
     ("observe noise negative", lambda: jaxrod.observe(TR, noise=-1.0), ValueError, "noise", r"observe: noise must be non-negative and finite; got -1\.0\.$"),
     ("observe points 1", lambda: jaxrod.observe(TR, points=1), ValueError, "points", r"observe: points must be an integer ≥ 2; got 1\.$"),
     # fit of Observations: the lab frame, t0, the initial state, the robust loss
-    ("fit lab frame of box-frame data", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01], np.zeros((2, 16, 3))), ["a1", "frame.rotation"], dt=0.001), ValueError, "frame", r"fit: params names the lab frame, which needs observed frame='rigid'\.$"),
+    ("fit lab frame of box-frame data", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01], np.zeros((2, 16, 3))), ["a1", "frame.rotation"], dt=0.001), ValueError, "frame", r"fit: params names 'frame\.rotation', the lab frame, which needs observed frame='rigid' \(jaxrod\.Observations\(\.\.\., frame='rigid'\)\); got frame='box'\.$"),
+    ("fit lab frame of a plain mapping", lambda: jaxrod.fit(DRY, OBS, ["a1", "frame.rotation"], dt=0.001), ValueError, "frame", r"fit: params names 'frame\.rotation', the lab frame, which needs observed frame='rigid'"),
+    ("fit initial depth of a plain mapping", lambda: jaxrod.fit(DRY, OBS, ["a1", "initial.depth"], dt=0.001), ValueError, "initial", r"fit: params names 'initial\.depth', which needs initial=jaxrod\.InitialState\(\.\.\.\)\.$"),
+    ("InitialState lk float", lambda: jaxrod.InitialState(lk=1.5), TypeError, "lk", r"InitialState: lk must be an integer \(the linking number\), 'scan' or 'fit'; got 1\.5\.$"),
+    ("observe t0 str", lambda: jaxrod.observe(_TR32, t0="1"), TypeError, "t0", r"observe: t0 must be a real number; got str '1'\.$"),
+    ("observe rotation shape", lambda: jaxrod.observe(_TR32, rotation=[1.0, 2.0]), ValueError, "rotation", r"observe: rotation must be a finite rotation vector \(3,\) or a rotation matrix \(3, 3\)"),
+    ("observe rotation scaled", lambda: jaxrod.observe(_TR32, rotation=2 * np.eye(3)), ValueError, "rotation", r"observe: rotation must be a finite rotation vector \(3,\) or a rotation matrix \(3, 3\) \(orthonormal, det \+1\)"),
+    ("observe translation shape", lambda: jaxrod.observe(_TR32, translation=[1.0, 2.0]), ValueError, "translation", r"observe: translation must be a finite vector \(3,\); got \[1\.0, 2\.0\]\.$"),
+    ("observe frames out of range", lambda: jaxrod.observe(_TR32, frames=[99]), ValueError, "frames", r"observe: frames must pick frames of the 2 saved"),
+    ("observe trajectory dict", lambda: jaxrod.observe({"t": [0.0]}), TypeError, "trajectory", r"observe: trajectory must be a jaxrod\.Trajectory; got dict"),
     ("fit t0 with initial", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01], np.zeros((2, 16, 3))), ["a1", "t0"], dt=0.001, initial=jaxrod.InitialState()), ValueError, "t0", r"fit: params must not hold 't0' with initial=: the first observed frame is the initial state, at the simulation's t = 0\.$"),
     ("fit initial.depth without initial", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01], np.zeros((2, 16, 3))), ["a1", "initial.depth"], dt=0.001), ValueError, "initial.depth", r"fit: params names 'initial\.depth', which needs initial=jaxrod\.InitialState\(\.\.\.\)\.$"),
     ("fit initial.twist without initial", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01], np.zeros((2, 16, 3))), ["a1", "initial.twist"], dt=0.001), ValueError, "initial.twist", r"fit: params names 'initial\.twist', which needs initial=jaxrod\.InitialState\(\.\.\.\)\.$"),
@@ -1037,7 +1047,7 @@ CLI_32 = [
     ("fit project xz", _FIT + ["--project", "xz"], "--project", r"jaxrod fit: error: argument --project: must be xy or a JSON \(2, 3\) matrix of rank 2 such as '\[\[1,0,0\],\[0,0,1\]\]' \(got 'xz'\)$"),
     ("fit project rank 1", _FIT + ["--project", "[[1,0,0],[1,0,0]]"], "--project", r"jaxrod fit: error: argument --project: must be xy or a JSON \(2, 3\) matrix of rank 2 .* \(got '\[\[1,0,0\],\[1,0,0\]\]'\)$"),
     ("fit t0 nan", _FIT + ["--t0", "nan"], "--t0", r"jaxrod fit: error: argument --t0: must be a finite number \(got 'nan'\)$"),
-    ("fit match nearest", _FIT + ["--match", "nearest"], "--match", r"jaxrod fit: error: argument --match: invalid choice: 'nearest' \(choose from 'points', 'arclength'\)$"),
+    ("fit match closest", _FIT + ["--match", "closest"], "--match", r"jaxrod fit: error: argument --match: invalid choice: 'closest' \(choose from 'points', 'arclength', 'nearest'\)$"),
     ("fit lk 2.5", _FIT + ["--twist-unknown", "--lk", "2.5"], "--lk", r"jaxrod fit: error: argument --lk: must be scan, fit or an integer \(got '2\.5'\)$"),
     ("fit depth negative", _FIT + ["--twist-unknown", "--depth", "-2"], "--depth", r"jaxrod fit: error: argument --depth: must be an integer ≥ 0 \(got '-2'\)$"),
     ("fit depth without twist-unknown", _FIT + ["--depth", "2"], "--twist-unknown", r"jaxrod fit: --depth is an option of --twist-unknown \(the initial rod built from the first observed frame\); add --twist-unknown$"),

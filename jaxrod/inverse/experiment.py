@@ -15,6 +15,7 @@ R = I, T = 0: the points are in the scene's frame.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -219,15 +220,32 @@ def observe(
     t + `t0`. `frames` picks frames (an index array or slice; default all). The result has
     `frame="rigid"` when a rotation or translation is given, and `t0=t0`.
     """
+    from ..output.trajectory import Trajectory
     from ..rod.rotation import expmap
     from .observations import resample
 
     w = "observe"
+    _checks.instance(w, "trajectory", trajectory, Trajectory, "jaxrod.Trajectory")
+    t0 = _checks.real(w, "t0", t0)
+    noise = _checks.real(w, "noise", noise, nonnegative=True)
+    seed = _checks.integer(w, "seed", seed, 0)
     tr = trajectory
+    n_rods = len(tr.X) if isinstance(tr.X, tuple) else 1
+    rod = _checks.integer(w, "rod", rod, 0, n_rods - 1)
     X = np.asarray(tr.X if not isinstance(tr.X, tuple) else tr.X[rod], np.float64)
     t = np.asarray(tr.t, np.float64)
+    if X.ndim != 3:
+        raise ValueError(f"{w}: trajectory must be one run (frames, points, 3); got X of shape {X.shape}.")
     if frames is not None:
-        X, t = X[frames], t[frames]
+        try:
+            X, t = X[frames], t[frames]
+        except (IndexError, TypeError) as e:
+            raise ValueError(
+                f"{w}: frames must pick frames of the {t.size} saved (an index array or a slice); got "
+                f"{_checks.show(frames)} ({e})."
+            ) from None
+        if X.ndim != 3 or t.size < 1:
+            raise ValueError(f"{w}: frames must pick at least one frame; got {_checks.show(frames)}.")
     closed = bool(tr.closed if not isinstance(tr.closed, tuple) else tr.closed[rod])
     if points is not None:
         points = _checks.integer(w, "points", points, 2)
@@ -240,14 +258,32 @@ def observe(
         del M
     R = np.eye(3)
     if rotation is not None:
-        r = np.asarray(rotation, np.float64)
-        R = np.asarray(expmap(r)) if r.shape == (3,) else r
-    T = np.zeros(3) if translation is None else np.asarray(translation, np.float64)
+        r = np.asarray(_checks.float_array(w, "rotation", rotation, np.float64))
+        if r.shape == (3,) and np.all(np.isfinite(r)):
+            R = np.asarray(expmap(r))
+        elif (
+            r.shape == (3, 3)
+            and np.all(np.isfinite(r))
+            and np.abs(r @ r.T - np.eye(3)).max() <= 1e-10
+            and np.linalg.det(r) > 0
+        ):
+            R = r
+        else:
+            raise ValueError(
+                f"{w}: rotation must be a finite rotation vector (3,) or a rotation matrix (3, 3) "
+                f"(orthonormal, det +1); got {_checks.show(rotation)}."
+            )
+    T = np.zeros(3)
+    if translation is not None:
+        T = np.asarray(_checks.float_array(w, "translation", translation, np.float64))
+        if T.shape != (3,) or not np.all(np.isfinite(T)):
+            raise ValueError(
+                f"{w}: translation must be a finite vector (3,); got {_checks.show(translation)}."
+            )
     X = X @ R.T + T
     P = projection_matrix(project, w)
     if P is not None:
         X = X @ P.T
-    noise = _checks.real(w, "noise", noise, nonnegative=True)
     if noise > 0:
         X = X + noise * np.random.default_rng(seed).standard_normal(X.shape)
     lab = rotation is not None or translation is not None
@@ -310,7 +346,13 @@ class InitialState(eqx.Module):
         if isinstance(self.lk, str):
             _checks.choice(w, "lk", self.lk, LK_MODES)
         else:
-            _checks.integer(w, "lk", self.lk, hint=" (or 'scan' or 'fit')")
+            if isinstance(self.lk, numbers.Integral) and not isinstance(self.lk, bool):
+                pass
+            else:
+                raise TypeError(
+                    f"{w}: lk must be an integer (the linking number), 'scan' or 'fit'; got "
+                    f"{_checks.show(self.lk)}."
+                )
         _checks.real(w, "lk_start", self.lk_start)
         if not isinstance(self.lk_candidates, (tuple, list, range)) or len(self.lk_candidates) < 1:
             raise ValueError(
@@ -429,10 +471,10 @@ class Prepared(NamedTuple):
 def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prepared:
     """The experiment's side of a fit: `Observations` (or the plain forms) and an `InitialState` turned
     into the problem's pieces (module docstring; `InitialState`)."""
-    from .problem import Lab
+    from .problem import EXPERIMENT, Lab
 
     exp = as_observations(observed, where)
-    if exp is None and initial is None:
+    if exp is None and initial is None and not any(n in EXPERIMENT for n in params):
         return Prepared(observed, 3, True, Lab(huber=huber), tuple(params), {}, {})
     if initial is not None:
         _checks.instance(where, "initial", initial, InitialState, "jaxrod.InitialState")
@@ -467,7 +509,11 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
 
         x0 = exp.rods[0][0]
         dense0 = _initial.smooth_frame(x0, closed, initial.modes)[1]
-        length = float(np.asarray(rod.length))
+        # The rod's length: that of the scene rod's polygon (its material length MΔs, or more if the
+        # scene's rod is stretched), the length the lifted first frame must have.
+        Xs = np.asarray(rod.X, np.float64)
+        edges = (Xs - np.roll(Xs, 1, axis=0)) if closed else np.diff(Xs, axis=0)
+        length = max(float(np.asarray(rod.length)), float(np.sum(np.linalg.norm(edges, axis=1))))
         depth0 = (
             _initial.depth_guess(dense0, P, closed, length, initial.depth) if initial.depth else np.zeros(0)
         )
@@ -515,7 +561,11 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
             np.asarray(rod.X, np.float64), closed, exp.rods[0][0], P
         )
     elif any(n in params for n in ("frame.rotation", "frame.translation")):
-        raise ValueError(f"{where}: params names the lab frame, which needs observed frame='rigid'.")
+        name = next(n for n in params if n in ("frame.rotation", "frame.translation"))
+        raise ValueError(
+            f"{where}: params names {name!r}, the lab frame, which needs observed frame='rigid' "
+            f"(jaxrod.Observations(..., frame='rigid')); got frame={exp.frame!r}."
+        )
     bounds = None
     if "t0" in params:
         bounds = exp.bounds_t0()

@@ -15,6 +15,11 @@ spaced: they must be strictly increasing, t ≥ 0, and whole numbers n_i of step
 the observed frames out of its frames; evenly spaced frames from t = 0 are compared as they are. The
 observed centerlines may have another number of points Mo ≥ 2 than the rod's Mx (`match`):
 
+- `"nearest"`: each observed point against the closest point of the simulated polyline (X̃_j the
+  orthogonal projection of X̂_j on its nearest segment): the residual is the point's distance vector to
+  the curve, whatever the point's place along it, so tracked points need not be material points, and
+  their noise along the curve is no error (the covariance counts d − 1 of each point's d components as
+  degrees of freedom). The default for `jaxrod.Observations` and with `initial=`;
 - `"points"`: point j against the rod's point j (needs Mo = Mx; the only comparison of triads);
 - `"arclength"`: the simulated centerline is resampled at the observed points' normalized arclength
   positions. For each observed frame σ_j = s_j / S, s_j the length along the observed polyline from
@@ -24,7 +29,8 @@ observed centerlines may have another number of points Mo ≥ 2 than the rod's M
   assumes that the observed points are ordered along the centerline and that the first one is the
   rod's first material point X[0] (for an open rod, the last one is X[-1]). σ is data (computed once);
   X̃ is differentiable in X.
-- `None` (default): `"points"` when Mo = Mx, else `"arclength"`.
+- `None` (default): `"nearest"` for `jaxrod.Observations` and with `initial=`; otherwise `"points"`
+  when Mo = Mx, else `"arclength"`.
 
 **Observations as a microscope gives them** (`jaxrod.Observations`, `jaxrod.inverse.experiment`): the
 points may be projected on the imaging plane (`project`: the residuals are then the 2-D differences
@@ -313,8 +319,9 @@ def fit(
       (`RKC.prepare`), so that dt may be as large as the observation spacing. An iterate whose
       stiffness the fixed stages cannot follow (RKC's guard) counts as J = +inf, like an unstable
       explicit step.
-    - `match`: `"points"`, `"arclength"` or `None` (points when Mo = Mx, else arclength): how the
-      simulated centerline is compared with the observed points (module docstring).
+    - `match`: `"points"`, `"arclength"`, `"nearest"` or `None` (nearest for `Observations` and with
+      `initial=`; else points when Mo = Mx, arclength otherwise): how the simulated centerline is
+      compared with the observed points (module docstring).
     - `noise`: the standard deviation σ of each observed centerline coordinate (length units), for the
       covariance; with `triads=True` a pair (σ_X, σ_D), σ_D that of each triad entry. Default: estimated
       from the residuals at the optimum, σ² = RSS/(N − P). A frame at t = 0 compares the scene's initial
@@ -364,9 +371,12 @@ def fit(
     )
     huber = _loss(loss, huber_scale)
     prep = _experiment.prepare(scene, observed, s.params, initial, huber)
-    # Tracked points are not material points: with an initial rod built from them, the simulated
-    # centerline is compared by arclength unless match says otherwise.
-    match = "arclength" if initial is not None and s.match is None else s.match
+    # Tracked points are not material points: for `Observations` and with an initial rod built from them,
+    # each observed point is compared with the nearest point of the simulated centerline unless match
+    # says otherwise (by arclength, a tracked point's noise along the curve would move the comparison
+    # point too, and every point's by the first's: biased estimates and a wrong σ).
+    tracked = initial is not None or isinstance(observed, _experiment.Observations)
+    match = "nearest" if tracked and s.match is None else s.match
     obs = _observations.observations(
         scene, prep.observed, dt, match, s.triads, dim=prep.dim, steps=prep.steps
     )

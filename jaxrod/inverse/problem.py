@@ -283,9 +283,7 @@ class _Problem(eqx.Module):
         tr = self.run(scene, theta, data)
         if self.lab.t0_bounds is None:
             return _select(tr, self.frames)
-        lo, hi = self.lab.t0_bounds
-        t0 = jnp.clip(theta["t0"], lo, hi)
-        return _interpolate(tr, data[4]["t_lab"] - t0, self.dt)
+        return _interpolate(tr, data[4]["t_lab"] - theta["t0"], self.dt)
 
     def lab_points(self, X, theta, data):
         """Simulated points `(..., M, 3)` in the observed form: moved into the lab frame (x = R X + T,
@@ -385,7 +383,9 @@ def _match(X, sigma, closed: bool, how):
 
 def _interpolate(tr: Trajectory, s, dt: float) -> Trajectory:
     """The trajectory `tr` saved at every step (frames at k·dt) at the times `s` `(T,)`, linearly in
-    time between the two steps around each (clamped to the run): differentiable in `s`."""
+    time between the two steps around each: differentiable in `s`. Beyond the run's ends (a t0 outside
+    its bounds, which the run covers) the first or last interval is extended linearly, so that the loss
+    keeps its slope back into the bounds instead of going flat."""
     F = tr.t.shape[0]
     q = s / dt
     k = jnp.clip(jnp.floor(jax.lax.stop_gradient(q)).astype(jnp.int32), 0, F - 2)

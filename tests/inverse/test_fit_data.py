@@ -186,7 +186,7 @@ BAD = [
     ("coincident", dict(observed=_with(X=np.concatenate([X3[:, :5], X3[:, 4:5], X3[:, 5:12]], 1))), r"frame 0 has coincident consecutive points 4 and 5"),
     ("closing coincident", dict(observed=_with(X=np.concatenate([X3[:, :8], X3[:, :1]], 1))), r"coincident consecutive points 8 and 0"),
     ("points Mo", dict(observed=_with(X=X3[:, :8]), match="points"), r"match='points' needs .* \(8, 3\); the scene's rod has \(16, 3\)"),
-    ("bad match", dict(match="nearest"), r"match must be one of 'points', 'arclength'; got 'nearest'"),
+    ("bad match", dict(match="closest"), r"match must be one of 'points', 'arclength', 'nearest'; got 'closest'"),
     ("triads arclength", dict(observed=_with(X=X3[:, :8], D=D3), triads=True), r"triads=True compares triads point by point.*match='arclength' with Mo = 8"),
     ("triads no D", dict(triads=True), r"triads=True needs observed triads 'D' .* \(T, 16, 3, 3\); got None"),
     ("noise pair", dict(noise=(0.1, 0.2)), r"noise must be one positive number .* unless triads=True"),
