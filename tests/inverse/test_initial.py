@@ -312,6 +312,7 @@ def _check_against_differences(xy, value_and_jac, p0, g):
     assert np.all(np.abs(g) > 1e-3 * scale)  # every coefficient moves the rod
 
 
+@pytest.mark.slow  # compiling the jacfwd of build_rod (~5 s quiet, 18 s at a load of 12): the fast budget
 def test_jacobian_in_depth_twist_and_lk_matches_central_differences():
     xy, f, p0 = _grad_problem()
     # One program: the value and the forward-mode derivative (the differences reuse it).
@@ -319,7 +320,7 @@ def test_jacobian_in_depth_twist_and_lk_matches_central_differences():
     _check_against_differences(xy, value_and_jac, p0, np.asarray(value_and_jac(p0)[1]))
 
 
-@pytest.mark.slow  # a second program (reverse mode); the fast test above checks forward mode
+@pytest.mark.slow  # a second program (reverse mode); the test above checks forward mode
 def test_gradient_in_depth_twist_and_lk_matches_central_differences_and_forward_mode():
     xy, f, p0 = _grad_problem()
     value_and_grad = jax.jit(jax.value_and_grad(f))
