@@ -30,8 +30,12 @@ NOISE = 0.01  # 1% of the ring's radius 1, on every recorded coordinate
 EXACT = 1e-8
 
 
-def _fit(observed, params=PARAMS, start=START, **kw):
-    return jaxrod.fit(start, observed, params, optimizer=LM, steps=60, dt=DT, **kw)
+def _fit(observed, params=PARAMS, start=START, match="points", **kw):
+    """The fits of this file compare point by point: their observations are the rod's own points
+    (`observe` without `points=`), material points, so the data of the 3-D and the projected fits are
+    nested (the Hausman argument below) and an outlier is a displaced material point. (`Observations`
+    are compared with the nearest point of the curve by default: tests/inverse/test_match.py.)"""
+    return jaxrod.fit(start, observed, params, optimizer=LM, steps=60, dt=DT, match=match, **kw)
 
 
 def _values(res, names=PARAMS):
