@@ -133,6 +133,7 @@ nav:
       - Contact and motors: notebooks/06_contact_and_motors.ipynb
       - Open water and walls: notebooks/07_open_water.ipynb
       - Thermal rods: notebooks/08_thermal_rods.ipynb
+      - Fitting what a microscope sees: notebooks/09_fit_from_a_microscope.ipynb
   - API reference:
       - api/index.md
       - Rod and loads: api/rod.md
