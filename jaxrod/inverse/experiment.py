@@ -306,6 +306,11 @@ class InitialState(eqx.Module):
     lifted out of the imaging plane by a depth z(σ) along the optical axis with `depth` fitted
     coefficients (`"initial.depth"`, length units; no constant term, a translation along the axis).
 
+    **Shape corrections** (`shape`, for unstable motions): a buckling motion amplifies the errors of the
+    initial shape that the smoothing leaves (tracking noise, too few points), so with `shape` = k the
+    curve also gets a fitted correction Σ_m B_m(σ) c_m of its k lowest modes (`"initial.shape"`, (k, 3)
+    coefficients in lab coordinates, no constant term).
+
     **The triads** are the centerline's parallel-transport (Bishop) frame rotated about the tangent by a
     twist angle φ(s): for a closed rod φ_k = 2π(Lk − Wr)·k/M plus `twist` periodic Fourier coefficients
     (`"initial.twist"`, radians), Wr the writhe of the centerline, so that the rod's linking number is
@@ -326,13 +331,14 @@ class InitialState(eqx.Module):
     fitted (`frame="rigid"` with an initial state fits nothing more: the models are invariant under
     rigid motions, up to the periodic images or a wall).
 
-    **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `lk`, `lk_start`,
+    **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `shape` (≥ 0 modes), `lk`, `lk_start`,
     `lk_candidates` (a sequence of integers; default 0 to 10), `scan_steps` (≥ 1), `modes` (default:
     chosen from the number of observed points).
     """
 
     depth: int = eqx.field(static=True, default=0)
     twist: int = eqx.field(static=True, default=0)
+    shape: int = eqx.field(static=True, default=0)
     lk: object = eqx.field(static=True, default="scan")
     lk_start: float = eqx.field(static=True, default=0.0)
     lk_candidates: tuple = eqx.field(static=True, default=tuple(range(11)))
@@ -343,6 +349,7 @@ class InitialState(eqx.Module):
         w = "InitialState"
         _checks.integer(w, "depth", self.depth, 0)
         _checks.integer(w, "twist", self.twist, 0)
+        _checks.integer(w, "shape", self.shape, 0)
         if isinstance(self.lk, str):
             _checks.choice(w, "lk", self.lk, LK_MODES)
         else:
@@ -366,8 +373,9 @@ class InitialState(eqx.Module):
             _checks.integer(w, "modes", self.modes, 1)
 
     def names(self, closed: bool, projected: bool) -> tuple:
-        """The fitted numbers of this builder (`"initial.depth"`, `"initial.twist"`, `"initial.lk"`)."""
-        out = []
+        """The fitted numbers of this builder (`"initial.shape"`, `"initial.depth"`, `"initial.twist"`,
+        `"initial.lk"`)."""
+        out = ["initial.shape"] if self.shape else []
         if self.depth:
             out.append("initial.depth")
         if self.twist:
@@ -394,6 +402,7 @@ class InitialState(eqx.Module):
             lk=lk if closed else None,
             ds=extra.get("ds"),
             axis=extra["axis"],
+            shape=theta.get("initial.shape"),
         )
         return Rod(rod.X - extra["shift"], rod.D, rod.ds, closed=closed)
 
@@ -535,6 +544,8 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
             start["initial.depth"] = depth0
         if initial.twist:
             start["initial.twist"] = np.zeros(initial.twist)
+        if initial.shape:
+            start["initial.shape"] = np.zeros((initial.shape, 3))
         if closed:
             if initial.lk == "fit":
                 start["initial.lk"] = np.asarray(initial.lk_start)
@@ -549,7 +560,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         mapping = {"t": exp.t[1:] - exp.t[0], "X": tuple(x[1:] for x in exp.rods)}
         lab = Lab(exp.project, False, None, huber, initial, (closed, int(rod.n_triads)))
         return Prepared(mapping, dim, True, lab, tuple(params), start, extra)
-    for n in ("initial.depth", "initial.twist", "initial.lk"):
+    for n in ("initial.shape", "initial.depth", "initial.twist", "initial.lk"):
         if n in params:
             raise ValueError(f"{where}: params names {n!r}, which needs initial=jaxrod.InitialState(...).")
     rigid = exp.frame == "rigid"

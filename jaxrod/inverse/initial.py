@@ -497,6 +497,7 @@ def build_rod(
     lk=None,
     ds=None,
     axis=None,
+    shape=None,
 ) -> Rod:
     """The initial rod from a dense smooth curve (`smooth_frame`'s) and the fitted coefficients.
 
@@ -517,6 +518,8 @@ def build_rod(
     - `lk`: the linking number (closed: required, integer or real; open: must be `None`).
     - `ds`: Δs of the rod (default: the curve's length/M, `centerline`); give the scene's Δs to keep
       the material length.
+    - `shape`: `(k, 3)` coefficients of a correction δX(σ) = Σ_m B_m(σ) c_m (lab coordinates;
+      `depth_basis`, no constant) added to the curve before it is resampled (`None`: none).
     - `axis`: the reference axis a of U_0 = a × t_0/|a × t_0| (default: the image normal n with `P`,
       else `reference_axis` of the data's first edge; a gauge, module docstring).
 
@@ -552,6 +555,12 @@ def build_rod(
         Pm, _, n = _projection(P, w)
         curve = lift(x, Pm, depth, closed)
         a = n if axis is None else axis
+    if shape is not None and np.shape(shape)[0] > 0:
+        # Low-mode corrections of the smoothed frame, (k, 3) coefficients of `depth_basis` (no constant):
+        # the initial shape's slow modes are what a buckling motion amplifies, so they are fitted.
+        shape = jnp.asarray(shape)
+        B = jnp.asarray(depth_basis(dense_sigma(curve.shape[0], closed), closed, shape.shape[0]), shape.dtype)
+        curve = curve + B @ shape
     X, length_ds = centerline(curve, M, closed)
     D = triads(X, closed, twist, lk, a)
     return Rod(X, D, length_ds if ds is None else ds, closed=closed)

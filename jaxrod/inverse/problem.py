@@ -28,7 +28,15 @@ from .parameters import _component, _fit_log, _parse, _set, check_name, get_para
 # ------------------------------------------------------------------------------------------------------
 # The parameters
 
-EXPERIMENT = ("frame.rotation", "frame.translation", "t0", "initial.depth", "initial.twist", "initial.lk")
+EXPERIMENT = (
+    "frame.rotation",
+    "frame.translation",
+    "t0",
+    "initial.shape",
+    "initial.depth",
+    "initial.twist",
+    "initial.lk",
+)
 """The fitted numbers that belong to the experiment rather than the scene (`jaxrod.inverse.experiment`):
 the lab frame's rotation vector and translation, the time offset, and the coefficients of the initial
 rod built from the first observed frame. They are fitted as they are (not as logarithms)."""

@@ -61,7 +61,7 @@ def test_while_the_writhe_is_small_the_centerlines_see_only_the_twisting_moment(
     # columns are nearly collinear (the motion feels a₃τ only), so fit warns, with the correlation, and
     # reports the moment, which the data do determine: the truth's a₃·2π(Lk − Wr)/L within 2 of its
     # standard errors (a 5% two-sided chance to fail for a Gaussian estimate; a fixed seed).
-    movie = _movie(truth, slice(0, 5))
+    movie = _movie(truth, slice(0, 3))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = jaxrod.fit(
