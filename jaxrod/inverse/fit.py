@@ -26,6 +26,29 @@ observed centerlines may have another number of points Mo ≥ 2 than the rod's M
   X̃ is differentiable in X.
 - `None` (default): `"points"` when Mo = Mx, else `"arclength"`.
 
+**Observations as a microscope gives them** (`jaxrod.Observations`, `jaxrod.inverse.experiment`): the
+points may be projected on the imaging plane (`project`: the residuals are then the 2-D differences
+P x̃ − x̂, resampled by arclength along the projected polylines), in a lab frame (`frame="rigid"`: x̃ =
+R X̃ + T with R = exp(θ×) and T fitted as `"frame.rotation"` and `"frame.translation"`, added to `params`
+by themselves and started from the best rigid alignment of the first frame with the scene's rod; with
+projected data T is the (2,) translation in the image plane, the depth along the optical axis being
+invisible), and on a lab clock (t − t0 is the simulated time; t0 fixed, or fitted as `"t0"`: then the
+run saves every step and the centerlines are interpolated linearly in time between the steps around
+each t_i − t0, exact at the steps, so t0 need not be a whole number of steps).
+
+**The initial state as unknowns** (`initial=jaxrod.InitialState(...)`): the initial rod is built from the
+first observed frame (which is then the simulated t = 0 and is not compared) and fitted coefficients:
+its centerline a smooth curve through the frame's points, lifted out of the imaging plane by a fitted
+depth for projected data (`"initial.depth"`), its triads the parallel-transport frame turned by a twist
+angle (`"initial.twist"`) so that a closed rod's linking number is Lk: given, fitted as a continuous
+relaxation (`"initial.lk"`) or scanned over integers (`jaxrod.InitialState`). These names are added to
+`params` and reported with the others.
+
+**Robust loss.** `loss="huber"` replaces each observed point's |r_j|² by Huber's ρ(|r_j|) = |r_j|² for
+|r_j| ≤ δ and 2δ|r_j| − δ² beyond (δ = `huber_scale`, length units): a tracking outlier then pulls the
+fit linearly, not quadratically. Its gradient is 2JᵣᵀWΩr with Ω = min(1, δ/|r_j|), and the covariance
+below is the M-estimator's sandwich with W → WΩ at the optimum and σ from the points within δ.
+
 **Several rods.** For a scene of a tuple of rods the observed `"X"` is a tuple of one `(T, Mo_j, 3)`
 array per rod, in the scene's order (a several-rod `Trajectory` has it), each matched as above on its
 own rod (`match=None` chooses per rod); `"D"` is optionally a tuple of a `(T, M_j, 3, 3)` array or `None`
@@ -57,6 +80,14 @@ variance of each entry. The covariance of the fitted θ is the sandwich (Jᵣᵀ
 or, if not given, the residual standard deviation σ² = RSS/(N − P) (N entries, P fitted numbers; with
 triads each block's RSS over its share of N − P). It is computed in θ = log p and transformed,
 Cov_p = diag(p) Cov_θ diag(p) (identical to computing it in p: the Jacobians differ by that diagonal).
+
+**Identifiability at the start.** For projected, lab-frame or initial-state fits, a fitted number on which
+the observed points do not depend at all at the starting values (its Jacobian column zero to round-off:
+e.g. a motion that stays in the imaging plane and a modulus of bending out of it, or a₃ of a rod whose
+twist never bends it) is refused with a `ValueError` naming it and the reason. With an initial state of
+unknown twist, a₃ and Lk may be determined only as their product, the twisting moment a₃τ (τ = 2π(Lk −
+Wr)/L, the twist density): `fit` warns when |ρ(a₃, Lk)| ≥ 0.9 and reports the moment with its standard
+error (`FitResult.initial`).
 
 **Identifiability.** In a quasi-static scene (`Stokes`, `Dry`) the rod follows the gradient flow
 (U, Ω) = −M ∂E: E is linear in the moduli a, b (κ, a rest curvature, is not a scale) and the mobility
@@ -128,7 +159,9 @@ class FitResult(eqx.Module):
     - `initial`: with `initial=` (`jaxrod.InitialState`), a dict: `"rod"` the fitted initial rod; for a
       closed rod `"lk"` its linking number, `"lk_mode"` how it was found (`"scan"`, `"fit"`: the
       continuous relaxation, `"given"`), `"lk_scan"` (a scan) candidate → loss after its short fit,
-      `"writhe"` its Wr; with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
+      `"writhe"` its Wr, `"mirrored"` (projected data with a fitted depth) whether the depth that fitted
+      best is the mirror of the starting guess (the mirror image of the whole motion, with −Lk, fits the
+      projection as well); with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
       τ = 2π(Lk − Wr)/L, `"moment_stderr"` and `"correlation_a3_lk"`. `None` otherwise.
 
     `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
@@ -200,6 +233,19 @@ class FitResult(eqx.Module):
                 if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= threshold
             ]
             lines.append(f"  correlations |ρ| ≥ {threshold:g}: {', '.join(pairs) if pairs else 'none'}")
+        info = self.initial or {}
+        if "lk" in info:
+            how = {"scan": "scanned", "fit": "fitted, continuous", "given": "given"}[info["lk_mode"]]
+            text = f"  initial rod: Lk = {info['lk']:.6g} ({how}), Wr = {info['writhe']:.4g}"
+            if "lk_scan" in info:
+                ranked = sorted(info["lk_scan"].items(), key=lambda kv: kv[1])[:3]
+                text += "; scan losses " + ", ".join(f"{k}: {v:.3e}" for k, v in ranked)
+            lines.append(text)
+        if "moment" in info:
+            lines.append(
+                f"  twisting moment a₃τ = {info['moment']:.6g} ± {info['moment_stderr']:.2g}, "
+                f"ρ(a₃, Lk) = {info['correlation_a3_lk']:+.2f}"
+            )
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -236,7 +282,9 @@ def fit(
 
     - `scene`: the `jaxrod.Scene` whose initial rod and fixed parameters the simulation uses; its values
       of the fitted parameters are the starting guess.
-    - `observed`: a `jaxrod.Trajectory` (e.g. from `jaxrod.simulate` or `jaxrod.load`), or a mapping with
+    - `observed`: a `jaxrod.Observations` (tracked, possibly projected centerlines in a lab frame, e.g.
+      from `jaxrod.io.load_observations` or `jaxrod.observe`), a `jaxrod.Trajectory` (e.g. from
+      `jaxrod.simulate` or `jaxrod.load`), or a mapping with
       `"t"` `(T,)` strictly increasing times t ≥ 0, each a whole number of steps dt (not necessarily
       evenly spaced nor starting at 0; a frame at t = 0 is compared with the scene's initial rod), `"X"`
       `(T, Mo, 3)` centerline points (Mo ≥ 2, ordered along the rod from X[0]) and optionally `"D"`
@@ -274,6 +322,11 @@ def fit(
       out of `observed` (its zero residuals would bias the estimate of σ low).
     - `uncertainty`: compute `stderr` and `covariance` (one forward-mode Jacobian, P tangents, at the
       fitted values); `False` skips it (those fields are then `None`).
+    - `loss`: `"squares"` (default) or `"huber"` (robust to tracking outliers; module docstring).
+    - `huber_scale`: the Huber scale δ (length units; needed with `loss="huber"`), e.g. 2–3 times the
+      tracking noise.
+    - `initial`: a `jaxrod.InitialState`: build the initial rod from the first observed frame and fit
+      its unknown coefficients (depth, twist, linking number) with the parameters (module docstring).
 
     **Returns:** a `FitResult`: the fitted values, the loss and parameter history, the fitted scene's
     trajectory at the observed times, and the Gauss–Newton standard errors and covariance
@@ -311,8 +364,11 @@ def fit(
     )
     huber = _loss(loss, huber_scale)
     prep = _experiment.prepare(scene, observed, s.params, initial, huber)
+    # Tracked points are not material points: with an initial rod built from them, the simulated
+    # centerline is compared by arclength unless match says otherwise.
+    match = "arclength" if initial is not None and s.match is None else s.match
     obs = _observations.observations(
-        scene, prep.observed, dt, s.match, s.triads, dim=prep.dim, steps=prep.steps
+        scene, prep.observed, dt, match, s.triads, dim=prep.dim, steps=prep.steps
     )
     stepper = _problem.check_stepper(scene, s.stepper, obs.dt)
     least_squares = _optimize.is_least_squares(optimizer)
@@ -401,6 +457,8 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
     elif scan is not None:
         lk, mode = int(scan["lk"]), "scan"
         info["lk_scan"] = scan["candidates"]
+        if "mirrored" in scan:
+            info["mirrored"] = scan["mirrored"]
     else:
         lk, mode = float(np.asarray(data[4]["lk"])), "given"
     info.update(lk=lk, lk_mode=mode, writhe=Wr)
@@ -470,25 +528,38 @@ def _with_lk(data, lk):
 def _scan_lk(problem, scene, theta0, data, optimizer, initial):
     """The linking-number scan of `InitialState(lk="scan")`: `scan_steps` iterations from θ0 at each
     candidate integer (the same compiled program: Lk is data), then θ and the data at the candidate of
-    least loss, and the scan's record (candidate → loss)."""
+    least loss, and the scan's record (candidate → loss). For projected data with a fitted depth each
+    candidate is also tried from the mirrored depth: reflecting the whole motion through the imaging
+    plane leaves its projection unchanged and reverses the twist's handedness, so the data pair a
+    depth's sign with Lk's (a mirror image with −depth and −Lk fits as well), and a fit started on the
+    wrong side of the saddle at zero depth would not cross it."""
+    mirrors = (1.0, -1.0) if problem.lab.projection is not None and "initial.depth" in theta0 else (1.0,)
     losses, paths = {}, {}
     for c in initial.lk_candidates:
-        d = _with_lk(data, c)
-        try:
-            path = _optimize.minimize(problem, scene, theta0, d, optimizer, initial.scan_steps, False)
-            losses[int(c)] = _final_loss(problem, scene, path, d)
-        except FloatingPointError:
-            losses[int(c)] = float("inf")
-            continue
-        paths[int(c)] = path
-    finite = {c: v for c, v in losses.items() if np.isfinite(v)}
-    if not finite:
+        for m in mirrors:
+            d = _with_lk(data, c)
+            start = dict(theta0)
+            if m < 0:
+                start["initial.depth"] = -theta0["initial.depth"]
+            try:
+                path = _optimize.minimize(problem, scene, start, d, optimizer, initial.scan_steps, False)
+                value = _final_loss(problem, scene, path, d)
+            except FloatingPointError:
+                value, path = float("inf"), None
+            losses[int(c), m < 0] = value
+            if path is not None and np.isfinite(value):
+                paths[int(c), m < 0] = path
+    if not paths:
         raise FloatingPointError(
-            f"fit: every candidate linking number {tuple(losses)} made the simulation non-finite or "
-            "unstable in the scan; reduce dt or start closer."
+            f"fit: every candidate linking number {tuple(initial.lk_candidates)} made the simulation "
+            "non-finite or unstable in the scan; reduce dt or start closer."
         )
-    best = min(finite, key=finite.get)
-    return paths[best].theta, _with_lk(data, best), {"candidates": losses, "lk": best}
+    (lk, mirrored) = best = min(paths, key=lambda k: losses[k])
+    record = {int(c): min(v for (k, _), v in losses.items() if k == int(c)) for c in initial.lk_candidates}
+    info = {"candidates": record, "lk": lk}
+    if len(mirrors) > 1:
+        info["mirrored"] = bool(mirrored)
+    return paths[best].theta, _with_lk(data, lk), info
 
 
 # Relative column norm of the weighted Jacobian at the start below which a fitted number counts as one
