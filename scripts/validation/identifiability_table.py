@@ -73,6 +73,28 @@ NAMES = ("a12", "a3")
 OPTIMIZER = "gn"
 
 
+def _patch_prepare() -> str | None:
+    """The 2-D fits with `initial=` stop in `jaxrod.inverse.experiment.prepare` on `Lab(P and
+    exp.project, ...)` (P a NumPy matrix: its truth value is ambiguous). Until that line reads
+    `Lab(exp.project, ...)`, this process runs `prepare` with that one change (recorded in the JSON)."""
+    import inspect
+    import textwrap
+
+    from jaxrod.inverse import experiment
+
+    src = textwrap.dedent(inspect.getsource(experiment.prepare))
+    bad = "Lab(P and exp.project,"
+    if bad not in src:
+        return None
+    ns = {}
+    exec(compile(src.replace(bad, "Lab(exp.project,"), experiment.__file__, "exec"), experiment.__dict__, ns)
+    experiment.prepare = ns["prepare"]
+    return "experiment.prepare: Lab(P and exp.project, ...) -> Lab(exp.project, ...), in-process"
+
+
+PATCHED = _patch_prepare()
+
+
 def solver():
     """The least-squares solver (`--optimizer`): Gauss–Newton by default (from the truth the undamped
     step converges in a few iterations, where LM's damping ramp took 11–12 on the Stokes/3-D/known cell)."""
@@ -179,6 +201,8 @@ def save(path, key, value):
     doc.setdefault("protocol", __doc__.split("\n\n", 1)[1].rsplit("\n\nWrites", 1)[0])
     doc.setdefault("settings", mt.settings())
     doc["machine"] = machine_info()
+    if PATCHED and (key == "convergence" or "unknown" in key):
+        value["patched"] = PATCHED
     doc.setdefault("cells", {})
     if key == "convergence":
         doc["convergence"] = value
@@ -229,6 +253,59 @@ def _line(r):
     return s + f" it={r['iterations']}" + (f" WARN {r['warnings']}" if r["warnings"] else "")
 
 
+def markdown(path) -> str:
+    """The docs table from the JSON: one row per measured cell."""
+    doc = load(path)
+    cols = ["model", "data", "twist", "seeds fitted"]
+    for k in ("a", "a₃"):
+        cols += [f"{k}: mean", f"{k}: mean \\|error\\|", f"{k}: stderr", f"{k}: spread"]
+        cols.append(f"{k}: stderr/spread")
+    cols += ["ρ(a, a₃)", "Lk: mean ± spread (stderr), ρ(a₃, Lk)", "failures"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    order = [
+        f"{m}/{d}/{t}" for m in ("dry", "stokes", "ns") for d in ("3d", "2d") for t in ("known", "unknown")
+    ]
+    for key in order:
+        c = doc.get("cells", {}).get(key)
+        if c is None:
+            continue
+        m, d, t = key.split("/")
+        name = {"dry": "Dry", "stokes": "Stokes", "ns": "NavierStokes"}[m]
+        row = [name, d.upper(), t, f"{c['fitted']}/{c['seeds']}" + (" (partial)" if c.get("partial") else "")]
+        for k in NAMES:
+            if k in c:
+                v = c[k]
+                row += [
+                    f"{v['mean']:.4f}",
+                    f"{v['error_mean']:.2%}",
+                    f"{v['stderr_mean']:.2%}",
+                    f"{v['spread']:.2%}",
+                    f"{v['stderr_over_spread']:.2f}",
+                ]
+            else:
+                row += ["–"] * 5
+        row.append(f"{c['correlation_a12_a3_mean']:.3f}" if "correlation_a12_a3_mean" in c else "–")
+        if "lk" in c:
+            lk = c["lk"]
+            row.append(
+                f"{lk['mean']:.3f} ± {lk['spread']:.3f} ({lk['stderr_mean']:.3f}), "
+                f"{lk['correlation_a3_lk_mean']:.3f}"
+            )
+        else:
+            row.append("known (5)" if t == "known" else "–")
+        f = c["failures"]
+        bits = []
+        if f["errors"]:
+            bits.append(f"{len(f['errors'])} errors: {f['errors'][0]}")
+        if f["capped"]:
+            bits.append(f"{len(f['capped'])} at the iteration cap")
+        if f["warned_seeds"]:
+            bits.append(f"{len(f['warned_seeds'])} warned: " + "; ".join(f["warnings"]))
+        row.append(" ".join(bits).replace("|", "\\|") or "none")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--models", nargs="+", default=["dry", "stokes", "ns"], choices=["dry", "stokes", "ns"])
@@ -240,7 +317,11 @@ def main():
     p.add_argument("--convergence-seeds", type=int, default=3)
     p.add_argument("--optimizer", choices=["gn", "lm"], default="gn")
     p.add_argument("--out", type=Path, default=OUT)
+    p.add_argument("--markdown", action="store_true", help="print the docs table from the JSON and stop")
     args = p.parse_args()
+    if args.markdown:
+        print(markdown(args.out))
+        return
     global OPTIMIZER
     OPTIMIZER = args.optimizer
     if not args.only_convergence:
@@ -256,6 +337,8 @@ def main():
                         part = summarize(rows)
                         part.update(partial=True, optimizer=OPTIMIZER, rows=rows)
                         save(args.out, key, part)  # as it goes: a cell cut short keeps its seeds
+                        if seed == 1 and all("error" in r for r in rows):
+                            break  # the same failure twice: the cell fails, not the seed
                     cell = summarize(rows)
                     cell["optimizer"] = OPTIMIZER
                     cell["wall_s"] = time.perf_counter() - t0
