@@ -26,6 +26,7 @@ DRAG = 0.1  # Dry: ζ = ζ_r, the buckling then grows at about the Stokes rate
 TILT = (0.7, 0.0, 0.0)  # rotation vector (rad) of the oblique view: 40° about the scene's x axis
 K_DEPTH = 6  # depth coefficients of the 2-D lift: harmonics 1 (the tilt), 2 and 3 (the perturbation)
 K_TWIST = 0  # periodic twist coefficients (the true twist is uniform)
+MODES = None  # harmonics of the first frame's smooth fit (None: InitialState's default, 30 // 4 = 7)
 STEPS = 15  # LM iterations at most (from the truth)
 STEPS_FAR = 40  # LM iterations at most (the convergence case, from 30% off)
 # The observations' step (another step, or stepper, than the fits').

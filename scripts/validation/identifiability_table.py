@@ -265,11 +265,14 @@ def markdown(path) -> str:
     order = [
         f"{m}/{d}/{t}" for m in ("dry", "stokes", "ns") for d in ("3d", "2d") for t in ("known", "unknown")
     ]
+    order += sorted(k for k in doc.get("cells", {}) if k not in order)
     for key in order:
         c = doc.get("cells", {}).get(key)
         if c is None:
             continue
         m, d, t = key.split("/")
+        t, _, extra = t.partition("+")
+        t = t + (f" ({extra})" if extra else "")
         name = {"dry": "Dry", "stokes": "Stokes", "ns": "NavierStokes"}[m]
         row = [name, d.upper(), t, f"{c['fitted']}/{c['seeds']}" + (" (partial)" if c.get("partial") else "")]
         for k in NAMES:
@@ -292,7 +295,7 @@ def markdown(path) -> str:
                 f"{lk['correlation_a3_lk_mean']:.3f}"
             )
         else:
-            row.append("known (5)" if t == "known" else "–")
+            row.append("known (5)" if t.startswith("known") else "–")
         f = c["failures"]
         bits = []
         if f["errors"]:
@@ -316,6 +319,9 @@ def main():
     p.add_argument("--only-convergence", action="store_true")
     p.add_argument("--convergence-seeds", type=int, default=3)
     p.add_argument("--optimizer", choices=["gn", "lm"], default="gn")
+    p.add_argument(
+        "--modes", type=int, default=None, help="harmonics of the first frame's fit (twist unknown; +modesN)"
+    )
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--markdown", action="store_true", help="print the docs table from the JSON and stop")
     args = p.parse_args()
@@ -324,11 +330,14 @@ def main():
         return
     global OPTIMIZER
     OPTIMIZER = args.optimizer
+    mt.MODES = args.modes
     if not args.only_convergence:
         for model in args.models:
             for data in args.data:
                 for twist in args.twist:
                     key = f"{model}/{data}/{twist}"
+                    if args.modes is not None and twist == "unknown":
+                        key += f"+modes{args.modes}"
                     t0 = time.perf_counter()
                     rows = []
                     for seed in range(args.seeds):
