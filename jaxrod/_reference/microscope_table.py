@@ -26,6 +26,7 @@ DRAG = 0.1  # Dry: ζ = ζ_r, the buckling then grows at about the Stokes rate
 TILT = (0.7, 0.0, 0.0)  # rotation vector (rad) of the oblique view: 40° about the scene's x axis
 K_DEPTH = 6  # depth coefficients of the 2-D lift: harmonics 1 (the tilt), 2 and 3 (the perturbation)
 K_TWIST = 0  # periodic twist coefficients (the true twist is uniform)
+CLEAN_FIRST = False  # diagnostic: the first frame (the initial rod's, twist unknown) without noise
 MODES = None  # harmonics of the first frame's smooth fit (None: InitialState's default, 30 // 4 = 7)
 STEPS = 15  # LM iterations at most (from the truth)
 STEPS_FAR = 40  # LM iterations at most (the convergence case, from 30% off)
@@ -65,13 +66,19 @@ def observations(model: str, data: str, twist: str, seed: int) -> jaxrod.Observa
     initial state) or 0 … 12 (twist unknown: frame 0 builds the initial rod)."""
     frames = slice(1, None) if twist == "known" else None
     project = None if data == "3d" else projection()
-    return jaxrod.observe(
+    obs = jaxrod.observe(
         trajectory(model), points=POINTS, project=project, noise=NOISE, seed=seed, frames=frames
     )
+    if CLEAN_FIRST and twist == "unknown":
+        clean = jaxrod.observe(trajectory(model), points=POINTS, project=project, frames=slice(0, 1))
+        X = np.concatenate([np.asarray(clean.X), np.asarray(obs.X)[1:]])
+        obs = jaxrod.Observations(obs.t, X, project=obs.project)
+    return obs
 
 
 def initial_state(data: str, lk="fit") -> jaxrod.InitialState:
-    return jaxrod.InitialState(depth=K_DEPTH if data == "2d" else 0, twist=K_TWIST, lk=lk, lk_start=float(LK))
+    depth = K_DEPTH if data == "2d" else 0
+    return jaxrod.InitialState(depth=depth, twist=K_TWIST, lk=lk, lk_start=float(LK), modes=MODES)
 
 
 def fit_settings(model: str) -> dict:

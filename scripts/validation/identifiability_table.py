@@ -299,7 +299,8 @@ def markdown(path) -> str:
         f = c["failures"]
         bits = []
         if f["errors"]:
-            bits.append(f"{len(f['errors'])} errors: {f['errors'][0]}")
+            first = f["errors"][0].split(" with parameters")[0].split(" (its energy")[0]
+            bits.append(f"{len(f['errors'])} errors ({first})")
         if f["capped"]:
             bits.append(f"{len(f['capped'])} at the iteration cap")
         if f["warned_seeds"]:
@@ -322,6 +323,7 @@ def main():
     p.add_argument(
         "--modes", type=int, default=None, help="harmonics of the first frame's fit (twist unknown; +modesN)"
     )
+    p.add_argument("--clean-first", action="store_true", help="diagnostic: frame 0 noise-free (+cleanfirst)")
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--markdown", action="store_true", help="print the docs table from the JSON and stop")
     args = p.parse_args()
@@ -331,6 +333,7 @@ def main():
     global OPTIMIZER
     OPTIMIZER = args.optimizer
     mt.MODES = args.modes
+    mt.CLEAN_FIRST = args.clean_first
     if not args.only_convergence:
         for model in args.models:
             for data in args.data:
@@ -338,6 +341,8 @@ def main():
                     key = f"{model}/{data}/{twist}"
                     if args.modes is not None and twist == "unknown":
                         key += f"+modes{args.modes}"
+                    if args.clean_first and twist == "unknown":
+                        key += "+cleanfirst"
                     t0 = time.perf_counter()
                     rows = []
                     for seed in range(args.seeds):
