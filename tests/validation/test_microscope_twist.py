@@ -1,9 +1,9 @@
-"""Validation 3 of issue 32, its first half: the twist unknown. A twisted ring buckling in local drag (`Dry`: the same
-identifiability question as in Stokes flow at a fraction of the cost; the Stokes case is measured by
-`scripts/validation/identifiability_table.py`), observed as a microscope would: 30 tracked points a frame
-projected on the imaging plane, 1% noise, in a lab frame of an unknown rigid motion, from a clock of its
-own. The fit builds the initial rod from the first frame (`jaxrod.InitialState`): its depth and its
-linking number are unknowns.
+"""Validation 3 of issue 32, its first half: the twist unknown. A twisted ring buckling in local drag
+(`Dry`: the same identifiability question as in Stokes flow at a fraction of the cost; the Stokes case is
+measured by `scripts/validation/identifiability_table.py`), observed as a microscope would: 30 tracked
+points a frame projected on the imaging plane, 1% noise, in a lab frame of an unknown rigid motion, from
+a clock of its own. The fit builds the initial rod from the first frame (`jaxrod.InitialState`): its
+depth and its linking number are unknowns.
 
 The true initial rod is built the way the fit builds one (`jaxrod.inverse.initial.build_rod` through the
 smoothed points of a perturbed ring, Lk = 5): a stress-free rod, evenly spaced, whose triads are the
@@ -62,8 +62,8 @@ def _movie(tr, frames, seed=0):
 
 @pytest.mark.slow  # the truth's run and a fit of 7 numbers through RKC: 72 s at a load of 10
 def test_while_the_writhe_is_small_the_centerlines_see_only_the_twisting_moment(truth):
-    # The first 3 frames (t ≤ 2, writhe ≤ 0.008; the first is the initial rod). Lk's continuous relaxation is fitted with a₃: their
-    # columns are nearly collinear (the motion feels a₃τ only), so fit warns, with the correlation, and
+    # The first 3 frames (t ≤ 2, writhe ≤ 0.008; the first is the initial rod). Lk's continuous
+    # relaxation is fitted with a₃: their columns are nearly collinear (the motion feels a₃τ only), so fit warns, with the correlation, and
     # reports the moment, which the data do determine: the truth's a₃·2π(Lk − Wr)/L within 2 of its
     # standard errors (a 5% two-sided chance to fail for a Gaussian estimate; a fixed seed).
     movie = _movie(truth, slice(0, 3))
