@@ -774,7 +774,15 @@ TRACKS_FILE = FILES / "tracks.csv"  # one frame of two tracked points (jaxrod.io
 TRACKS_FILE.write_text("t,point,x,y\n0.0,0,0.0,0.0\n0.0,1,1.0,0.0\n")
 (FILES / "folder.csv").mkdir()
 _OBS32 = jaxrod.Observations([0.0], np.zeros((1, 2, 2)), project="xy")
-_TR32 = jaxrod.Trajectory(t=np.array([0.0, 0.1]), X=np.zeros((2, 4, 3)), D=np.tile(np.eye(3), (2, 4, 1, 1)), energy=np.zeros(2), kinetic_energy=np.zeros(2), step=np.array([0, 1]), ds=np.asarray(1.0))
+_TR32 = jaxrod.Trajectory(
+    t=np.array([0.0, 0.1]),
+    X=np.zeros((2, 4, 3)),
+    D=np.tile(np.eye(3), (2, 4, 1, 1)),
+    energy=np.zeros(2),
+    kinetic_energy=np.zeros(2),
+    step=np.array([0, 1]),
+    ds=np.asarray(1.0),
+)
 
 API_32 = [
     # tracked centerlines in files: jaxrod.io.load_observations, save_observations

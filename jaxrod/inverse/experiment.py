@@ -331,7 +331,8 @@ class InitialState(eqx.Module):
     fitted (`frame="rigid"` with an initial state fits nothing more: the models are invariant under
     rigid motions, up to the periodic images or a wall).
 
-    **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `shape` (≥ 0 modes), `lk`, `lk_start`,
+    **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `shape` (≥ 0 modes),
+    `lk`, `lk_start`,
     `lk_candidates` (a sequence of integers; default 0 to 10), `scan_steps` (≥ 1), `modes` (default:
     chosen from the number of observed points).
     """

@@ -63,9 +63,10 @@ def _movie(tr, frames, seed=0):
 @pytest.mark.slow  # the truth's run and a fit of 7 numbers through RKC: 72 s at a load of 10
 def test_while_the_writhe_is_small_the_centerlines_see_only_the_twisting_moment(truth):
     # The first 3 frames (t ≤ 2, writhe ≤ 0.008; the first is the initial rod). Lk's continuous
-    # relaxation is fitted with a₃: their columns are nearly collinear (the motion feels a₃τ only), so fit warns, with the correlation, and
-    # reports the moment, which the data do determine: the truth's a₃·2π(Lk − Wr)/L within 2 of its
-    # standard errors (a 5% two-sided chance to fail for a Gaussian estimate; a fixed seed).
+    # relaxation is fitted with a₃: their columns are nearly collinear (the motion feels a₃τ only), so
+    # fit warns, with the correlation, and reports the moment, which the data do determine: the truth's
+    # a₃·2π(Lk − Wr)/L within 2 of its standard errors (a 5% two-sided chance to fail for a Gaussian
+    # estimate; a fixed seed; measured: 0.993 ± 0.11 against 0.999, ρ(a₃, Lk) = −0.94).
     movie = _movie(truth, slice(0, 3))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
