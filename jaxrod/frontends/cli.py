@@ -735,54 +735,27 @@ def presets_command(args) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})")
-    return v
+def _parsed(convert, ok, accepted: str):
+    """An argparse `type`: `convert(text)` where it succeeds and `ok` holds of the value, else the usage
+    error "must be {accepted} (got 'text')"."""
+
+    def parse(text: str):
+        try:
+            v = convert(text)
+        except ValueError:
+            v = None
+        if v is None or not ok(v):
+            raise argparse.ArgumentTypeError(f"must be {accepted} (got {text!r})")
+        return v
+
+    return parse
 
 
-def _time(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite time ≥ 0 (got {text!r})")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer ≥ 0 (got {text!r})")
-    return v
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
-    return v
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
-    return v
+_positive_int = _parsed(int, lambda v: v >= 1, "a positive integer")
+_time = _parsed(float, lambda v: math.isfinite(v) and v >= 0, "a finite time ≥ 0")
+_count = _parsed(int, lambda v: v >= 0, "an integer ≥ 0")
+_positive = _parsed(float, lambda v: math.isfinite(v) and v > 0, "a finite number > 0")
+_finite = _parsed(float, math.isfinite, "a finite number")
 
 
 def _linking_number(text: str):

@@ -412,13 +412,6 @@ class InitialState(eqx.Module):
 # From the observations to the fit's problem
 
 
-def _resample_host(X, sigma, closed):
-    """NumPy `resample` (the starting guesses, on the host)."""
-    Y = np.concatenate([X, X[:1]]) if closed else X
-    c = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Y, axis=0), axis=1))])
-    return np.stack([np.interp(sigma * c[-1], c, Y[:, i]) for i in range(X.shape[1])], axis=1)
-
-
 def _rotvec(R) -> np.ndarray:
     """The rotation vector of a rotation matrix (|θ| ≤ π)."""
     c = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
@@ -438,25 +431,22 @@ def rigid_start(X, closed, x, P):
     points' arclength positions, with the first observed frame `x` `(Mo, d)`: Kabsch's SVD solution in
     3-D; for projected data the rotation about the optical axis and the in-plane translation `(2,)`
     (2-D Procrustes), the other rotations 0."""
-    from .observations import arclength_positions
+    from .initial import _projection
+    from .observations import arclength_positions, resample_host
 
-    sigma = arclength_positions(x, closed) if x.shape[0] != X.shape[0] else None
-    Y = X if sigma is None else _resample_host(X, sigma, closed)
+    Y = X if x.shape[0] == X.shape[0] else resample_host(X, arclength_positions(x, closed), closed)
     if P is None:
         a, b = Y - Y.mean(0), x - x.mean(0)
         U, _, Vt = np.linalg.svd(b.T @ a)
         d = np.sign(np.linalg.det(U @ Vt))
         R = U @ np.diag([1.0, 1.0, d]) @ Vt
         return _rotvec(R), x.mean(0) - R @ Y.mean(0)
-    n = np.cross(P[0], P[1])
-    n /= np.linalg.norm(n)
+    n = _projection(P)[2]  # the unit normal p₁ × p₂/|p₁ × p₂| of the image plane
     y2 = Y @ P.T
     a, b = y2 - y2.mean(0), x - x.mean(0)
-    # the angle ψ about n that best turns a onto b (in image coordinates, with P's orientation)
+    # the angle ψ about n that best turns a onto b (in image coordinates, right-handed about n)
     psi = float(np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.sum(a * b)))
-    e1, e2 = P[0] / np.linalg.norm(P[0]), P[1] / np.linalg.norm(P[1])
-    orient = np.sign(np.dot(np.cross(e1, e2), n))
-    theta = orient * psi * n
+    theta = psi * n
     from ..rod.rotation import expmap
 
     R = np.asarray(expmap(theta))
@@ -536,8 +526,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
                 dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]
             )
         else:
-            n = np.cross(P[0], P[1])
-            extra["axis"] = n / np.linalg.norm(n)
+            extra["axis"] = _initial._projection(P)[2]  # the image normal (`build_rod`'s rule with P)
         if initial.depth:  # the rod's material length pins the depth's scale
             extra["ds"] = np.asarray(rod.ds, np.float64)
         extra["shift"] = np.mean(lifted, axis=0) - np.mean(np.asarray(rod.X, np.float64), axis=0)

@@ -39,6 +39,16 @@ def arclength_positions(X, closed: bool) -> np.ndarray:
     return c[..., : X.shape[-2]] / c[..., -1:]
 
 
+def resample_host(X, sigma, closed: bool) -> np.ndarray:
+    """`resample` in NumPy, on the host (set-up and file reading, outside any traced program): the
+    points at normalized arclength positions `sigma` `(Mo,)` along the polyline `X` `(Mx, d)`."""
+    X = np.asarray(X, np.float64)
+    Y = np.concatenate([X, X[:1]]) if closed else X
+    c = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Y, axis=0), axis=1))])
+    s = np.asarray(sigma, np.float64) * c[-1]
+    return np.stack([np.interp(s, c, Y[:, i]) for i in range(X.shape[1])], axis=-1)
+
+
 def resample(X: Float[Array, "Mx 3"], sigma: Float[Array, " Mo"], closed: bool) -> Float[Array, "Mo 3"]:
     """The points at normalized arclength positions `sigma` along the polyline `X` (closed if `closed`).
 

@@ -77,6 +77,7 @@ import numpy as np
 from .. import _checks
 from ..output.trajectory import Trajectory
 from .experiment import FRAMES, Observations, projection_matrix
+from .observations import resample_host
 
 FORMATS = (".csv", ".npz")
 """The suffixes `load_observations` and `save_observations` read and write."""
@@ -267,9 +268,7 @@ def _resample(f: _File, x: np.ndarray, n: int, closed: bool, which: str, t: floa
             f"{which}the frame at t = {float(t)!r} has coincident consecutive points {k} and "
             f"{(k + 1) % len(x)}: resampling by arclength needs distinct consecutive points."
         )
-    c = np.concatenate([[0.0], np.cumsum(L)])
-    s = np.arange(n) / (n if closed else n - 1) * c[-1]
-    return np.stack([np.interp(s, c, Y[:, i]) for i in range(x.shape[1])], axis=-1)
+    return resample_host(x, np.arange(n) / (n if closed else n - 1), closed)
 
 
 def _read_csv(p: Path, f: _File):
