@@ -868,6 +868,13 @@ API_32 = [
     ("smooth_frame x shape", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).smooth_frame(np.zeros((6, 4)), True), ValueError, "x", r"smooth_frame: x must be one frame of points \(Mo, 2\) or \(Mo, 3\); got shape \(6, 4\)"),
     ("depth_guess length", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).depth_guess(np.zeros((8, 2)), "xy", True, -1.0, 2), ValueError, "length", r"depth_guess: length must be positive and finite; got -1\.0"),
     ("triads lk missing", lambda: __import__("jaxrod.inverse.initial", fromlist=["x"]).triads(np.eye(3), True), ValueError, "lk", r"triads: lk \(the linking number\) is needed for a closed rod; got None"),
+    # multiple shooting: InitialState(segments=, warmup=)
+    ("InitialState segments 0", lambda: jaxrod.InitialState(segments=0), ValueError, "segments", r"InitialState: segments must be an integer ≥ 1; got 0\.$"),
+    ("InitialState segments float", lambda: jaxrod.InitialState(segments=1.5), ValueError, "segments", r"InitialState: segments must be an integer ≥ 1; got 1\.5\.$"),
+    ("InitialState warmup negative", lambda: jaxrod.InitialState(warmup=-1), ValueError, "warmup", r"InitialState: warmup must be an integer ≥ 0; got -1\.$"),
+    ("fit segments not dividing", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01, 0.02, 0.03], np.tile(np.asarray(ROD.X), (4, 1, 1))), ["a1"], dt=0.001, initial=jaxrod.InitialState(lk=1, segments=2)), ValueError, "segments", r"fit: InitialState\(segments=2\) cuts the 3 observed frames after the first into 2 segments of equally many frames; 3 is not a multiple of 2\. Choose segments among the divisors of 3, or drop frames\.$"),
+    ("fit segments uneven times", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01, 0.02, 0.04, 0.05], np.tile(np.asarray(ROD.X), (5, 1, 1))), ["a1"], dt=0.001, initial=jaxrod.InitialState(lk=1, segments=2)), ValueError, "segments", r"fit: InitialState\(segments=2\) runs its segments side by side, so their frames must lie at the same times after each segment's start; segment 1 \(from t = 0\.02\) has \[0\.02, 0\.03\] against the first's \[0\.01, 0\.02\]\. Use evenly spaced frames\.$"),
+    ("fit segments match", lambda: jaxrod.fit(DRY, jaxrod.Observations([0.0, 0.01, 0.02], np.tile(np.asarray(ROD.X), (3, 1, 1))), ["a1"], dt=0.001, match="points", initial=jaxrod.InitialState(lk=1, segments=2)), ValueError, "match", r"fit: InitialState\(segments=2\) compares each segment's points with the nearest points of its own simulated centerline; match must be 'nearest' \(or None\); got match='points'\.$"),
 ]  # fmt: skip
 API += API_32
 

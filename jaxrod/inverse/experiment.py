@@ -331,10 +331,26 @@ class InitialState(eqx.Module):
     fitted (`frame="rigid"` with an initial state fits nothing more: the models are invariant under
     rigid motions, up to the periodic images or a wall).
 
+    **Multiple shooting** (`segments` = K > 1, for unstable motions): the movie's frames after the first,
+    T − 1 = K·m of them, are cut into K segments of m frames, and each segment is simulated from a rod
+    built from the frame before it (frames 0, m, 2m, ...) by the rules above, with its own `depth`,
+    `twist` and `shape` coefficients (`"initial.depth"` `(K, depth)`, `"initial.twist"` `(K, twist)`,
+    `"initial.shape"` `(K, shape, 3)`) and the shared moduli and Lk (a closed rod that does not pass
+    through itself keeps its linking number). The segments run side by side (one `vmap`). A buckling
+    motion amplifies the starting shape's errors exponentially in time, so short segments keep them
+    small; and each segment's rod carries the twist Lk − Wr_k of its own frame's writhe Wr_k, so the
+    twisting moments a₃·2π(Lk − Wr_k)/L of segments at different writhes separate a₃ from Lk. The
+    segments' relative times must agree (evenly spaced frames). `FitResult.initial["segment_writhe"]`
+    gives the Wr_k; `FitResult.trajectory` has a leading segment axis `(K, m, ...)`, and
+    `FitResult.scene` starts from the first segment's rod.
+
     **Arguments:** `depth` (≥ 0 coefficients, for projected data), `twist` (≥ 0), `shape` (≥ 0 modes),
     `lk`, `lk_start`,
     `lk_candidates` (a sequence of integers; default 0 to 10), `scan_steps` (≥ 1), `modes` (default:
-    chosen from the number of observed points).
+    chosen from the number of observed points), `segments` (≥ 1, default 1: one run from the first
+    frame), `warmup` (≥ 0, default 0: iterations that fit the initial state's coefficients alone, at
+    the scene's moduli, before the moduli join; a depth guess far from the truth otherwise drags the
+    moduli away in the first iterations).
     """
 
     depth: int = eqx.field(static=True, default=0)
@@ -345,6 +361,8 @@ class InitialState(eqx.Module):
     lk_candidates: tuple = eqx.field(static=True, default=tuple(range(11)))
     scan_steps: int = eqx.field(static=True, default=10)
     modes: int | None = eqx.field(static=True, default=None)
+    segments: int = eqx.field(static=True, default=1)
+    warmup: int = eqx.field(static=True, default=0)
 
     def __check_init__(self):
         w = "InitialState"
@@ -372,6 +390,8 @@ class InitialState(eqx.Module):
         _checks.integer(w, "scan_steps", self.scan_steps, 1)
         if self.modes is not None:
             _checks.integer(w, "modes", self.modes, 1)
+        _checks.integer(w, "segments", self.segments, 1)
+        _checks.integer(w, "warmup", self.warmup, 0)
 
     def names(self, closed: bool, projected: bool) -> tuple:
         """The fitted numbers of this builder (`"initial.shape"`, `"initial.depth"`, `"initial.twist"`,
@@ -468,6 +488,36 @@ class Prepared(NamedTuple):
     extra: dict
 
 
+def _times(t) -> str:
+    return "[" + ", ".join(f"{float(x):.6g}" for x in t) + "]"
+
+
+def _segment_starts(t, K: int, where: str) -> list[int]:
+    """The frames that start the K segments of `InitialState(segments=K)` (0, m, 2m, ...; T − 1 = K·m);
+    `ValueError` when T − 1 is not a multiple of K or the segments' relative times differ."""
+    T = t.size
+    if K == 1:
+        return [0]
+    if (T - 1) % K or T - 1 < K:
+        raise ValueError(
+            f"{where}: InitialState(segments={K}) cuts the {T - 1} observed frames after the first into "
+            f"{K} segments of equally many frames; {T - 1} is not a multiple of {K}. Choose segments among "
+            f"the divisors of {T - 1}, or drop frames."
+        )
+    m = (T - 1) // K
+    starts = [k * m for k in range(K)]
+    rel = np.stack([t[i + 1 : i + 1 + m] - t[i] for i in starts])
+    tol = 1e-9 * max(float(t[-1] - t[0]), 1e-300)
+    if np.max(np.abs(rel - rel[0])) > tol:
+        k = int(np.argmax(np.max(np.abs(rel - rel[0]), axis=1)))
+        raise ValueError(
+            f"{where}: InitialState(segments={K}) runs its segments side by side, so their frames must lie "
+            f"at the same times after each segment's start; segment {k} (from t = {t[starts[k]]:.6g}) has "
+            f"{_times(rel[k])} against the first's {_times(rel[0])}. Use evenly spaced frames."
+        )
+    return starts
+
+
 def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prepared:
     """The experiment's side of a fit: `Observations` (or the plain forms) and an `InitialState` turned
     into the problem's pieces (module docstring; `InitialState`)."""
@@ -507,35 +557,46 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
             )
         from . import initial as _initial
 
-        x0 = exp.rods[0][0]
-        dense0 = _initial.smooth_frame(x0, closed, initial.modes)[1]
+        K = initial.segments
+        starts = _segment_starts(exp.t, K, where)
         # The rod's length: that of the scene rod's polygon (its material length MΔs, or more if the
         # scene's rod is stretched), the length the lifted first frame must have.
         Xs = np.asarray(rod.X, np.float64)
         edges = (Xs - np.roll(Xs, 1, axis=0)) if closed else np.diff(Xs, axis=0)
         length = max(float(np.asarray(rod.length)), float(np.sum(np.linalg.norm(edges, axis=1))))
-        depth0 = (
-            _initial.depth_guess(dense0, P, closed, length, initial.depth) if initial.depth else np.zeros(0)
-        )
-        lifted = np.asarray(_initial.lift(dense0, P, depth0, closed)) if P is not None else dense0
-        extra["dense0"] = dense0
-        # The reference axis of the transported frame (a gauge; `jaxrod.inverse.initial.reference_axis`),
-        # from the data on the host.
-        if P is None:
-            extra["axis"] = _initial.reference_axis(
-                dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0]
+        per = {"dense0": [], "axis": [], "shift": [], "initial.depth": []}
+        for i in starts:
+            dense0 = _initial.smooth_frame(exp.rods[0][i], closed, initial.modes)[1]
+            depth0 = (
+                _initial.depth_guess(dense0, P, closed, length, initial.depth)
+                if initial.depth
+                else np.zeros(0)
             )
-        else:
-            extra["axis"] = _initial._projection(P)[2]  # the image normal (`build_rod`'s rule with P)
+            lifted = np.asarray(_initial.lift(dense0, P, depth0, closed)) if P is not None else dense0
+            per["dense0"].append(dense0)
+            # The reference axis of the transported frame (a gauge;
+            # `jaxrod.inverse.initial.reference_axis`), from the data on the host.
+            if P is None:
+                per["axis"].append(
+                    _initial.reference_axis(dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0])
+                )
+            else:
+                per["axis"].append(_initial._projection(P)[2])  # the image normal (`build_rod`'s rule)
+            per["shift"].append(np.mean(lifted, axis=0) - np.mean(Xs, axis=0))
+            per["initial.depth"].append(depth0)
+        # One segment: the arrays as they are; K segments: stacked along a leading segment axis.
+        pick = (lambda v: np.stack(v)) if K > 1 else (lambda v: v[0])
+        for k in ("dense0", "axis", "shift"):
+            extra[k] = pick(per[k])
         if initial.depth:  # the rod's material length pins the depth's scale
             extra["ds"] = np.asarray(rod.ds, np.float64)
-        extra["shift"] = np.mean(lifted, axis=0) - np.mean(np.asarray(rod.X, np.float64), axis=0)
+        lead = (K,) if K > 1 else ()
         if initial.depth:
-            start["initial.depth"] = depth0
+            start["initial.depth"] = pick(per["initial.depth"])
         if initial.twist:
-            start["initial.twist"] = np.zeros(initial.twist)
+            start["initial.twist"] = np.zeros(lead + (initial.twist,))
         if initial.shape:
-            start["initial.shape"] = np.zeros((initial.shape, 3))
+            start["initial.shape"] = np.zeros(lead + (initial.shape, 3))
         if closed:
             if initial.lk == "fit":
                 start["initial.lk"] = np.asarray(initial.lk_start)
@@ -547,7 +608,11 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         for n in initial.names(closed, P is not None):
             if n not in params:
                 params.append(n)
-        mapping = {"t": exp.t[1:] - exp.t[0], "X": tuple(x[1:] for x in exp.rods)}
+        # K segments of m frames: the times of the first, the points of all side by side along the point
+        # axis (segment-major: `_Problem.residuals` splits them again).
+        m = (exp.t.size - 1) // K
+        X = tuple(np.concatenate([x[i + 1 : i + 1 + m] for i in starts], axis=1) for x in exp.rods)
+        mapping = {"t": exp.t[1 : m + 1] - exp.t[0], "X": X}
         lab = Lab(exp.project, False, None, huber, initial, (closed, int(rod.n_triads)))
         return Prepared(mapping, dim, True, lab, tuple(params), start, extra)
     for n in ("initial.shape", "initial.depth", "initial.twist", "initial.lk"):

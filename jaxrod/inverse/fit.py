@@ -48,7 +48,9 @@ its centerline a smooth curve through the frame's points, lifted out of the imag
 depth for projected data (`"initial.depth"`), its triads the parallel-transport frame turned by a twist
 angle (`"initial.twist"`) so that a closed rod's linking number is Lk: given, fitted as a continuous
 relaxation (`"initial.lk"`) or scanned over integers (`jaxrod.InitialState`). These names are added to
-`params` and reported with the others.
+`params` and reported with the others. With `InitialState(segments=K)` (multiple shooting) the frames
+after the first are cut into K segments, each simulated from a rod built from its own first frame with
+its own coefficients, side by side.
 
 **Robust loss.** `loss="huber"` replaces each observed point's |r_j|² by Huber's ρ(|r_j|) = |r_j|² for
 |r_j| ≤ δ and 2δ|r_j| − δ² beyond (δ = `huber_scale`, length units): a tracking outlier then pulls the
@@ -92,8 +94,9 @@ the observed points do not depend at all at the starting values (its Jacobian co
 e.g. a motion that stays in the imaging plane and a modulus of bending out of it, or a₃ of a rod whose
 twist never bends it) is refused with a `ValueError` naming it and the reason. With an initial state of
 unknown twist, a₃ and Lk may be determined only as their product, the twisting moment a₃τ (τ = 2π(Lk −
-Wr)/L, the twist density): `fit` warns when |ρ(a₃, Lk)| ≥ 0.9 and reports the moment with its standard
-error (`FitResult.initial`).
+Wr)/L, the twist density): `fit` warns when |ρ(a₃, Lk)| ≥ 0.9 while Lk's standard error is ≥ ½ (the
+neighbouring integers within 2σ), and reports the moment with its standard error
+(`FitResult.initial`).
 
 **Identifiability.** In a quasi-static scene (`Stokes`, `Dry`) the rod follows the gradient flow
 (U, Ω) = −M ∂E: E is linear in the moduli a, b (κ, a rest curvature, is not a scale) and the mobility
@@ -168,7 +171,9 @@ class FitResult(eqx.Module):
       `"writhe"` its Wr, `"mirrored"` (projected data with a fitted depth) whether the depth that fitted
       best is the mirror of the starting guess (the mirror image of the whole motion, with −Lk, fits the
       projection as well); with uncertainties and a fitted a₃, `"moment"` the twisting moment a₃τ,
-      τ = 2π(Lk − Wr)/L, `"moment_stderr"` and `"correlation_a3_lk"`. `None` otherwise.
+      τ = 2π(Lk − Wr)/L, `"moment_stderr"`, `"correlation_a3_lk"` and `"lk_stderr"` (the standard
+      error of Lk's continuous relaxation); with `segments` = K > 1, `"segment_writhe"` the K segments'
+      starting writhes (`"rod"`, `"writhe"` and the moment are the first segment's). `None` otherwise.
 
     `correlation` (a property) is the `(P, P)` correlation matrix of `covariance`. `print(result)`
     (`summary`) shows the estimates with their standard errors, e.g. after 30 Adam steps of the
@@ -377,6 +382,11 @@ def fit(
     # point too, and every point's by the first's: biased estimates and a wrong σ).
     tracked = initial is not None or isinstance(observed, _experiment.Observations)
     match = "nearest" if tracked and s.match is None else s.match
+    if initial is not None and initial.segments > 1 and match != "nearest":
+        raise ValueError(
+            f"fit: InitialState(segments={initial.segments}) compares each segment's points with the nearest "
+            f"points of its own simulated centerline; match must be 'nearest' (or None); got match={match!r}."
+        )
     obs = _observations.observations(
         scene, prep.observed, dt, match, s.triads, dim=prep.dim, steps=prep.steps
     )
@@ -396,6 +406,8 @@ def fit(
         extra=prep.extra,
     )
     scan = None
+    if initial is not None and initial.warmup:
+        theta0 = _warm_up(problem, scene, theta0, data, optimizer, initial.warmup)
     if initial is not None and initial.lk == "scan" and "lk" in data[4]:
         theta0, data, scan = _scan_lk(problem, scene, theta0, data, optimizer, initial)
     if prep.lab.projection is not None or prep.lab.initial is not None or prep.lab.rigid:
@@ -440,9 +452,13 @@ def _a3_name(problem) -> str | None:
     return None
 
 
-# |ρ(a₃, Lk)| at or above this: the two are reported as not separately identifiable (their product, the
-# twisting moment, is what the centerlines determine).
+# |ρ(a₃, Lk)| at or above this, with Lk's standard error at or above `LK_STDERR`: the two are reported
+# as not separately identifiable (their product, the twisting moment, is what the centerlines
+# determine). A strong correlation alone is not enough: through buckling the two stay correlated
+# (ρ ≈ −0.99 on the 64-node ring of tests/validation/test_microscope_twist.py), but the writhe's
+# change pins the integer Lk (its neighbours more than 2σ away), and with Lk an integer a₃ follows.
 MOMENT_CORRELATION = 0.9
+LK_STDERR = 0.5
 
 
 def _initial_report(problem, scene, data, result, initial, scan, uncertainty, noise) -> FitResult:
@@ -462,6 +478,13 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
         return dataclasses.replace(result, initial=info)
     Wr = float(writhe(rod0.X))
     L = float(np.asarray(rod0.length))
+    if problem.segments() > 1:
+        theta = {
+            n: _problem.to_device(_problem._to_theta(scene, n, np.asarray(result.params[n])))
+            for n in problem.params
+        }
+        rods = _problem.initial_rods(problem, scene, theta, data)
+        info["segment_writhe"] = [float(writhe(x)) for x in np.asarray(rods.X)]
     if "initial.lk" in problem.params:
         lk, mode = float(result.params["initial.lk"]), "fit"
     elif scan is not None:
@@ -507,10 +530,13 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
             moment_stderr=float(np.sqrt(max(g @ sub @ g, 0.0))) if np.all(np.isfinite(sub)) else float("inf"),
             correlation_a3_lk=rho,
         )
-        if not np.isfinite(rho) or abs(rho) >= MOMENT_CORRELATION:
+        lk_se = float(np.sqrt(sub[1, 1])) if np.isfinite(sub[1, 1]) else float("inf")
+        info["lk_stderr"] = lk_se
+        if not np.isfinite(rho) or (abs(rho) >= MOMENT_CORRELATION and lk_se >= LK_STDERR):
             warnings.warn(
                 f"fit: {a3} and the initial twist (Lk) are not separately identifiable from these "
-                f"centerlines (correlation ρ({a3}, Lk) = {rho:+.3f}): the centerline sees the twisting "
+                f"centerlines (correlation ρ({a3}, Lk) = {rho:+.3f}, Lk ± {lk_se:.2g}): the centerline sees "
+                "the twisting "
                 f"moment a₃τ = {info['moment']:.4g} ± {info['moment_stderr']:.2g} (τ = 2π(Lk − Wr)/L the "
                 "twist density), not a₃ and Lk apart. Observe the rod through buckling (writhe of order 1), "
                 "or fix one of them.",
@@ -518,6 +544,25 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
                 stacklevel=3,
             )
     return dataclasses.replace(result, initial=info)
+
+
+def _warm_up(problem, scene, theta0, data, optimizer, steps: int) -> dict:
+    """θ0 with the initial state's coefficients (`"initial.depth"`, `"initial.twist"`,
+    `"initial.shape"`) fitted alone for `steps` iterations at the starting values of the rest
+    (`InitialState(warmup=...)`)."""
+    import dataclasses
+
+    names = tuple(n for n in problem.params if n in _problem.SEGMENT_THETA)
+    if not names:
+        return theta0
+    # θ0's other numbers are the scene's own values (`set_up`), so the scene as it is holds them; a
+    # fitted Lk's relaxation is left out here (the rod at the integer Lk₀ nearest lk_start).
+    sub = dataclasses.replace(problem, params=names)
+    try:
+        path = _optimize.minimize(sub, scene, {n: theta0[n] for n in names}, data, optimizer, steps, False)
+    except FloatingPointError:
+        return theta0
+    return {**theta0, **path.theta}
 
 
 def _final_loss(problem, scene, path, data) -> float:

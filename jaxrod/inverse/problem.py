@@ -253,9 +253,35 @@ class _Problem(eqx.Module):
         """The parameters' values at θ, a dict name → array."""
         return {n: _from_theta(scene, n, theta[n]) for n in self.params}
 
+    def segments(self) -> int:
+        """The number K of shooting segments (`jaxrod.InitialState(segments=K)`; 1 without one)."""
+        return 1 if self.lab.initial is None else self.lab.initial.segments
+
+    def _per_segment(self, f, theta, data):
+        """`f(θ, data)`, or with K > 1 segments `f` of each segment's θ and data (its coefficients and its
+        starting frame, `SEGMENT_THETA`, `SEGMENT_EXTRA`; the rest shared), mapped over the segments
+        (`jax.vmap`: the outputs get a leading axis K)."""
+        if self.segments() == 1:
+            return f(theta, data)
+        th = {k: v for k, v in theta.items() if k in SEGMENT_THETA}
+        ex = {k: data[4][k] for k in SEGMENT_EXTRA}
+
+        def one(th_k, ex_k):
+            return f({**theta, **th_k}, (*data[:4], {**data[4], **ex_k}))
+
+        return jax.vmap(one)(th, ex)
+
     def scene(self, scene, theta, data=None):
         """The scene at θ: its fitted parameters set and, with an initial-state builder, the initial rod
-        built from the first observed frame (held in `data`) and θ's coefficients."""
+        built from the first observed frame (held in `data`) and θ's coefficients (with K segments: the
+        first segment's)."""
+        if self.segments() > 1:
+            th = {k: v[0] if k in SEGMENT_THETA else v for k, v in theta.items()}
+            ex = {k: v[0] if k in SEGMENT_EXTRA else v for k, v in data[4].items()}
+            theta, data = th, (*data[:4], ex)
+        return self._scene(scene, theta, data)
+
+    def _scene(self, scene, theta, data):
         for n in scene_params(self.params):
             scene = _set(scene, n, _from_theta(scene, n, theta[n]))
         if self.lab.initial is not None:
@@ -272,10 +298,14 @@ class _Problem(eqx.Module):
         return scene
 
     def run(self, scene, theta, data=None):
-        """The simulation at θ. Where the stepper's own check fails (RKC's stiffness guard: fixed stages
-        that the stiffness outgrew), the frames are NaN, so the loss is +inf like that of an unstable
-        explicit step: line searches shorten the step, and `fit` says so if an iterate lands there."""
-        sc = self.scene(scene, theta, data)
+        """The simulation at θ (with K segments, each segment's, `(K, ...)`). Where the stepper's own
+        check fails (RKC's stiffness guard: fixed stages that the stiffness outgrew), the frames are NaN,
+        so the loss is +inf like that of an unstable explicit step: line searches shorten the step, and
+        `fit` says so if an iterate lands there."""
+        return self._per_segment(lambda th, d: self._run(scene, th, d), theta, data)
+
+    def _run(self, scene, theta, data):
+        sc = self._scene(scene, theta, data)
         dt = jnp.asarray(self.dt, sc.rods[0].X.dtype)
         if self.forward and self.checkpoint_every is None:
             K = self.save_every
@@ -287,8 +317,11 @@ class _Problem(eqx.Module):
 
     def observed_run(self, scene, theta, data=None):
         """The run at the observed frames: its saved frames there, or (a fitted t0) linearly interpolated
-        in time between the steps around each t_i − t0."""
-        tr = self.run(scene, theta, data)
+        in time between the steps around each t_i − t0 (with K segments, `(K, ...)`)."""
+        return self._per_segment(lambda th, d: self._observed_run(scene, th, d), theta, data)
+
+    def _observed_run(self, scene, theta, data):
+        tr = self._run(scene, theta, data)
         if self.lab.t0_bounds is None:
             return _select(tr, self.frames)
         return _interpolate(tr, data[4]["t_lab"] - theta["t0"], self.dt)
@@ -313,6 +346,8 @@ class _Problem(eqx.Module):
         residuals in the data's units (d = 3, or 2 for projected data), the rods' concatenated along the
         point axis."""
         Xo, Do, _, sigma = data[:4]
+        if self.segments() > 1:
+            return self._segment_residuals(scene, theta, data)
         tr = self.observed_run(scene, theta, data)
         rods = [tr.part(j) for j in range(len(self.closed))]  # each rod's frames (`part(0)` of one rod: tr)
         X = [self.lab_points(r.X, theta, data) for r in rods]
@@ -322,6 +357,25 @@ class _Problem(eqx.Module):
         if not self.triads:
             return tr, X - Xo, None
         return tr, X - Xo, jnp.concatenate([rods[j].D for j in self.triad_rods], axis=1) - Do
+
+    def _segment_residuals(self, scene, theta, data):
+        """`residuals` of K shooting segments (one rod): each segment's run moved into the lab frame and
+        matched with its own observed points, which `data` holds side by side along the point axis
+        (`(m, K·Mo, d)`, segment-major)."""
+        Xo, sigma = data[0], data[3][0]
+        K = self.segments()
+        m, KMo = Xo.shape[:2]
+        Mo = KMo // K
+
+        def one(th, d):
+            tr = self._observed_run(scene, th, d)
+            return tr, self.lab_points(tr.X, th, d)
+
+        tr, X = self._per_segment(one, theta, data)  # X: (K, m, M, d)
+        split = lambda a: jnp.moveaxis(a.reshape((m, K, Mo) + a.shape[2:]), 1, 0)
+        X = jax.vmap(lambda x, s: _match(x, s, self.closed[0], self.arclength[0]))(X, split(sigma))
+        X = jnp.moveaxis(X, 0, 1).reshape(Xo.shape)
+        return tr, X - Xo, None
 
     def weights(self, data):
         """The loss's weights of the two residual blocks (J = wX Σ|rX|² + wD Σ‖rD‖²)."""
@@ -376,6 +430,12 @@ class _Problem(eqx.Module):
         if self.triads:
             rho = jnp.concatenate([rho, math.sqrt(wD) * rD.ravel()])
         return rho, tr
+
+
+# With `InitialState(segments=K)`: the fitted coefficients and the data that each shooting segment has of
+# its own (a leading axis K), the rest shared (`_Problem._per_segment`).
+SEGMENT_THETA = ("initial.depth", "initial.twist", "initial.shape")
+SEGMENT_EXTRA = ("dense0", "axis", "shift")
 
 
 def _match(X, sigma, closed: bool, how):
@@ -458,8 +518,10 @@ def check_size(problem: _Problem, scene, P: int, where: str = "fit") -> None:
     n = round(problem.t1 / problem.dt)
     F = n // problem.save_every + 1
     item = np.dtype(scene.rods[0].X.dtype).itemsize
-    frame = frame_bytes(scene)
+    # K shooting segments run side by side: K frames and states at a time.
+    frame = frame_bytes(scene) * problem.segments()
     state = item * (sum(r.X.size + r.D.size for r in scene.rods) + 1 + int(np.size(scene.u)))
+    state *= problem.segments()
     if problem.forward:
         need, how = (1 + P) * (F * frame + state), f"forward mode, {P} tangents"
     else:
@@ -559,6 +621,11 @@ def set_up(
 
 # The compiled evaluations of a problem at θ.
 loss_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.loss(scene, theta, data))
+initial_rods = eqx.filter_jit(
+    lambda problem, scene, theta, data: problem._per_segment(
+        lambda th, d: problem._scene(scene, th, d).rods[0], theta, data
+    )
+)
 run_at = eqx.filter_jit(lambda problem, scene, theta, data: problem.observed_run(scene, theta, data))
 
 
