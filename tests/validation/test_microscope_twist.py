@@ -4,8 +4,8 @@ identifiability question as in Stokes flow at a fraction of the cost), observed 
 (`jaxrod._reference.buckling_ring`, whose docstring gives the ring and why it has 64 nodes). The fit
 builds the initial rod from the observed frames (`jaxrod.InitialState`): its linking number is unknown.
 
-- While the writhe is small (t ≤ 3, Wr ≤ 0.018), projected on the imaging plane: the centerlines see the twisting
-  moment only, and `fit` says so.
+- While the writhe is small (t ≤ 3, Wr ≤ 0.018), projected on the imaging plane: the centerlines see
+  the twisting moment only, and `fit` says so.
 - Through buckling (t = 3 … 7, writhe 0.018 → 0.65), in 3-D: from 30% off, Lk scanned over (4, 5, 6),
   four shooting segments (`InitialState(segments=4, twist=4)`): a₁₂ and a₃ are recovered within their
   standard errors, which match the spread over seeds (`scripts/validation/twist_buckling.py`,
