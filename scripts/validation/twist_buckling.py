@@ -9,8 +9,9 @@ standard error over that spread. Also recorded: the truth's writhe and Lk at eac
 ring at 32 nodes losing its twist (`--slip`).
 
 Writes `scripts/results/twist_buckling.json` (or `--out`). Usage:
-`python scripts/validation/twist_buckling.py [--seeds 0 1 2 3 4 5] [--jobs 2] [--project xy]`
-(3-D: ~2.5 min a seed on one core).
+`python scripts/validation/twist_buckling.py [--seeds 0 1 2 3 4 5] [--jobs 2] [--project xy] [--twist K]`
+(3-D: 3 to 6 min a seed on one core). `--twist 0` (a uniform starting twist in each segment) wrote
+`scripts/results/twist_buckling_uniform.json`.
 """
 
 from __future__ import annotations
