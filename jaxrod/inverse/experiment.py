@@ -564,6 +564,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
         Xs = np.asarray(rod.X, np.float64)
         edges = (Xs - np.roll(Xs, 1, axis=0)) if closed else np.diff(Xs, axis=0)
         length = max(float(np.asarray(rod.length)), float(np.sum(np.linalg.norm(edges, axis=1))))
+        normal = None if P is None else _initial._projection(P)[2]  # the image normal (`build_rod`'s rule)
         per = {"dense0": [], "axis": [], "shift": [], "initial.depth": []}
         for i in starts:
             dense0 = _initial.smooth_frame(exp.rods[0][i], closed, initial.modes)[1]
@@ -581,7 +582,7 @@ def prepare(scene, observed, params, initial, huber, where: str = "fit") -> Prep
                     _initial.reference_axis(dense0[0] - dense0[-1] if closed else dense0[1] - dense0[0])
                 )
             else:
-                per["axis"].append(_initial._projection(P)[2])  # the image normal (`build_rod`'s rule)
+                per["axis"].append(normal)
             per["shift"].append(np.mean(lifted, axis=0) - np.mean(Xs, axis=0))
             per["initial.depth"].append(depth0)
         # One segment: the arrays as they are; K segments: stacked along a leading segment axis.

@@ -478,11 +478,12 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
         return dataclasses.replace(result, initial=info)
     Wr = float(writhe(rod0.X))
     L = float(np.asarray(rod0.length))
+    # θ at the result (the fitted values back in the fitted form: logarithms of the positive moduli).
+    theta = {
+        n: _problem.to_device(_problem._to_theta(scene, n, np.asarray(result.params[n])))
+        for n in problem.params
+    }
     if problem.segments() > 1:
-        theta = {
-            n: _problem.to_device(_problem._to_theta(scene, n, np.asarray(result.params[n])))
-            for n in problem.params
-        }
         rods = _problem.initial_rods(problem, scene, theta, data)
         info["segment_writhe"] = [float(writhe(x)) for x in np.asarray(rods.X)]
     if "initial.lk" in problem.params:
@@ -501,10 +502,7 @@ def _initial_report(problem, scene, data, result, initial, scan, uncertainty, no
         problem2 = dataclasses.replace(
             problem, params=problem.params + ("initial.lk",), lab=problem.lab._replace(initial=relaxed)
         )
-        theta2 = {
-            n: _problem.to_device(_problem._to_theta(scene, n, np.asarray(result.params[n])))
-            for n in problem.params
-        }
+        theta2 = dict(theta)
         theta2["initial.lk"] = _problem.to_device(np.asarray(float(lk), np.asarray(data[2]).dtype))
         jac, (r, _, _) = _problem.jacobian(problem2, scene, theta2, data)
         stderr, cov, sig = _problem.covariance(problem2, scene, theta2, r, jac, data, noise)

@@ -345,9 +345,9 @@ class _Problem(eqx.Module):
         """(the run at the observed frames, X̃ − X̂ `(T, ΣMo_j, d)`, D − D̂ `(T, ΣM_j, 3, 3)` or None), the
         residuals in the data's units (d = 3, or 2 for projected data), the rods' concatenated along the
         point axis."""
-        Xo, Do, _, sigma = data[:4]
         if self.segments() > 1:
             return self._segment_residuals(scene, theta, data)
+        Xo, Do, _, sigma = data[:4]
         tr = self.observed_run(scene, theta, data)
         rods = [tr.part(j) for j in range(len(self.closed))]  # each rod's frames (`part(0)` of one rod: tr)
         X = [self.lab_points(r.X, theta, data) for r in rods]
